@@ -1,0 +1,3 @@
+from sctmot.cli import main
+
+main()

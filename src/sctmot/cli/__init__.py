@@ -1,0 +1,109 @@
+"""The ``sctmot`` command line: ``sctmot <verb> --help``.
+
+Each verb lives in its own module under ``sctmot.cli`` and is imported only when used, so
+``sctmot --help`` stays fast and a verb's heavy imports (torch, trackeval) load on demand.
+Errors a user can cause (:class:`~sctmot.errors.SctmotError`) print as one line and exit 2.
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+import sys
+
+import click
+
+from sctmot.errors import SctmotError
+
+
+class LazyGroup(click.Group):
+    """A click group whose subcommands are ``"module:attr"`` strings imported on first use.
+
+    Verbs whose module is not installed are hidden, so a partial install still has a working CLI.
+    """
+
+    def __init__(self, *args, lazy: dict[str, str] | None = None, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.lazy = dict(lazy or {})
+
+    def _available(self, name: str) -> bool:
+        module = self.lazy[name].split(":")[0]
+        return importlib.util.find_spec(module) is not None
+
+    def list_commands(self, ctx: click.Context) -> list[str]:
+        names = set(super().list_commands(ctx)) | {n for n in self.lazy if self._available(n)}
+        return sorted(names)
+
+    def get_command(self, ctx: click.Context, name: str) -> click.Command | None:
+        if name in self.lazy and self._available(name):
+            module, attr = self.lazy[name].split(":")
+            return getattr(importlib.import_module(module), attr)
+        return super().get_command(ctx, name)
+
+
+@click.group(
+    cls=LazyGroup,
+    lazy={
+        "motion": "sctmot.cli.train_motion_cmd:train_motion",
+        "detector": "sctmot.cli.train_detector_cmd:train_detector",
+    },
+)
+def train() -> None:
+    """Train a model: ``sctmot train motion`` (SMTP/EqMotion) or ``sctmot train detector``."""
+
+
+
+
+@click.group(
+    cls=LazyGroup,
+    lazy={
+        "backend": "sctmot.cli.bench_backend_cmd:bench_backend",
+        "simulator": "sctmot.cli.bench_simulator_cmd:bench_simulator",
+        "detector": "sctmot.cli.bench_detector_cmd:bench_detector",
+    },
+)
+def bench() -> None:
+    """Benchmarks that print a table and write JSON (speed figures are ratios in one run)."""
+
+
+@click.group(
+    cls=LazyGroup,
+    lazy={
+        "eval": "sctmot.cli.eval_cmd:eval_cmd",
+        "perturb": "sctmot.cli.perturb_cmd:perturb",
+        "simulate": "sctmot.cli.simulate_cmd:simulate",
+        "forecast": "sctmot.cli.forecast_cmd:forecast",
+        "track": "sctmot.cli.track_cmd:track",
+        "eval-detector": "sctmot.cli.eval_detector_cmd:eval_detector",
+    },
+    context_settings={"help_option_names": ["-h", "--help"]},
+)
+@click.version_option(package_name="sctmot")
+def cli() -> None:
+    """SCT-MOT: multi-UAV swarm tracking with swarm-aware motion prediction (SMTP).
+
+    Data is MOTChallenge-format throughout: a dataset root is a folder of sequence folders,
+    each with seqinfo.ini, gt/gt.txt and (when there are images) img1/.
+    """
+
+
+cli.add_command(train)
+cli.add_command(bench)
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Entry point of the ``sctmot`` console script."""
+    try:
+        cli.main(args=argv, prog_name="sctmot", standalone_mode=False)
+    except SctmotError as exc:
+        click.echo(f"error: {exc}", err=True)
+        sys.exit(2)
+    except click.exceptions.Abort:
+        click.echo("aborted", err=True)
+        sys.exit(130)
+    except click.ClickException as exc:
+        exc.show()
+        sys.exit(exc.exit_code)
+    except KeyboardInterrupt:
+        click.echo("interrupted", err=True)
+        sys.exit(130)

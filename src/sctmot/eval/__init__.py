@@ -1,0 +1,1 @@
+"""sctmot.eval"""

@@ -1,0 +1,462 @@
+"""MOTChallenge files: ``gt.txt``, ``det.txt``, tracker results and ``seqinfo.ini``.
+
+Layouts handled unchanged (UAVSwarm, MOT-FLY, AIRMOT, MOT17, SynthSwarm)::
+
+    ROOT/SEQ/seqinfo.ini
+    ROOT/SEQ/img1/000001.jpg ...
+    ROOT/SEQ/gt/gt.txt        frame,id,x,y,w,h,conf,class,vis   (1-based frames, top-left boxes)
+    ROOT/SEQ/det/det.txt      frame,-1,x,y,w,h,score,-1,-1,-1
+    RES/SEQ.txt               frame,id,x,y,w,h,score,-1,-1,-1
+
+Every reader validates strictly and raises :class:`~sctmot.errors.InputFileError` naming the file,
+the line and the problem. Boxes that leave the image (negative x/y at borders) are valid.
+
+Example:
+    >>> import numpy as np, tempfile, os
+    >>> t = MotTable.from_arrays(frame=[1, 2], ids=[1, 1], boxes=[[0, 0, 4, 4], [1, 0, 4, 4]])
+    >>> p = os.path.join(tempfile.mkdtemp(), "r.txt"); write_results(t, p)
+    >>> len(read_results(p)), read_results(p).boxes[1].tolist()
+    (2, [1.0, 0.0, 4.0, 4.0])
+"""
+
+from __future__ import annotations
+
+import configparser
+import math
+from collections.abc import Iterator
+from collections.abc import Sequence as SequenceABC
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from sctmot.errors import InputFileError, SctmotError
+
+__all__ = [
+    "SeqInfo",
+    "MotTable",
+    "Sequence",
+    "read_seqinfo",
+    "write_seqinfo",
+    "read_gt",
+    "read_det",
+    "read_results",
+    "write_gt",
+    "write_det",
+    "write_results",
+    "discover_sequences",
+    "iter_frames_with_rows",
+]
+
+
+# --------------------------------------------------------------------------- seqinfo.ini
+@dataclass
+class SeqInfo:
+    """The ``[Sequence]`` block of ``seqinfo.ini``."""
+
+    name: str
+    seq_length: int
+    im_width: int
+    im_height: int
+    frame_rate: float = 30.0
+    im_dir: str = "img1"
+    im_ext: str = ".jpg"
+
+    @property
+    def diagonal(self) -> float:
+        return math.hypot(self.im_width, self.im_height)
+
+
+_SEQINFO_KEYS = {
+    "name": ("name", str),
+    "seqlength": ("seq_length", int),
+    "imwidth": ("im_width", int),
+    "imheight": ("im_height", int),
+    "framerate": ("frame_rate", float),
+    "imdir": ("im_dir", str),
+    "imext": ("im_ext", str),
+}
+
+
+def read_seqinfo(path: str | Path) -> SeqInfo:
+    """Parse ``seqinfo.ini``; missing or non-numeric required keys are a clear error."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputFileError(path, None, "no such file")
+    parser = configparser.ConfigParser()
+    try:
+        parser.read_string(path.read_text())
+    except configparser.Error as exc:
+        raise InputFileError(path, getattr(exc, "lineno", None), f"not an ini file: {exc.message}") from None
+    if "Sequence" not in parser:
+        raise InputFileError(path, None, "missing [Sequence] section")
+    sec = parser["Sequence"]
+    values: dict[str, object] = {}
+    for key, (attr, conv) in _SEQINFO_KEYS.items():
+        if key not in sec:
+            continue
+        try:
+            values[attr] = conv(sec[key].strip())
+        except ValueError:
+            msg = f"{key}={sec[key]!r} is not a valid {conv.__name__}"
+            raise InputFileError(path, _ini_line(path, key), msg) from None
+    for attr, key in (("seq_length", "seqLength"), ("im_width", "imWidth"), ("im_height", "imHeight")):
+        if attr not in values:
+            raise InputFileError(path, None, f"missing required key {key}")
+        if int(values[attr]) <= 0:  # type: ignore[call-overload]
+            raise InputFileError(path, _ini_line(path, key.lower()), f"{key} must be > 0")
+    values.setdefault("name", path.parent.name)
+    return SeqInfo(**values)  # type: ignore[arg-type]
+
+
+def _ini_line(path: Path, key: str) -> int | None:
+    for i, line in enumerate(path.read_text().splitlines(), 1):
+        if line.strip().lower().startswith(key):
+            return i
+    return None
+
+
+def write_seqinfo(info: SeqInfo, path: str | Path) -> None:
+    """Write ``seqinfo.ini`` in the MOTChallenge key order."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fr = int(info.frame_rate) if float(info.frame_rate).is_integer() else info.frame_rate
+    path.write_text(
+        "[Sequence]\n"
+        f"name={info.name}\nimDir={info.im_dir}\nframeRate={fr}\nseqLength={info.seq_length}\n"
+        f"imWidth={info.im_width}\nimHeight={info.im_height}\nimExt={info.im_ext}\n"
+    )
+
+
+# --------------------------------------------------------------------------- tables
+@dataclass
+class MotTable:
+    """Rows of a MOT file as column arrays (one row per box).
+
+    Attributes:
+        frame: ``(K,)`` int64, 1-based frame numbers.
+        ids: ``(K,)`` int64 track ids (``-1`` in detection files).
+        boxes: ``(K, 4)`` float64 ``x, y, w, h`` with ``(x, y)`` the top-left corner, pixels.
+        score: ``(K,)`` float64 confidence (gt: the "consider" flag).
+        cls: ``(K,)`` int64 class (1 = UAV; ``-1`` when absent).
+        vis: ``(K,)`` float64 visibility in [0, 1] (``-1`` when absent).
+    """
+
+    frame: np.ndarray
+    ids: np.ndarray
+    boxes: np.ndarray
+    score: np.ndarray
+    cls: np.ndarray
+    vis: np.ndarray
+    _index: dict[int, np.ndarray] | None = field(default=None, repr=False, compare=False)
+
+    @classmethod
+    def from_arrays(
+        cls,
+        frame: SequenceABC | np.ndarray,
+        ids: SequenceABC | np.ndarray,
+        boxes: SequenceABC | np.ndarray,
+        score: SequenceABC | np.ndarray | None = None,
+        klass: SequenceABC | np.ndarray | None = None,
+        vis: SequenceABC | np.ndarray | None = None,
+    ) -> MotTable:
+        frame = np.asarray(frame, dtype=np.int64).reshape(-1)
+        k = len(frame)
+        return cls(
+            frame=frame,
+            ids=np.asarray(ids, dtype=np.int64).reshape(k),
+            boxes=np.asarray(boxes, dtype=np.float64).reshape(k, 4),
+            score=np.ones(k) if score is None else np.asarray(score, dtype=np.float64).reshape(k),
+            cls=np.ones(k, np.int64) if klass is None else np.asarray(klass, dtype=np.int64).reshape(k),
+            vis=np.ones(k) if vis is None else np.asarray(vis, dtype=np.float64).reshape(k),
+        )
+
+    @classmethod
+    def empty(cls) -> MotTable:
+        return cls.from_arrays([], [], np.zeros((0, 4)))
+
+    @classmethod
+    def concat(cls, tables: SequenceABC[MotTable]) -> MotTable:
+        if not tables:
+            return cls.empty()
+        return cls(
+            frame=np.concatenate([t.frame for t in tables]),
+            ids=np.concatenate([t.ids for t in tables]),
+            boxes=np.concatenate([t.boxes for t in tables]),
+            score=np.concatenate([t.score for t in tables]),
+            cls=np.concatenate([t.cls for t in tables]),
+            vis=np.concatenate([t.vis for t in tables]),
+        )
+
+    def __len__(self) -> int:
+        return int(self.frame.shape[0])
+
+    def select(self, mask_or_index: np.ndarray) -> MotTable:
+        """Rows picked by a boolean mask or an index array."""
+        m = mask_or_index
+        return MotTable(self.frame[m], self.ids[m], self.boxes[m], self.score[m], self.cls[m], self.vis[m])
+
+    def sorted(self) -> MotTable:
+        """Rows ordered by (frame, id)."""
+        return self.select(np.lexsort((self.ids, self.frame)))
+
+    def _frame_index(self) -> dict[int, np.ndarray]:
+        if self._index is None:
+            order = np.argsort(self.frame, kind="stable")
+            uniq, starts = np.unique(self.frame[order], return_index=True)
+            ends = np.append(starts[1:], len(order))
+            self._index = {int(f): order[s:e] for f, s, e in zip(uniq, starts, ends, strict=True)}
+        return self._index
+
+    def at_frame(self, frame: int) -> MotTable:
+        """Rows of one frame (an empty table when the frame has none)."""
+        idx = self._frame_index().get(int(frame))
+        return self.select(idx if idx is not None else np.zeros(0, np.int64))
+
+    def frames(self) -> list[int]:
+        """Sorted frame numbers that have at least one row."""
+        return sorted(self._frame_index())
+
+    @property
+    def xyxy(self) -> np.ndarray:
+        """``(K, 4)`` boxes as ``x1, y1, x2, y2``."""
+        b = self.boxes
+        return np.concatenate([b[:, :2], b[:, :2] + b[:, 2:]], axis=1)
+
+    @property
+    def centers(self) -> np.ndarray:
+        """``(K, 2)`` box centres."""
+        return self.boxes[:, :2] + self.boxes[:, 2:] / 2
+
+
+# --------------------------------------------------------------------------- reading
+_KIND_MIN_FIELDS = {"gt": 6, "det": 7, "results": 6}
+
+
+def _read_table(path: str | Path, kind: str, seqinfo: SeqInfo | None) -> MotTable:
+    path = Path(path)
+    if not path.is_file():
+        raise InputFileError(path, None, "no such file")
+    try:
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputFileError(path, None, f"cannot read: {exc}") from None
+    min_fields = _KIND_MIN_FIELDS[kind]
+    rows: list[list[float]] = []
+    lines: list[int] = []
+    n_fields: int | None = None
+    for lineno, raw in enumerate(text.splitlines(), 1):
+        line = raw.strip()
+        if not line:
+            continue
+        parts = [p.strip() for p in line.split(",")]
+        if len(parts) < min_fields or len(parts) > 10:
+            raise InputFileError(
+                path, lineno, f"expected {min_fields} to 10 comma-separated fields for a {kind} file, got {len(parts)}"
+            )
+        if n_fields is not None and len(parts) != n_fields:
+            raise InputFileError(path, lineno, f"expected {n_fields} fields like the lines above, got {len(parts)}")
+        n_fields = len(parts)
+        try:
+            vals = [float(p) for p in parts]
+        except ValueError:
+            bad = next(p for p in parts if not _is_float(p))
+            raise InputFileError(path, lineno, f"non-numeric field {bad!r}") from None
+        if not all(math.isfinite(v) for v in vals):
+            raise InputFileError(path, lineno, "NaN or infinite value")
+        f = vals[0]
+        if f != int(f):
+            raise InputFileError(path, lineno, f"frame must be an integer, got {parts[0]}")
+        if f < 1:
+            raise InputFileError(path, lineno, f"frame must be >= 1 (MOT frames are 1-based), got {int(f)}")
+        if seqinfo is not None and f > seqinfo.seq_length:
+            raise InputFileError(path, lineno, f"frame {int(f)} > seqLength {seqinfo.seq_length} of {seqinfo.name}")
+        if vals[4] <= 0 or vals[5] <= 0:
+            raise InputFileError(path, lineno, f"box width and height must be > 0, got w={parts[4]} h={parts[5]}")
+        if kind != "det" and vals[1] != int(vals[1]):
+            raise InputFileError(path, lineno, f"id must be an integer, got {parts[1]}")
+        rows.append(vals + [-1.0] * (10 - len(vals)))
+        lines.append(lineno)
+    if not rows:
+        return MotTable.empty()
+    a = np.asarray(rows, dtype=np.float64)
+    if kind == "gt":
+        score = a[:, 6] if n_fields and n_fields >= 7 else np.ones(len(a))
+        klass = a[:, 7] if n_fields and n_fields >= 8 else np.ones(len(a))
+        vis = a[:, 8] if n_fields and n_fields >= 9 else np.ones(len(a))
+    else:
+        score = a[:, 6] if n_fields and n_fields >= 7 else np.ones(len(a))
+        klass = np.full(len(a), -1)
+        vis = np.full(len(a), -1.0)
+    table = MotTable.from_arrays(a[:, 0], a[:, 1], a[:, 2:6], score, klass, vis)
+    if kind != "det":
+        _check_unique_ids(table, np.asarray(lines), path)
+    return table
+
+
+def _is_float(s: str) -> bool:
+    try:
+        float(s)
+    except ValueError:
+        return False
+    return True
+
+
+def _check_unique_ids(table: MotTable, lines: np.ndarray, path: Path) -> None:
+    order = np.lexsort((lines, table.ids, table.frame))
+    f, i = table.frame[order], table.ids[order]
+    dup = np.flatnonzero((f[1:] == f[:-1]) & (i[1:] == i[:-1]))
+    if len(dup):
+        k = dup[0]
+        first, second = int(lines[order][k]), int(lines[order][k + 1])
+        raise InputFileError(
+            path, second, f"duplicate id {int(i[k])} in frame {int(f[k])} (first seen on line {first})"
+        )
+
+
+def read_gt(path: str | Path, seqinfo: SeqInfo | None = None) -> MotTable:
+    """Read a ground-truth file ``frame,id,x,y,w,h[,conf,class,vis]``.
+
+    Args:
+        path: the ``gt.txt`` file.
+        seqinfo: when given, frames beyond ``seqLength`` are an error.
+
+    Raises:
+        InputFileError: wrong field count, non-numeric or non-finite value, frame < 1 or
+            > seqLength, w/h <= 0, or a duplicate id within a frame.
+    """
+    return _read_table(path, "gt", seqinfo)
+
+
+def read_det(path: str | Path, seqinfo: SeqInfo | None = None) -> MotTable:
+    """Read a detection file ``frame,-1,x,y,w,h,score[,...]`` (ids are not checked)."""
+    return _read_table(path, "det", seqinfo)
+
+
+def read_results(path: str | Path, seqinfo: SeqInfo | None = None) -> MotTable:
+    """Read a tracker result file ``frame,id,x,y,w,h[,score,-1,-1,-1]``."""
+    return _read_table(path, "results", seqinfo)
+
+
+# --------------------------------------------------------------------------- writing
+def _fmt(v: float) -> str:
+    return str(int(v)) if float(v).is_integer() else f"{v:.2f}"
+
+
+def _write_rows(path: str | Path, cols: list[np.ndarray], fmts: list[str | None]) -> None:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    out = []
+    for row in zip(*cols, strict=True):
+        out.append(",".join(_fmt(v) if f is None else f % v for v, f in zip(row, fmts, strict=True)))
+    path.write_text("\n".join(out) + ("\n" if out else ""))
+
+
+def write_gt(table: MotTable, path: str | Path) -> None:
+    """Write ``frame,id,x,y,w,h,conf,class,vis`` sorted by (frame, id)."""
+    t = table.sorted()
+    b = t.boxes
+    _write_rows(
+        path,
+        [t.frame, t.ids, b[:, 0], b[:, 1], b[:, 2], b[:, 3], t.score, t.cls, t.vis],
+        ["%d", "%d", None, None, None, None, None, "%d", None],
+    )
+
+
+def write_det(table: MotTable, path: str | Path) -> None:
+    """Write MOT detections ``frame,-1,x,y,w,h,score,-1,-1,-1`` sorted by frame."""
+    t = table.select(np.argsort(table.frame, kind="stable"))
+    b, m1 = t.boxes, np.full(len(t), -1)
+    _write_rows(
+        path,
+        [t.frame, m1, b[:, 0], b[:, 1], b[:, 2], b[:, 3], t.score, m1, m1, m1],
+        ["%d", "%d", None, None, None, None, "%.4f", "%d", "%d", "%d"],
+    )
+
+
+def write_results(table: MotTable, path: str | Path) -> None:
+    """Write tracker results ``frame,id,x,y,w,h,score,-1,-1,-1`` sorted by (frame, id)."""
+    t = table.sorted()
+    b, m1 = t.boxes, np.full(len(t), -1)
+    _write_rows(
+        path,
+        [t.frame, t.ids, b[:, 0], b[:, 1], b[:, 2], b[:, 3], t.score, m1, m1, m1],
+        ["%d", "%d", None, None, None, None, "%.4f", "%d", "%d", "%d"],
+    )
+
+
+# --------------------------------------------------------------------------- sequences
+@dataclass
+class Sequence:
+    """One MOTChallenge sequence folder."""
+
+    path: Path
+    info: SeqInfo
+
+    @property
+    def name(self) -> str:
+        return self.path.name
+
+    @property
+    def gt_path(self) -> Path:
+        return self.path / "gt" / "gt.txt"
+
+    @property
+    def det_path(self) -> Path:
+        return self.path / "det" / "det.txt"
+
+    @property
+    def img_dir(self) -> Path:
+        return self.path / self.info.im_dir
+
+    @property
+    def has_images(self) -> bool:
+        return self.img_dir.is_dir() and any(self.img_dir.iterdir())
+
+    def image_path(self, frame: int) -> Path:
+        """Path of frame ``frame`` (1-based) in MOTChallenge naming ``000001.jpg``."""
+        return self.img_dir / f"{frame:06d}{self.info.im_ext}"
+
+    def load_gt(self) -> MotTable:
+        return read_gt(self.gt_path, self.info)
+
+    def load_det(self) -> MotTable:
+        return read_det(self.det_path, self.info)
+
+
+def discover_sequences(root: str | Path, names: SequenceABC[str] | None = None) -> list[Sequence]:
+    """Sequences under a dataset root (a folder of sequence folders), sorted by name.
+
+    ``root`` may also be a single sequence folder. A sequence folder has a ``seqinfo.ini``;
+    folders without one are skipped.
+
+    Args:
+        root: e.g. ``UAVSwarm/train`` or ``data/synthswarm/test``.
+        names: keep only these sequence names (an unknown name is an error).
+
+    Raises:
+        SctmotError: when ``root`` does not exist or holds no sequence.
+    """
+    root = Path(root)
+    if not root.is_dir():
+        raise SctmotError(f"{root}: no such directory")
+    if (root / "seqinfo.ini").is_file():
+        seq_dirs = [root]
+    else:
+        seq_dirs = sorted(p for p in root.iterdir() if p.is_dir() and (p / "seqinfo.ini").is_file())
+    if not seq_dirs:
+        raise SctmotError(f"{root}: no MOTChallenge sequence (a folder with seqinfo.ini) found")
+    seqs = [Sequence(p, read_seqinfo(p / "seqinfo.ini")) for p in seq_dirs]
+    if names is not None:
+        by_name = {s.name: s for s in seqs}
+        missing = [n for n in names if n not in by_name]
+        if missing:
+            raise SctmotError(f"{root}: unknown sequence(s) {missing}")
+        seqs = [by_name[n] for n in names]
+    return seqs
+
+
+def iter_frames_with_rows(table: MotTable, seq_length: int) -> Iterator[tuple[int, MotTable]]:
+    """Yield ``(frame, rows)`` for frames 1..seq_length, empty tables for frames without rows."""
+    for f in range(1, seq_length + 1):
+        yield f, table.at_frame(f)

@@ -1,0 +1,60 @@
+"""Named sequence splits, so every command can be pointed at the same held-out sequences.
+
+Our UAVSwarm validation split: 8 of the 36 distributed UAVSwarm training sequences, chosen to
+cover swarm sizes (3 to 32 UAVs) and image sizes (640 to 1919 px wide). They are kept out of
+every model we train and ship (SMTP, EqMotion, tracker tuning).
+
+Example:
+    >>> from sctmot.io.splits import split_names
+    >>> split_names("uavswarm-val")[:2]
+    ['UAVSwarm-03', 'UAVSwarm-15']
+"""
+
+from __future__ import annotations
+
+from sctmot.errors import SctmotError
+from sctmot.io.mot import Sequence
+
+UAVSWARM_VAL: tuple[str, ...] = (
+    "UAVSwarm-03",
+    "UAVSwarm-15",
+    "UAVSwarm-25",
+    "UAVSwarm-37",
+    "UAVSwarm-43",
+    "UAVSwarm-51",
+    "UAVSwarm-63",
+    "UAVSwarm-69",
+)
+
+SPLITS = ("all", "uavswarm-train", "uavswarm-val")
+
+
+def split_names(split: str) -> list[str]:
+    """The explicit sequence names of a named held-out split (``uavswarm-val``)."""
+    if split == "uavswarm-val":
+        return list(UAVSWARM_VAL)
+    raise SctmotError(f"split {split!r} has no fixed name list; known splits: {', '.join(SPLITS)}")
+
+
+def select_split(seqs: list[Sequence], split: str = "all") -> list[Sequence]:
+    """Filter sequences by a named split.
+
+    Args:
+        seqs: sequences from :func:`~sctmot.io.mot.discover_sequences`.
+        split: ``all`` (no filter), ``uavswarm-val`` (the 8 held-out sequences) or
+            ``uavswarm-train`` (everything else).
+
+    Raises:
+        SctmotError: unknown split name, or a split that leaves no sequence.
+    """
+    if split == "all":
+        out = list(seqs)
+    elif split == "uavswarm-val":
+        out = [s for s in seqs if s.name in UAVSWARM_VAL]
+    elif split == "uavswarm-train":
+        out = [s for s in seqs if s.name not in UAVSWARM_VAL]
+    else:
+        raise SctmotError(f"unknown split {split!r}; known: {', '.join(SPLITS)}")
+    if not out:
+        raise SctmotError(f"split {split!r} selects no sequence")
+    return out
