@@ -1,1 +1,5 @@
-"""sctmot.motion"""
+"""Motion predictors (constant velocity, Kalman, EqMotion, SMTP) behind one interface."""
+
+from sctmot.motion.base import PREDICTORS, MotionPredictor, build_predictor
+
+__all__ = ["PREDICTORS", "MotionPredictor", "build_predictor"]

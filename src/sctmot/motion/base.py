@@ -1,0 +1,72 @@
+"""The motion-predictor interface and registry shared by forecasting and the tracker.
+
+A predictor maps swarm windows to future positions. Inputs are in **pixels**; a predictor that
+works in normalised coordinates (SMTP, EqMotion: centres divided by image width/height, DESIGN §2)
+normalises inside ``predict``.
+
+Shapes::
+
+    positions  (B, N, T, 2)  box centres cx, cy over the T history frames (oldest first)
+    mask       (B, N)        True for real agents, False for padding
+    sizes      (B, N, T, 2)  optional box w, h (used by the Kalman filter)
+    embeddings (B, N, T, d)  optional appearance embeddings (SMTP's E; zeros when absent)
+    ->         (B, N, P, 2)  predicted centres for the next P frames
+
+Registered names (see :data:`PREDICTORS`): ``cv``, ``cv-last``, ``kalman``, ``eqmotion``, ``smtp``.
+
+Example:
+    >>> import numpy as np
+    >>> from sctmot.motion import build_predictor
+    >>> p = build_predictor("cv", horizon=2)
+    >>> pos = np.array([[[[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]]]])  # (1, 1, 3, 2)
+    >>> p.predict(pos, np.ones((1, 1), bool), (100, 100)).tolist()
+    [[[[3.0, 0.0], [4.0, 0.0]]]]
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+
+import numpy as np
+
+from sctmot.registry import Registry
+
+
+class MotionPredictor(ABC):
+    """Base class: ``predict`` future centres from a window of past centres.
+
+    Attributes:
+        history: T, the number of past frames the predictor expects (learned predictors need
+            exactly T; analytic ones accept any T >= 2).
+        horizon: P, the number of future frames returned.
+    """
+
+    history: int = 8
+    horizon: int = 12
+
+    @abstractmethod
+    def predict(
+        self,
+        positions: np.ndarray,
+        mask: np.ndarray,
+        image_size: tuple[int, int],
+        embeddings: np.ndarray | None = None,
+        sizes: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """Predict ``(B, N, P, 2)`` future centres in pixels.
+
+        Args:
+            positions: ``(B, N, T, 2)`` past centres in pixels.
+            mask: ``(B, N)`` bool, True for real agents.
+            image_size: ``(width, height)`` in pixels.
+            embeddings: optional ``(B, N, T, d)`` appearance embeddings.
+            sizes: optional ``(B, N, T, 2)`` box sizes in pixels.
+        """
+
+
+PREDICTORS: Registry[type[MotionPredictor]] = Registry("motion predictor")
+
+
+def build_predictor(name: str, **kwargs) -> MotionPredictor:
+    """Instantiate a registered predictor, e.g. ``build_predictor("smtp", weights=path)``."""
+    return PREDICTORS.build(name, **kwargs)
