@@ -1,0 +1,192 @@
+"""Tracking metrics (HOTA/DetA/AssA, CLEAR MOTA, Identity IDF1) through TrackEval 1.3.0.
+
+TrackEval scores only gt class 1 ("pedestrian") and expects its own folder layout. This wrapper
+validates the inputs with the strict :mod:`sctmot.io.mot` readers, writes a private TrackEval
+layout into a temporary folder with every gt row set to class 1 (gt rows with ``conf == 0`` stay
+ignored, as in MOTChallenge), and runs TrackEval's per-sequence evaluation and its sequence
+combination in this process, with TrackEval's prints silenced.
+
+The returned shape (also the ``sctmot eval --json`` file)::
+
+    {"sequences": {SEQ: {"HOTA": .., "DetA": .., "AssA": .., "MOTA": .., "IDF1": ..,
+                         "IDSW": int, "FP": int, "FN": int}},
+     "combined": {...same keys...}}
+
+Scores are percentages (0-100) as papers report them; HOTA/DetA/AssA are TrackEval's averages
+over the 19 localisation thresholds; ``combined`` is TrackEval's ``COMBINED_SEQ`` (detection-weighted).
+
+Example:
+    >>> import tempfile, pathlib
+    >>> from sctmot.io import MotTable, SeqInfo, write_gt, write_results, write_seqinfo
+    >>> root = pathlib.Path(tempfile.mkdtemp())
+    >>> gt = MotTable.from_arrays(frame=[1, 2], ids=[1, 1], boxes=[[10, 10, 8, 8], [11, 10, 8, 8]])
+    >>> write_seqinfo(SeqInfo("S1", 2, 64, 48), root / "gt" / "S1" / "seqinfo.ini")
+    >>> write_gt(gt, root / "gt" / "S1" / "gt" / "gt.txt"); write_results(gt, root / "res" / "S1.txt")
+    >>> evaluate_mot(root / "gt", root / "res")["combined"]["HOTA"]
+    100.0
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import tempfile
+import warnings
+from collections.abc import Callable, Mapping
+from collections.abc import Sequence as SequenceABC
+from pathlib import Path
+
+import numpy as np
+
+from sctmot.errors import SctmotError
+from sctmot.io.mot import MotTable, SeqInfo, discover_sequences, read_results
+
+__all__ = ["METRIC_KEYS", "MissingResultWarning", "evaluate_mot", "evaluate_tables", "summarize_trackeval"]
+
+#: The keys of every per-sequence and combined score dict, in table order.
+METRIC_KEYS: tuple[str, ...] = ("HOTA", "DetA", "AssA", "MOTA", "IDF1", "IDSW", "FP", "FN")
+_COUNT_KEYS = ("IDSW", "FP", "FN")
+_TRACKER = "sctmot"
+_CLASS = "pedestrian"  # TrackEval's only MOTChallenge class (gt class 1); our UAVs are written as it.
+
+
+class MissingResultWarning(UserWarning):
+    """A sequence has no result file; it is scored as an empty result (every gt box a miss)."""
+
+
+def summarize_trackeval(res: Mapping[str, Mapping[str, object]]) -> dict[str, float | int]:
+    """Our score dict from one TrackEval result ``{"HOTA": {...}, "CLEAR": {...}, "Identity": {...}}``.
+
+    Example:
+        >>> r = {"HOTA": {"HOTA": np.ones(19), "DetA": np.ones(19), "AssA": np.ones(19)},
+        ...      "CLEAR": {"MOTA": 1.0, "IDSW": 0, "CLR_FP": 0, "CLR_FN": 0}, "Identity": {"IDF1": 1.0}}
+        >>> summarize_trackeval(r)["HOTA"], summarize_trackeval(r)["FN"]
+        (100.0, 0)
+    """
+    hota, clear, ident = res["HOTA"], res["CLEAR"], res["Identity"]
+    return {
+        "HOTA": 100.0 * float(np.mean(hota["HOTA"])),  # type: ignore[call-overload]
+        "DetA": 100.0 * float(np.mean(hota["DetA"])),  # type: ignore[call-overload]
+        "AssA": 100.0 * float(np.mean(hota["AssA"])),  # type: ignore[call-overload]
+        "MOTA": 100.0 * float(clear["MOTA"]),  # type: ignore[arg-type]
+        "IDF1": 100.0 * float(ident["IDF1"]),  # type: ignore[arg-type]
+        "IDSW": int(clear["IDSW"]),  # type: ignore[call-overload]
+        "FP": int(clear["CLR_FP"]),  # type: ignore[call-overload]
+        "FN": int(clear["CLR_FN"]),  # type: ignore[call-overload]
+    }
+
+
+def _write_trackeval_rows(table: MotTable, path: Path) -> None:
+    """``frame,id,x,y,w,h,conf,1,1,-1`` at full precision: class 1 for every row (TrackEval reads columns 0-7)."""
+    ones = np.ones(len(table))
+    a = np.column_stack([table.frame, table.ids, table.boxes, table.score, ones, ones, -ones])
+    path.parent.mkdir(parents=True, exist_ok=True)
+    np.savetxt(path, a.reshape(-1, 10), fmt="%.10g", delimiter=",")
+
+
+def evaluate_tables(
+    gts: Mapping[str, tuple[MotTable, SeqInfo]],
+    results: Mapping[str, MotTable],
+    progress: Callable[[str], None] | None = None,
+) -> dict[str, dict]:
+    """Score in-memory tables (the core of :func:`evaluate_mot`; no file reading on our side).
+
+    Args:
+        gts: ``{sequence name: (gt table, seqinfo)}``; every gt row counts as class 1.
+        results: ``{sequence name: result table}``; a missing name is scored as an empty result.
+        progress: called with each sequence name after it is scored (e.g. a tqdm update).
+
+    Returns:
+        ``{"sequences": {name: scores}, "combined": scores}`` with the keys of :data:`METRIC_KEYS`.
+
+    Raises:
+        SctmotError: no sequence, or a result row outside the sequence's frames.
+    """
+    if not gts:
+        raise SctmotError("no sequence to evaluate")
+    import trackeval  # heavy import, only when scoring
+
+    with tempfile.TemporaryDirectory(prefix="sctmot-eval-") as tmp, contextlib.redirect_stdout(io.StringIO()):
+        root = Path(tmp)
+        for name, (gt, info) in gts.items():
+            _write_trackeval_rows(gt, root / "gt" / f"{name}.txt")
+            res = results.get(name, MotTable.empty())
+            if len(res) and int(res.frame.max()) > info.seq_length:
+                raise SctmotError(f"results for {name}: frame {int(res.frame.max())} > seqLength {info.seq_length}")
+            _write_trackeval_rows(res, root / "trackers" / _TRACKER / f"{name}.txt")
+        dataset = trackeval.datasets.MotChallenge2DBox(
+            {
+                "GT_FOLDER": str(root / "gt"),
+                "TRACKERS_FOLDER": str(root / "trackers"),
+                "GT_LOC_FORMAT": "{gt_folder}/{seq}.txt",
+                "TRACKER_SUB_FOLDER": "",
+                "TRACKERS_TO_EVAL": [_TRACKER],
+                "SKIP_SPLIT_FOL": True,
+                "SEQ_INFO": {name: info.seq_length for name, (_, info) in gts.items()},
+                "PRINT_CONFIG": False,
+            }
+        )
+        quiet = {"PRINT_CONFIG": False}
+        metrics = [trackeval.metrics.HOTA(quiet), trackeval.metrics.CLEAR(quiet), trackeval.metrics.Identity(quiet)]
+        names = [m.get_name() for m in metrics]
+        per_seq: dict[str, dict] = {}
+        for name in gts:
+            try:
+                raw = dataset.get_raw_seq_data(_TRACKER, name)
+                data = dataset.get_preprocessed_seq_data(raw, _CLASS)
+            except trackeval.utils.TrackEvalException as exc:  # e.g. duplicate ids in an in-memory table
+                raise SctmotError(f"{name}: TrackEval cannot score it: {exc}") from None
+            per_seq[name] = {n: m.eval_sequence(data) for n, m in zip(names, metrics, strict=True)}
+            if progress is not None:
+                progress(name)
+        combined = {
+            n: m.combine_sequences({s: r[n] for s, r in per_seq.items()}) for n, m in zip(names, metrics, strict=True)
+        }
+    return {
+        "sequences": {name: summarize_trackeval(r) for name, r in per_seq.items()},
+        "combined": summarize_trackeval(combined),
+    }
+
+
+def evaluate_mot(
+    gt_root: str | Path,
+    results_dir: str | Path,
+    sequences: SequenceABC[str] | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> dict[str, dict]:
+    """Score ``results_dir/<SEQ>.txt`` against ``gt_root/<SEQ>/gt/gt.txt`` with TrackEval.
+
+    Args:
+        gt_root: a dataset root (folder of MOTChallenge sequence folders) or one sequence folder.
+        results_dir: folder of MOT result files named after the sequences.
+        sequences: evaluate only these sequence names (default: every sequence under ``gt_root``).
+        progress: called with each sequence name after it is scored.
+
+    Returns:
+        ``{"sequences": {SEQ: {...}}, "combined": {...}}``, scores in percent, IDSW/FP/FN ints
+        (keys :data:`METRIC_KEYS`).
+
+    Raises:
+        SctmotError: missing folders or unknown sequence names.
+        InputFileError: a malformed gt or result file ("file:line: problem").
+
+    Warns:
+        MissingResultWarning: for every sequence without a result file (scored as empty).
+
+    Example:
+        >>> evaluate_mot("UAVSwarm/train", "runs/res", ["UAVSwarm-01"])["combined"]["IDF1"]  # doctest: +SKIP
+        100.0
+    """
+    results_dir = Path(results_dir)
+    if not results_dir.is_dir():
+        raise SctmotError(f"{results_dir}: no such results directory")
+    seqs = discover_sequences(gt_root, sequences)
+    gts = {s.name: (s.load_gt(), s.info) for s in seqs}
+    results: dict[str, MotTable] = {}
+    for s in seqs:
+        path = results_dir / f"{s.name}.txt"
+        if path.is_file():
+            results[s.name] = read_results(path, s.info)
+        else:
+            warnings.warn(f"{path}: no result file for {s.name}; scored as empty", MissingResultWarning, stacklevel=2)
+    return evaluate_tables(gts, results, progress)
