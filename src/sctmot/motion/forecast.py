@@ -1,0 +1,140 @@
+"""Forecasting benchmark: ADE/FDE of motion predictors over the windows of MOT ground truth.
+
+ADE is the mean L2 error over the P steps and all scored windows, FDE the error at step P; both
+in pixels and normalised by the image diagonal. Overall figures pool every window of every
+sequence (not a mean of per-sequence means).
+
+Example:
+    >>> import numpy as np
+    >>> err = np.array([[1.0, 3.0], [2.0, 2.0]])  # (windows, P) pixel errors
+    >>> s = ForecastStats.from_errors(err, err / 10)
+    >>> round(s.ade_px, 2), round(s.fde_px, 2), s.windows
+    (2.0, 2.5, 2)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence as SequenceABC
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from sctmot.io import Sequence
+from sctmot.motion.base import MotionPredictor
+from sctmot.motion.windows import WindowGroup, extract_windows, pad_groups
+
+
+@dataclass
+class ForecastStats:
+    """Errors of one predictor on a set of windows."""
+
+    ade_px: float
+    fde_px: float
+    ade_norm: float
+    fde_norm: float
+    windows: int
+    per_step_px: list[float] = field(default_factory=list)
+
+    @classmethod
+    def from_errors(cls, err_px: np.ndarray, err_norm: np.ndarray) -> ForecastStats:
+        """Build from ``(windows, P)`` error arrays (pixels and diagonal-normalised)."""
+        if len(err_px) == 0:
+            nan = float("nan")
+            return cls(nan, nan, nan, nan, 0, [])
+        return cls(
+            ade_px=float(err_px.mean()),
+            fde_px=float(err_px[:, -1].mean()),
+            ade_norm=float(err_norm.mean()),
+            fde_norm=float(err_norm[:, -1].mean()),
+            windows=int(len(err_px)),
+            per_step_px=[float(x) for x in err_px.mean(0)],
+        )
+
+    def to_json(self) -> dict[str, float | int | list[float]]:
+        return {
+            "ADE_px": self.ade_px,
+            "FDE_px": self.fde_px,
+            "ADE_norm": self.ade_norm,
+            "FDE_norm": self.fde_norm,
+            "windows": self.windows,
+            "per_step_px": self.per_step_px,
+        }
+
+
+def predict_groups(predictor: MotionPredictor, groups: list[WindowGroup], batch: int = 256) -> list[np.ndarray]:
+    """Run ``predictor`` on window groups (batched, padded); returns ``(N, P, 2)`` per group."""
+    out: list[np.ndarray] = []
+    for s in range(0, len(groups), batch):
+        chunk = groups[s : s + batch]
+        sizes = {g.image_size for g in chunk}
+        if len(sizes) != 1:  # one image size per call; split the chunk
+            for g in chunk:
+                out.extend(predict_groups(predictor, [g], batch))
+            continue
+        arr = pad_groups(chunk)
+        pred = predictor.predict(arr["positions"], arr["mask"], chunk[0].image_size, sizes=arr["sizes"])
+        out.extend(np.asarray(pred)[i, : len(g.ids)] for i, g in enumerate(chunk))
+    return out
+
+
+def window_errors(groups: list[WindowGroup], preds: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Pixel and diagonal-normalised errors ``(windows, P)`` of the scored windows."""
+    if not groups:
+        return np.zeros((0, 0)), np.zeros((0, 0))
+    errs = [np.linalg.norm(p[g.target_mask] - g.target[g.target_mask], axis=-1) for g, p in zip(groups, preds)]
+    err = np.concatenate(errs, 0)
+    return err, err / float(np.hypot(*groups[0].image_size))
+
+
+@dataclass
+class ForecastResult:
+    """Per-predictor overall and per-sequence statistics."""
+
+    overall: dict[str, ForecastStats]
+    per_sequence: dict[str, dict[str, ForecastStats]]
+
+    def to_json(self) -> dict:
+        return {
+            "predictors": {k: v.to_json() for k, v in self.overall.items()},
+            "per_sequence": {s: {k: v.to_json() for k, v in d.items()} for s, d in self.per_sequence.items()},
+        }
+
+
+def evaluate_forecast(
+    seqs: SequenceABC[Sequence],
+    predictors: dict[str, MotionPredictor],
+    history: int = 8,
+    horizon: int = 12,
+    progress: bool = False,
+) -> ForecastResult:
+    """ADE/FDE of each predictor on every window of ``seqs`` (see the module docstring).
+
+    Args:
+        seqs: sequences with ground truth.
+        predictors: name -> predictor (each must accept ``history`` frames and return ``horizon``).
+        history: T.
+        horizon: P.
+        progress: show a tqdm bar over sequences.
+    """
+    from tqdm import tqdm
+
+    px: dict[str, list[np.ndarray]] = {k: [] for k in predictors}
+    nm: dict[str, list[np.ndarray]] = {k: [] for k in predictors}
+    per_seq: dict[str, dict[str, ForecastStats]] = {}
+    for seq in tqdm(seqs, desc="forecast", disable=not progress):
+        groups = extract_windows(seq.load_gt(), seq.info, history, horizon)
+        per_seq[seq.name] = {}
+        for name, pred in predictors.items():
+            e_px, e_nm = window_errors(groups, predict_groups(pred, groups))
+            if len(e_px):
+                px[name].append(e_px)
+                nm[name].append(e_nm)
+            per_seq[seq.name][name] = ForecastStats.from_errors(e_px, e_nm)
+    overall = {
+        k: ForecastStats.from_errors(
+            np.concatenate(px[k]) if px[k] else np.zeros((0, horizon)),
+            np.concatenate(nm[k]) if nm[k] else np.zeros((0, horizon)),
+        )
+        for k in predictors
+    }
+    return ForecastResult(overall, per_seq)
