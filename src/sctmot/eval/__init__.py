@@ -1,5 +1,24 @@
 """Evaluation: TrackEval tracking metrics and perturbed-ground-truth detections."""
 
 from sctmot.eval.mot_metrics import METRIC_KEYS, MissingResultWarning, evaluate_mot, evaluate_tables
+from sctmot.eval.perturb import (
+    PERTURB_PRESETS,
+    PerturbConfig,
+    expected_stats,
+    perturb_detections,
+    perturb_with_sources,
+    resolve_perturb_config,
+)
 
-__all__ = ["METRIC_KEYS", "MissingResultWarning", "evaluate_mot", "evaluate_tables"]
+__all__ = [
+    "METRIC_KEYS",
+    "PERTURB_PRESETS",
+    "MissingResultWarning",
+    "PerturbConfig",
+    "evaluate_mot",
+    "evaluate_tables",
+    "expected_stats",
+    "perturb_detections",
+    "perturb_with_sources",
+    "resolve_perturb_config",
+]
