@@ -66,19 +66,21 @@ def eval_cmd(gt_root: Path, results_dir: Path, json_out: Path | None, split: str
     """
     from tqdm import tqdm
 
-    from sctmot.eval.mot_metrics import MissingResultWarning, evaluate_mot
+    from sctmot.eval.mot_metrics import MissingResultWarning, evaluate_tables, load_eval_inputs
     from sctmot.io.mot import discover_sequences
     from sctmot.io.splits import select_split
 
     names = [s.name for s in select_split(discover_sequences(gt_root), split)]
-    with warnings.catch_warnings(record=True) as caught, tqdm(total=len(names), desc="eval", unit="seq") as bar:
+    with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", MissingResultWarning)
-        scores = evaluate_mot(gt_root, results_dir, names, progress=lambda _: bar.update())
+        gts, results = load_eval_inputs(gt_root, results_dir, names)
     for w in caught:
         if issubclass(w.category, MissingResultWarning):
             click.echo(f"warning: {w.message}", err=True)
         else:
             warnings.showwarning(w.message, w.category, w.filename, w.lineno)
+    with tqdm(total=len(names), desc="eval", unit="seq") as bar:
+        scores = evaluate_tables(gts, results, progress=lambda _: bar.update())
     click.echo(format_table(scores))
     if json_out is not None:
         json_out.parent.mkdir(parents=True, exist_ok=True)

@@ -52,9 +52,9 @@ def perturb(gt_root: Path, out_dir: Path, seed: int, preset: str, split: str) ->
 
     cfg = resolve_perturb_config(preset)
     seqs = select_split(discover_sequences(gt_root), split)
+    gts = [seq.load_gt() for seq in seqs]  # validate every file before writing anything
     n_gt = n_true = n_fp = 0
-    for seq in tqdm(seqs, desc="perturb", unit="seq"):
-        gt = seq.load_gt()
+    for seq, gt in tqdm(list(zip(seqs, gts, strict=True)), desc="perturb", unit="seq"):
         det, source = perturb_with_sources(gt, seq.info, cfg, seed)
         write_det(det, out_dir / f"{seq.name}.txt")
         n_gt += int((gt.score != 0).sum())

@@ -1,6 +1,12 @@
 """Evaluation: TrackEval tracking metrics and perturbed-ground-truth detections."""
 
-from sctmot.eval.mot_metrics import METRIC_KEYS, MissingResultWarning, evaluate_mot, evaluate_tables
+from sctmot.eval.mot_metrics import (
+    METRIC_KEYS,
+    MissingResultWarning,
+    evaluate_mot,
+    evaluate_tables,
+    load_eval_inputs,
+)
 from sctmot.eval.perturb import (
     PERTURB_PRESETS,
     PerturbConfig,
@@ -17,6 +23,7 @@ __all__ = [
     "PerturbConfig",
     "evaluate_mot",
     "evaluate_tables",
+    "load_eval_inputs",
     "expected_stats",
     "perturb_detections",
     "perturb_with_sources",

@@ -41,7 +41,14 @@ import numpy as np
 from sctmot.errors import SctmotError
 from sctmot.io.mot import MotTable, SeqInfo, discover_sequences, read_results
 
-__all__ = ["METRIC_KEYS", "MissingResultWarning", "evaluate_mot", "evaluate_tables", "summarize_trackeval"]
+__all__ = [
+    "METRIC_KEYS",
+    "MissingResultWarning",
+    "evaluate_mot",
+    "evaluate_tables",
+    "load_eval_inputs",
+    "summarize_trackeval",
+]
 
 #: The keys of every per-sequence and combined score dict, in table order.
 METRIC_KEYS: tuple[str, ...] = ("HOTA", "DetA", "AssA", "MOTA", "IDF1", "IDSW", "FP", "FN")
@@ -148,11 +155,37 @@ def evaluate_tables(
     }
 
 
+def load_eval_inputs(
+    gt_root: str | Path, results_dir: str | Path, sequences: SequenceABC[str] | None = None
+) -> tuple[dict[str, tuple[MotTable, SeqInfo]], dict[str, MotTable]]:
+    """Read and validate the gt and result files of :func:`evaluate_mot` (the arguments of :func:`evaluate_tables`).
+
+    Raises:
+        SctmotError: missing folders or unknown sequence names.
+        InputFileError: a malformed gt or result file ("file:line: problem").
+
+    Warns:
+        MissingResultWarning: for every sequence without a result file (left out of the results).
+    """
+    results_dir = Path(results_dir)
+    if not results_dir.is_dir():
+        raise SctmotError(f"{results_dir}: no such results directory")
+    seqs = discover_sequences(gt_root, sequences)
+    gts = {s.name: (s.load_gt(), s.info) for s in seqs}
+    results: dict[str, MotTable] = {}
+    for s in seqs:
+        path = results_dir / f"{s.name}.txt"
+        if path.is_file():
+            results[s.name] = read_results(path, s.info)
+        else:
+            warnings.warn(f"{path}: no result file for {s.name}; scored as empty", MissingResultWarning, stacklevel=3)
+    return gts, results
+
+
 def evaluate_mot(
     gt_root: str | Path,
     results_dir: str | Path,
     sequences: SequenceABC[str] | None = None,
-    progress: Callable[[str], None] | None = None,
 ) -> dict[str, dict]:
     """Score ``results_dir/<SEQ>.txt`` against ``gt_root/<SEQ>/gt/gt.txt`` with TrackEval.
 
@@ -160,7 +193,6 @@ def evaluate_mot(
         gt_root: a dataset root (folder of MOTChallenge sequence folders) or one sequence folder.
         results_dir: folder of MOT result files named after the sequences.
         sequences: evaluate only these sequence names (default: every sequence under ``gt_root``).
-        progress: called with each sequence name after it is scored.
 
     Returns:
         ``{"sequences": {SEQ: {...}}, "combined": {...}}``, scores in percent, IDSW/FP/FN ints
@@ -177,16 +209,4 @@ def evaluate_mot(
         >>> evaluate_mot("UAVSwarm/train", "runs/res", ["UAVSwarm-01"])["combined"]["IDF1"]  # doctest: +SKIP
         100.0
     """
-    results_dir = Path(results_dir)
-    if not results_dir.is_dir():
-        raise SctmotError(f"{results_dir}: no such results directory")
-    seqs = discover_sequences(gt_root, sequences)
-    gts = {s.name: (s.load_gt(), s.info) for s in seqs}
-    results: dict[str, MotTable] = {}
-    for s in seqs:
-        path = results_dir / f"{s.name}.txt"
-        if path.is_file():
-            results[s.name] = read_results(path, s.info)
-        else:
-            warnings.warn(f"{path}: no result file for {s.name}; scored as empty", MissingResultWarning, stacklevel=2)
-    return evaluate_tables(gts, results, progress)
+    return evaluate_tables(*load_eval_inputs(gt_root, results_dir, sequences))
