@@ -1,0 +1,196 @@
+"""Lazy frame sources (video file, image folder, MOTChallenge sequence) and letterbox resizing.
+
+Every source yields ``(frame, image)`` with ``frame`` the 1-based frame number (MOTChallenge
+numbering) and ``image`` a BGR ``uint8`` array ``(H, W, 3)``; images are read one at a time.
+
+Example:
+    >>> import numpy as np
+    >>> img = np.zeros((50, 100, 3), np.uint8)
+    >>> out, scale, pad = letterbox(img, (64, 64))
+    >>> out.shape, scale, pad
+    ((64, 64, 3), 0.64, (0, 16))
+    >>> letterbox_boxes(np.array([[10.0, 5, 30, 25]]), scale, pad).round(2).tolist()
+    [[6.4, 19.2, 19.2, 32.0]]
+    >>> unletterbox_boxes(np.array([[6.4, 19.2, 19.2, 32.0]]), scale, pad).round(6).tolist()
+    [[10.0, 5.0, 30.0, 25.0]]
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Iterator
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from sctmot.errors import SctmotError
+from sctmot.io.mot import Sequence, read_seqinfo
+
+__all__ = [
+    "IMAGE_EXTENSIONS",
+    "FrameSource",
+    "ImageFolderSource",
+    "MotSequenceSource",
+    "VideoSource",
+    "letterbox",
+    "letterbox_boxes",
+    "open_frames",
+    "read_image",
+    "unletterbox_boxes",
+]
+
+IMAGE_EXTENSIONS = (".jpg", ".jpeg", ".png", ".bmp", ".tif", ".tiff", ".webp")
+
+
+def read_image(path: str | Path) -> np.ndarray:
+    """Read one image as BGR ``uint8`` ``(H, W, 3)``.
+
+    Raises:
+        SctmotError: the file is missing or not a readable image.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise SctmotError(f"{path}: no such image file")
+    img = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    if img is None:
+        raise SctmotError(f"{path}: cannot read image (corrupt or unsupported format)")
+    return img
+
+
+class FrameSource(ABC):
+    """An iterable of ``(1-based frame number, BGR uint8 image)``, read lazily."""
+
+    path: Path
+
+    @abstractmethod
+    def __iter__(self) -> Iterator[tuple[int, np.ndarray]]: ...
+
+    @abstractmethod
+    def __len__(self) -> int:
+        """Number of frames (for a video: the container's frame count, which may be an estimate)."""
+
+
+class VideoSource(FrameSource):
+    """Frames of a video file decoded with OpenCV.
+
+    Example:
+        >>> for frame, img in VideoSource("clip.mp4"):  # doctest: +SKIP
+        ...     print(frame, img.shape)
+    """
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        if not self.path.is_file():
+            raise SctmotError(f"{self.path}: no such video file")
+        cap = self._open()
+        self._length = int(cap.get(cv2.CAP_PROP_FRAME_COUNT))
+        self.fps = float(cap.get(cv2.CAP_PROP_FPS)) or 30.0
+        cap.release()
+
+    def _open(self) -> cv2.VideoCapture:
+        cap = cv2.VideoCapture(str(self.path))
+        if not cap.isOpened():
+            cap.release()
+            raise SctmotError(f"{self.path}: cannot open video (corrupt or unsupported format)")
+        return cap
+
+    def __len__(self) -> int:
+        return self._length
+
+    def __iter__(self) -> Iterator[tuple[int, np.ndarray]]:
+        cap = self._open()
+        try:
+            frame = 0
+            while True:
+                ok, img = cap.read()
+                if not ok:
+                    break
+                frame += 1
+                yield frame, img
+        finally:
+            cap.release()
+        if frame == 0:
+            raise SctmotError(f"{self.path}: no frame could be decoded")
+
+
+class ImageFolderSource(FrameSource):
+    """Images of a folder in file-name order; frame ``k`` is the ``k``-th image."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        if not self.path.is_dir():
+            raise SctmotError(f"{self.path}: no such image folder")
+        self.files = sorted(p for p in self.path.iterdir() if p.suffix.lower() in IMAGE_EXTENSIONS)
+        if not self.files:
+            raise SctmotError(f"{self.path}: no image files ({', '.join(IMAGE_EXTENSIONS)})")
+
+    def __len__(self) -> int:
+        return len(self.files)
+
+    def __iter__(self) -> Iterator[tuple[int, np.ndarray]]:
+        for frame, p in enumerate(self.files, 1):
+            yield frame, read_image(p)
+
+
+class MotSequenceSource(FrameSource):
+    """Frames ``1..seqLength`` of a MOTChallenge sequence folder (``img1/000001.jpg`` ...)."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        self.sequence = Sequence(self.path, read_seqinfo(self.path / "seqinfo.ini"))
+        if not self.sequence.img_dir.is_dir():
+            raise SctmotError(f"{self.sequence.img_dir}: sequence has no image folder")
+
+    def __len__(self) -> int:
+        return self.sequence.info.seq_length
+
+    def __iter__(self) -> Iterator[tuple[int, np.ndarray]]:
+        for frame in range(1, len(self) + 1):
+            yield frame, read_image(self.sequence.image_path(frame))
+
+
+def open_frames(path: str | Path) -> FrameSource:
+    """The frame source for ``path``: a MOT sequence folder (has ``seqinfo.ini``), an image folder, or a video.
+
+    Raises:
+        SctmotError: missing path, empty folder, or an unreadable video.
+    """
+    path = Path(path)
+    if path.is_dir():
+        return MotSequenceSource(path) if (path / "seqinfo.ini").is_file() else ImageFolderSource(path)
+    if path.is_file():
+        return VideoSource(path)
+    raise SctmotError(f"{path}: no such video file or image folder")
+
+
+def letterbox(
+    img: np.ndarray, size: tuple[int, int], pad_value: int = 114
+) -> tuple[np.ndarray, float, tuple[int, int]]:
+    """Resize keeping the aspect ratio and pad to ``size = (W, H)``, the image centred.
+
+    Returns:
+        ``(out, scale, (pad_x, pad_y))`` with ``out`` of shape ``(H, W, C)``; an input pixel
+        ``(x, y)`` lands at ``(x·scale + pad_x, y·scale + pad_y)``.
+    """
+    w_out, h_out = size
+    h, w = img.shape[:2]
+    scale = min(w_out / w, h_out / h)
+    nw, nh = max(1, round(w * scale)), max(1, round(h * scale))
+    resized = cv2.resize(img, (nw, nh), interpolation=cv2.INTER_AREA if scale < 1 else cv2.INTER_LINEAR)
+    pad_x, pad_y = (w_out - nw) // 2, (h_out - nh) // 2
+    out = np.full((h_out, w_out, *img.shape[2:]), pad_value, dtype=img.dtype)
+    out[pad_y : pad_y + nh, pad_x : pad_x + nw] = resized.reshape(nh, nw, *img.shape[2:])
+    return out, scale, (pad_x, pad_y)
+
+
+def letterbox_boxes(boxes_xyxy: np.ndarray, scale: float, pad: tuple[int, int]) -> np.ndarray:
+    """Map ``(K, 4)`` ``x1, y1, x2, y2`` boxes from the original image into the letterboxed one."""
+    offset = np.array([pad[0], pad[1], pad[0], pad[1]], dtype=np.float64)
+    return np.asarray(boxes_xyxy, dtype=np.float64) * scale + offset
+
+
+def unletterbox_boxes(boxes_xyxy: np.ndarray, scale: float, pad: tuple[int, int]) -> np.ndarray:
+    """Inverse of :func:`letterbox_boxes`: letterboxed ``(K, 4)`` xyxy boxes back to original pixels."""
+    offset = np.array([pad[0], pad[1], pad[0], pad[1]], dtype=np.float64)
+    return (np.asarray(boxes_xyxy, dtype=np.float64) - offset) / scale
