@@ -81,7 +81,9 @@ def window_errors(groups: list[WindowGroup], preds: list[np.ndarray]) -> tuple[n
     """Pixel and diagonal-normalised errors ``(windows, P)`` of the scored windows."""
     if not groups:
         return np.zeros((0, 0)), np.zeros((0, 0))
-    errs = [np.linalg.norm(p[g.target_mask] - g.target[g.target_mask], axis=-1) for g, p in zip(groups, preds)]
+    errs = [
+        np.linalg.norm(p[g.target_mask] - g.target[g.target_mask], axis=-1) for g, p in zip(groups, preds, strict=True)
+    ]
     err = np.concatenate(errs, 0)
     return err, err / float(np.hypot(*groups[0].image_size))
 

@@ -1,0 +1,218 @@
+"""SMTP: Swarm Motion-aware Trajectory Prediction (paper Sec. III-B, Eq. 1–11, Fig. 2).
+
+Coordinates are box centres normalised by image width/height (DESIGN §2). The network predicts
+**displacements from the last observed position**, in normalised units times ``disp_scale``
+(Eq. 10's output space, re-anchored: ``C^pred = c_{t-1} + out / disp_scale``), which trains far
+better than absolute positions and is the same output space.
+
+Reading of the paper (DESIGN §2 reading notes), each a config field where it is a choice:
+
+- the projections W_{c_i}, W_{v_i}, W_{e_i} are shared by all agents;
+- velocities are first differences, ``v_{t-T} = 0`` (its predecessor is not in the window);
+- Eq. 4 attends over time within each agent, Eq. 7 over agents within each frame with padded
+  agents masked; both k = 8 heads, d_k = f / k;
+- a learned per-step time embedding is added to the queries E (with E = 0, trajectory-only
+  data, every step would otherwise ask the same query); ``causal_attention`` masks Eq. 4 so that
+  step τ only sees steps <= τ, making the whole encoder causal like Eq. 8's convolution;
+- Eq. 5 neighbours: the ``ne`` nearest agents at the last history frame within radius
+  ``radius`` × image diagonal (normalised coordinates); missing neighbours contribute zero;
+- Eq. 8–9: two dilated causal conv layers (left padding, K = 3, r = 2) with SiLU between them;
+- Eq. 10 decodes from the last history step.
+
+Example:
+    >>> import torch
+    >>> m = SMTP(SMTPConfig(history=4, horizon=3, f=32, heads=4, embed_dim=8, d_out=32, decoder_hidden=32))
+    >>> pos = torch.rand(2, 5, 4, 2)  # (B, N, T, 2) normalised centres
+    >>> mask = torch.tensor([[True] * 5, [True, True, False, False, False]])
+    >>> m(pos, mask).shape
+    torch.Size([2, 5, 3, 2])
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import torch
+from torch import nn
+from torch.nn import functional as F
+
+
+@dataclass
+class SMTPConfig:
+    """SMTP hyperparameters (paper defaults: T = 8, P = 12, f = 128, k = 8, ne = 2, K = 3, r = 2)."""
+
+    history: int = 8
+    horizon: int = 12
+    f: int = 128
+    heads: int = 8
+    embed_dim: int = 128
+    neighbours: int = 2
+    radius: float = 0.25
+    kernel: int = 3
+    dilation: int = 2
+    d_out: int = 128
+    decoder_hidden: int = 256
+    causal_attention: bool = True
+    pos_scale: float = 4.0
+    vel_scale: float = 100.0
+    disp_scale: float = 20.0
+
+
+def swarm_mean(x: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    """Eq. 1: frame-wise mean over the real agents; ``(B, N, T, n)`` -> ``(B, 1, T, n)``."""
+    w = mask.to(x.dtype)[:, :, None, None]  # (B, N, 1, 1)
+    return (x * w).sum(1, keepdim=True) / w.sum(1, keepdim=True).clamp(min=1.0)
+
+
+def first_differences(pos: torch.Tensor) -> torch.Tensor:
+    """``v_t = c_t - c_{t-1}`` along the time axis, with ``v`` at the first step = 0; shape kept."""
+    return torch.cat([torch.zeros_like(pos[:, :, :1]), pos[:, :, 1:] - pos[:, :, :-1]], 2)
+
+
+def nearest_neighbours(
+    last: torch.Tensor, mask: torch.Tensor, k: int, radius: float
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """The ``k`` nearest other real agents within ``radius`` (Eq. 5's Neighbour(i)).
+
+    Args:
+        last: ``(B, N, 2)`` positions.
+        mask: ``(B, N)`` real agents.
+        k: ne.
+        radius: L, same units as ``last``.
+
+    Returns:
+        ``(idx, valid)``, both ``(B, N, k')`` with ``k' = min(k, N - 1)``.
+    """
+    b, n, _ = last.shape
+    kk = min(k, n - 1)
+    d = torch.cdist(last, last)  # (B, N, N)
+    bad = ~mask[:, None, :] | torch.eye(n, dtype=torch.bool, device=last.device)[None] | (d > radius)
+    d = d.masked_fill(bad, math.inf)
+    dist, idx = d.topk(kk, dim=-1, largest=False)  # (B, N, k')
+    return idx, torch.isfinite(dist)
+
+
+class CausalDilatedConv(nn.Module):
+    """Eq. 8: ``U(S)_t = Σ_k W_k S_{t-k·r}``, two layers, left padding so step t sees only steps <= t.
+
+    Input/output ``(M, T, C)``.
+    """
+
+    def __init__(self, c_in: int, c_out: int, kernel: int = 3, dilation: int = 2) -> None:
+        super().__init__()
+        self.pad = (kernel - 1) * dilation
+        self.conv1 = nn.Conv1d(c_in, c_out, kernel, dilation=dilation)
+        self.conv2 = nn.Conv1d(c_out, c_out, kernel, dilation=dilation)
+
+    def forward(self, s: torch.Tensor) -> torch.Tensor:
+        x = s.transpose(1, 2)  # (M, C, T)
+        x = F.silu(self.conv1(F.pad(x, (self.pad, 0))))
+        x = self.conv2(F.pad(x, (self.pad, 0)))
+        return x.transpose(1, 2)  # (M, T, C_out)
+
+
+class SMTP(nn.Module):
+    """The SMTP network on normalised coordinates.
+
+    ``forward(positions (B, N, T, 2), mask (B, N), embeddings (B, N, T, d) | None) -> (B, N, P, 2)``
+    predicted normalised centres. Agents are exchangeable (shared weights, masked means and
+    attention), so permuting agents permutes the output.
+    """
+
+    def __init__(self, config: SMTPConfig | None = None) -> None:
+        super().__init__()
+        c = self.config = config or SMTPConfig()
+        f = c.f
+        # Eq. 2
+        self.w_c = nn.Linear(2, f)
+        self.w_c_sw = nn.Linear(2, f, bias=False)
+        self.w_v = nn.Linear(2, f)
+        self.w_v_sw = nn.Linear(2, f, bias=False)
+        self.w_e = nn.Linear(c.embed_dim, f)
+        self.time_embed = nn.Parameter(torch.zeros(c.history, f))
+        nn.init.normal_(self.time_embed, std=0.5)
+        # Eq. 3
+        self.w_fuse = nn.Linear(2 * f, f)
+        # Eq. 4
+        self.temporal_att = nn.MultiheadAttention(f, c.heads, batch_first=True)
+        self.mlp_t = nn.Sequential(nn.Linear(f, f), nn.SiLU(), nn.Linear(f, f))
+        # Eq. 5-6
+        self.w_neighbor = nn.Linear(f, f)
+        self.w_ne_fuse = nn.Linear(3 * f, f)
+        self.w_a = nn.Linear(2 * f, f)
+        # Eq. 7
+        self.spatial_att = nn.MultiheadAttention(f, c.heads, batch_first=True)
+        # Eq. 8-9
+        self.conv = CausalDilatedConv(2 * f, c.d_out, c.kernel, c.dilation)
+        self.w_res = nn.Linear(2 * f, c.d_out)
+        # Eq. 10
+        self.decoder = nn.Sequential(
+            nn.Linear(c.d_out, c.decoder_hidden), nn.SiLU(), nn.Linear(c.decoder_hidden, c.horizon * 2)
+        )
+
+    def forward(
+        self, positions: torch.Tensor, mask: torch.Tensor, embeddings: torch.Tensor | None = None
+    ) -> torch.Tensor:
+        c = self.config
+        b, n, t, _ = positions.shape
+        if t != c.history:
+            raise ValueError(f"SMTP was built for T={c.history} history frames, got {t}")
+        mask = mask.bool()
+        pos = positions * mask[:, :, None, None]
+        vel = first_differences(pos)  # (B, N, T, 2)
+        # Eq. 1: swarm mean position and velocity, (B, 1, T, 2)
+        c_sw, v_sw = swarm_mean(pos, mask), swarm_mean(vel, mask)
+        # Eq. 2: relative + swarm projections, (B, N, T, f)
+        cc = self.w_c((pos - c_sw) * c.pos_scale) + self.w_c_sw((c_sw - 0.5) * c.pos_scale)
+        vv = self.w_v((vel - v_sw) * c.vel_scale) + self.w_v_sw(v_sw * c.vel_scale)
+        if embeddings is None:
+            embeddings = pos.new_zeros(b, n, t, c.embed_dim)
+        ee = self.w_e(embeddings) + self.time_embed  # (B, N, T, f)
+        # Eq. 3
+        m = self.w_fuse(torch.cat([cc, vv], -1))
+        # Eq. 4: temporal-posture attention within each agent (queries E, keys/values M)
+        causal = torch.ones(t, t, dtype=torch.bool, device=pos.device).triu(1) if c.causal_attention else None
+        q, kv = ee.reshape(b * n, t, -1), m.reshape(b * n, t, -1)
+        tm, _ = self.temporal_att(q, kv, kv, attn_mask=causal, need_weights=False)
+        tm = self.mlp_t(tm).reshape(b, n, t, -1)  # (B, N, T, f)
+        # Eq. 5-6: neighbour interactions (ne nearest within radius L at the last history frame)
+        idx, valid = nearest_neighbours(pos[:, :, -1], mask, c.neighbours, c.radius * math.sqrt(2.0))
+        a = self.w_a(torch.cat([vv, self._interactions(cc, vv, idx, valid)], -1)) + cc  # (B, N, T, f)
+        # Eq. 7: global-local spatial-posture attention across agents per frame (queries E, keys/values A)
+        qs = ee.transpose(1, 2).reshape(b * t, n, -1)
+        ks = a.transpose(1, 2).reshape(b * t, n, -1)
+        pad = (~mask)[:, None, :].expand(b, t, n).reshape(b * t, n)
+        g, _ = self.spatial_att(qs, ks, ks, key_padding_mask=pad, need_weights=False)
+        g = g.reshape(b, t, n, -1).transpose(1, 2)  # (B, N, T, f)
+        # Eq. 8-9: S = [T(M,E); G(A,E)^T], O_st = W'S + U(S)
+        s = torch.cat([tm, g], -1).reshape(b * n, t, -1)  # (B*N, T, 2f)
+        o = self.w_res(s) + self.conv(s)  # (B*N, T, d_out)
+        # Eq. 10: decode from the last step to P displacements
+        disp = self.decoder(o[:, -1]).reshape(b, n, c.horizon, 2) / c.disp_scale
+        return pos[:, :, -1:, :] + disp  # (B, N, P, 2)
+
+    def _interactions(self, cc: torch.Tensor, vv: torch.Tensor, idx: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
+        """Eq. 5 summed over neighbours: ``Σ_j A_ij`` with ``A_ij = W_ne_fuse([V_i; V_j; W_neighbor(C_i - C_j)])``."""
+        b, n, t, f = cc.shape
+        if idx.shape[-1] == 0:
+            return torch.zeros_like(vv)
+        k = idx.shape[-1]
+        flat = idx.reshape(b, n * k)[:, :, None, None].expand(b, n * k, t, f)
+        cj = cc.gather(1, flat).reshape(b, n, k, t, f)
+        vj = vv.gather(1, flat).reshape(b, n, k, t, f)
+        vi = vv[:, :, None].expand_as(vj)
+        a_ij = self.w_ne_fuse(torch.cat([vi, vj, self.w_neighbor(cc[:, :, None] - cj)], -1))  # (B, N, k, T, f)
+        return (a_ij * valid[..., None, None].to(a_ij.dtype)).sum(2)
+
+
+def motion_loss(pred: torch.Tensor, target: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    """Eq. 11: mean Euclidean error over the scored agents and the P steps.
+
+    Args:
+        pred, target: ``(B, N, P, 2)``.
+        mask: ``(B, N)`` agents with a ground-truth future.
+    """
+    err = torch.linalg.vector_norm(pred - target, dim=-1)  # (B, N, P)
+    w = mask.to(err.dtype)[..., None].expand_as(err)
+    return (err * w).sum() / w.sum().clamp(min=1.0)
