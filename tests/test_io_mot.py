@@ -1,0 +1,153 @@
+"""MOTChallenge I/O: round trips, sequence discovery and every validation error (API and CLI)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from _eval_helpers import linear_tracks
+from sctmot.errors import InputFileError, SctmotError
+from sctmot.io import (
+    MotTable,
+    SeqInfo,
+    discover_sequences,
+    read_det,
+    read_gt,
+    read_results,
+    read_seqinfo,
+    write_det,
+    write_gt,
+    write_results,
+    write_seqinfo,
+)
+
+
+def _tables_equal(a: MotTable, b: MotTable) -> bool:
+    return all(
+        np.allclose(getattr(a, c), getattr(b, c)) for c in ("frame", "ids", "boxes", "score", "cls", "vis")
+    ) and len(a) == len(b)
+
+
+def test_gt_round_trip_keeps_every_column(tmp_path: Path) -> None:
+    gt = MotTable.from_arrays(
+        frame=[2, 1, 1],
+        ids=[5, 5, 9],
+        boxes=[[-3.5, 4, 10, 12.25], [1, 2, 3, 4], [100, 50, 7, 9]],  # negative x at a border is valid
+        score=[1, 0, 1],
+        klass=[1, 1, 2],
+        vis=[0.5, 1, 0.25],
+    )
+    write_gt(gt, tmp_path / "gt.txt")
+    back = read_gt(tmp_path / "gt.txt")
+    assert _tables_equal(back, gt.sorted())
+    assert back.frame.tolist() == [1, 1, 2] and back.ids.tolist() == [5, 9, 5]
+
+
+def test_det_and_results_round_trip(tmp_path: Path) -> None:
+    det = MotTable.from_arrays([3, 1], [-1, -1], [[1.25, 2.5, 3.75, 4], [0, 0, 1, 1]], score=[0.125, 0.9])
+    write_det(det, tmp_path / "det.txt")
+    back = read_det(tmp_path / "det.txt")
+    assert back.frame.tolist() == [1, 3] and back.ids.tolist() == [-1, -1]
+    assert np.allclose(back.boxes, [[0, 0, 1, 1], [1.25, 2.5, 3.75, 4]]) and np.allclose(back.score, [0.9, 0.125])
+    assert (tmp_path / "det.txt").read_text().splitlines()[0] == "1,-1,0,0,1,1,0.9000,-1,-1,-1"
+
+    res = linear_tracks(3, 4)
+    write_results(res, tmp_path / "res.txt")
+    back = read_results(tmp_path / "res.txt", SeqInfo("S", 4, 320, 240))
+    assert np.array_equal(back.ids, res.sorted().ids) and np.allclose(back.boxes, res.sorted().boxes)
+    assert len((tmp_path / "res.txt").read_text().splitlines()[0].split(",")) == 10
+
+
+def test_empty_files_read_as_empty_tables(tmp_path: Path) -> None:
+    write_results(MotTable.empty(), tmp_path / "r.txt")
+    assert (tmp_path / "r.txt").read_text() == ""
+    assert len(read_results(tmp_path / "r.txt")) == 0
+
+
+def test_seqinfo_round_trip_and_errors(tmp_path: Path) -> None:
+    info = SeqInfo("UAVSwarm-99", 164, 812, 428, frame_rate=30.0)
+    write_seqinfo(info, tmp_path / "seqinfo.ini")
+    assert read_seqinfo(tmp_path / "seqinfo.ini") == info
+    (tmp_path / "bad.ini").write_text("[Sequence]\nname=x\nseqLength=ten\nimWidth=5\nimHeight=5\n")
+    with pytest.raises(InputFileError, match=r"bad.ini:3: seqlength='ten' is not a valid int"):
+        read_seqinfo(tmp_path / "bad.ini")
+    (tmp_path / "nokey.ini").write_text("[Sequence]\nname=x\nimWidth=5\nimHeight=5\n")
+    with pytest.raises(InputFileError, match="missing required key seqLength"):
+        read_seqinfo(tmp_path / "nokey.ini")
+
+
+def test_discover_sequences_sorted_and_filtered(write_mot_seq, tmp_path: Path) -> None:
+    for name in ("B", "A", "C"):
+        write_mot_seq(linear_tracks(1, 3), name=name)
+    (tmp_path / "gt" / "not-a-seq").mkdir()
+    assert [s.name for s in discover_sequences(tmp_path / "gt")] == ["A", "B", "C"]
+    assert [s.name for s in discover_sequences(tmp_path / "gt", ["C", "A"])] == ["C", "A"]
+    assert [s.name for s in discover_sequences(tmp_path / "gt" / "B")] == ["B"]
+    with pytest.raises(SctmotError, match=r"unknown sequence\(s\) \['Z'\]"):
+        discover_sequences(tmp_path / "gt", ["Z"])
+    with pytest.raises(SctmotError, match="no MOTChallenge sequence"):
+        discover_sequences(tmp_path / "gt" / "not-a-seq")
+
+
+def test_uavswarm_gt_reads_with_negative_border_boxes(uavswarm_root: Path) -> None:
+    seqs = discover_sequences(uavswarm_root)
+    tables = [s.load_gt() for s in seqs]
+    assert len(seqs) == 36
+    assert sum(len(t) for t in tables) == 49661
+    assert sum(s.info.seq_length for s in seqs) == 6844
+    assert any((t.boxes[:, :2] < 0).any() for t in tables)
+
+
+# line 2 of each file is the bad one; (gt text, expected message)
+BAD_GT = {
+    "field count": ("1,1,0,0,5,5,1,1,1\n2,1,0,0,5\n", "expected 6 to 10 comma-separated fields for a gt file, got 5"),
+    "non-numeric": ("1,1,0,0,5,5,1,1,1\n2,1,abc,0,5,5,1,1,1\n", "non-numeric field 'abc'"),
+    "frame < 1": ("1,1,0,0,5,5,1,1,1\n0,1,0,0,5,5,1,1,1\n", "frame must be >= 1"),
+    "frame > seqLength": ("1,1,0,0,5,5,1,1,1\n4,1,0,0,5,5,1,1,1\n", "frame 4 > seqLength 3"),
+    "w <= 0": ("1,1,0,0,5,5,1,1,1\n2,1,0,0,0,5,1,1,1\n", "box width and height must be > 0, got w=0 h=5"),
+    "h <= 0": ("1,1,0,0,5,5,1,1,1\n2,1,0,0,5,-2,1,1,1\n", "box width and height must be > 0, got w=5 h=-2"),
+    "duplicate id": ("1,1,0,0,5,5,1,1,1\n1,1,9,9,5,5,1,1,1\n", "duplicate id 1 in frame 1 (first seen on line 1)"),
+    "NaN": ("1,1,0,0,5,5,1,1,1\n2,1,nan,0,5,5,1,1,1\n", "NaN or infinite value"),
+}
+
+
+@pytest.mark.parametrize("kind", list(BAD_GT))
+def test_every_validation_error_names_file_line_and_problem(kind: str, write_mot_seq) -> None:
+    text, message = BAD_GT[kind]
+    seq = write_mot_seq(name="S1", seq_length=3, gt_text=text)
+    info = read_seqinfo(seq / "seqinfo.ini")
+    with pytest.raises(InputFileError) as err:
+        read_gt(seq / "gt" / "gt.txt", info)
+    assert err.value.line == 2
+    assert str(err.value) == f"{seq / 'gt' / 'gt.txt'}:2: " + err.value.message
+    assert message in err.value.message
+
+
+def _run_cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "sctmot", *args], capture_output=True, text=True, timeout=120)
+
+
+@pytest.mark.parametrize("kind", list(BAD_GT))
+def test_cli_eval_on_bad_gt_prints_one_line_and_fails(kind: str, write_mot_seq, tmp_path: Path) -> None:
+    text, message = BAD_GT[kind]
+    write_mot_seq(name="S1", seq_length=3, gt_text=text)
+    (tmp_path / "res").mkdir()
+    proc = _run_cli("eval", "--gt", str(tmp_path / "gt"), "--results", str(tmp_path / "res"))
+    assert proc.returncode != 0
+    assert "Traceback" not in proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr
+    assert lines[0].startswith("error: ") and f"gt.txt:2: {message}" in lines[0]
+
+
+def test_cli_eval_on_bad_result_file_names_it(write_mot_seq, tmp_path: Path) -> None:
+    write_mot_seq(linear_tracks(2, 3), name="S1")
+    (tmp_path / "res").mkdir()
+    (tmp_path / "res" / "S1.txt").write_text("1,1,0,0,5,5,1,-1,-1,-1\n9,1,0,0,5,5,1,-1,-1,-1\n")
+    proc = _run_cli("eval", "--gt", str(tmp_path / "gt"), "--results", str(tmp_path / "res"))
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert proc.stderr.strip() == f"error: {tmp_path / 'res' / 'S1.txt'}:2: frame 9 > seqLength 3 of S1"
