@@ -1,0 +1,122 @@
+"""Frame sources (video, image folder, MOT sequence) and letterbox mapping."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from sctmot.errors import SctmotError
+from sctmot.io import SeqInfo, write_seqinfo
+from sctmot.io.frames import (
+    ImageFolderSource,
+    MotSequenceSource,
+    VideoSource,
+    letterbox,
+    letterbox_boxes,
+    open_frames,
+    read_image,
+    unletterbox_boxes,
+)
+
+W, H = 64, 48
+
+
+def _frame(k: int) -> np.ndarray:
+    """A frame whose mean brightness encodes its index (survives lossy codecs)."""
+    img = np.full((H, W, 3), 20 * k, np.uint8)
+    img[:, :, 2] = 200  # red channel constant: checks BGR order
+    return img
+
+
+def _write_video(path: Path, n: int) -> None:
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 10.0, (W, H))
+    assert writer.isOpened()
+    for k in range(1, n + 1):
+        writer.write(_frame(k))
+    writer.release()
+
+
+def test_video_source_yields_one_based_bgr_frames(tmp_path: Path) -> None:
+    _write_video(tmp_path / "clip.avi", 5)
+    src = open_frames(tmp_path / "clip.avi")
+    assert isinstance(src, VideoSource) and len(src) == 5
+    frames = list(src)
+    assert [f for f, _ in frames] == [1, 2, 3, 4, 5]
+    for k, img in frames:
+        assert img.shape == (H, W, 3) and img.dtype == np.uint8
+        assert abs(float(img[:, :, 0].mean()) - 20 * k) < 4
+        assert abs(float(img[:, :, 2].mean()) - 200) < 4
+    assert len(list(src)) == 5  # iterating again re-opens the file
+
+
+def test_image_folder_source_in_name_order(tmp_path: Path) -> None:
+    folder = tmp_path / "imgs"
+    folder.mkdir()
+    for k in (3, 1, 2):
+        cv2.imwrite(str(folder / f"img_{k:03d}.png"), _frame(k))
+    (folder / "notes.txt").write_text("not an image")
+    src = open_frames(folder)
+    assert isinstance(src, ImageFolderSource) and len(src) == 3
+    assert [(f, int(img[0, 0, 0])) for f, img in src] == [(1, 20), (2, 40), (3, 60)]
+
+
+def test_mot_sequence_source_reads_img1(tmp_path: Path) -> None:
+    seq = tmp_path / "SEQ-01"
+    write_seqinfo(SeqInfo("SEQ-01", 2, W, H, im_ext=".png"), seq / "seqinfo.ini")
+    (seq / "img1").mkdir()
+    for k in (1, 2):
+        cv2.imwrite(str(seq / "img1" / f"{k:06d}.png"), _frame(k))
+    src = open_frames(seq)
+    assert isinstance(src, MotSequenceSource) and len(src) == 2
+    assert [(f, int(img[0, 0, 0])) for f, img in src] == [(1, 20), (2, 40)]
+
+
+def test_frame_source_errors_are_clear(tmp_path: Path) -> None:
+    with pytest.raises(SctmotError, match="no such video file or image folder"):
+        open_frames(tmp_path / "missing.mp4")
+    (tmp_path / "broken.mp4").write_bytes(b"definitely not a video")
+    with pytest.raises(SctmotError, match=r"broken.mp4: cannot open video"):
+        list(open_frames(tmp_path / "broken.mp4"))
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(SctmotError, match="no image files"):
+        open_frames(tmp_path / "empty")
+    (tmp_path / "bad").mkdir()
+    (tmp_path / "bad" / "000001.jpg").write_bytes(b"garbage")
+    with pytest.raises(SctmotError, match=r"000001.jpg: cannot read image"):
+        list(open_frames(tmp_path / "bad"))
+    with pytest.raises(SctmotError, match="no such image file"):
+        read_image(tmp_path / "nope.png")
+    seq = tmp_path / "SEQ"
+    write_seqinfo(SeqInfo("SEQ", 2, W, H), seq / "seqinfo.ini")
+    with pytest.raises(SctmotError, match="sequence has no image folder"):
+        open_frames(seq)
+    (seq / "img1").mkdir()
+    cv2.imwrite(str(seq / "img1" / "000001.jpg"), _frame(1))
+    with pytest.raises(SctmotError, match=r"000002.jpg: no such image file"):
+        list(open_frames(seq))
+
+
+@pytest.mark.parametrize(("shape", "size"), [((48, 64), (32, 32)), ((30, 100), (64, 64)), ((50, 20), (40, 120))])
+def test_letterbox_shape_padding_and_box_inverse(shape: tuple[int, int], size: tuple[int, int]) -> None:
+    h, w = shape
+    img = np.full((h, w, 3), 255, np.uint8)
+    out, scale, (px, py) = letterbox(img, size)
+    assert out.shape == (size[1], size[0], 3)
+    assert scale == pytest.approx(min(size[0] / w, size[1] / h))
+    content = np.argwhere(out[:, :, 0] == 255)
+    (y0, x0), (y1, x1) = content.min(0), content.max(0)
+    assert (x0, y0) == (px, py)
+    assert x1 - x0 + 1 == round(w * scale) and y1 - y0 + 1 == round(h * scale)
+    assert out[0, 0, 0] == 114 or (px == 0 and py == 0)
+    boxes = np.array([[0.0, 0.0, w, h], [1.5, 2.0, 7.0, 9.0]])
+    mapped = letterbox_boxes(boxes, scale, (px, py))
+    assert mapped[0].tolist() == pytest.approx([px, py, px + w * scale, py + h * scale])
+    assert unletterbox_boxes(mapped, scale, (px, py)) == pytest.approx(boxes)
+
+
+def test_letterbox_grayscale_keeps_channels() -> None:
+    out, scale, pad = letterbox(np.zeros((10, 20), np.uint8), (40, 40))
+    assert out.shape == (40, 40) and scale == 2.0 and pad == (0, 10)
