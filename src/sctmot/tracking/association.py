@@ -1,0 +1,38 @@
+"""Hungarian assignment on a similarity matrix with a gate (paper Sec. III-E).
+
+Example:
+    >>> import numpy as np
+    >>> sim = np.array([[0.9, 0.8], [0.85, 0.1]])
+    >>> m, ut, ud = assign(sim, min_similarity=0.2)
+    >>> m.tolist(), ut.tolist(), ud.tolist()
+    ([[0, 1], [1, 0]], [], [])
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+
+def assign(similarity: np.ndarray, min_similarity: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Maximum-similarity one-to-one assignment; pairs below ``min_similarity`` are not allowed.
+
+    Args:
+        similarity: ``(K, N)`` tracklet-by-detection similarities (0 = gated out).
+        min_similarity: the gate; a pair needs ``similarity >= min_similarity`` (and > 0).
+
+    Returns:
+        ``matches`` ``(M, 2)`` rows of (tracklet, detection) indices, and the unmatched tracklet and
+        detection indices.
+    """
+    k, n = similarity.shape
+    allowed = (similarity >= min_similarity) & (similarity > 0)
+    if k == 0 or n == 0 or not allowed.any():
+        return np.zeros((0, 2), np.int64), np.arange(k), np.arange(n)
+    cost = np.where(allowed, -similarity, 1.0)  # forbidden pairs cost more than leaving both unmatched
+    rows, cols = linear_sum_assignment(cost)
+    ok = allowed[rows, cols]
+    matches = np.stack([rows[ok], cols[ok]], 1).astype(np.int64)
+    unmatched_t = np.setdiff1d(np.arange(k), matches[:, 0])
+    unmatched_d = np.setdiff1d(np.arange(n), matches[:, 1])
+    return matches, unmatched_t, unmatched_d

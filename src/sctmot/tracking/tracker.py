@@ -1,0 +1,312 @@
+"""The SCT-MOT online tracker (paper Sec. III-E) with a swappable motion predictor.
+
+Per frame t:
+
+1. **Predict.** Every tracklet's centre at t is predicted from its frame-contiguous history.
+   Tracklets with at least T (= the predictor's ``history``, 8) frames of history go through the
+   configured predictor (``smtp``, ``eqmotion``, ``kalman``, ``cv``) in **one batched call**
+   (the whole swarm is one batch item, which is what lets SMTP couple the agents); shorter ones use
+   the ``fallback`` (constant velocity), batched per history length. A frame where a tracklet is not
+   detected stores its prediction, so lost tracklets keep moving where they are looked for.
+2. **High-confidence stage.** Detections with ``score >= high_thresh`` are matched to the
+   confirmed tracklets of the sliding window (seen within the last ``window`` = T' = 16 frames, so
+   this is also the lost-track buffer) by Hungarian assignment on ``M_F = M_A ⊗ M_S`` (Eq. 24;
+   :mod:`sctmot.tracking.similarity`), gated by ``min_similarity``.
+3. **Low-confidence stage.** Detections with ``low_thresh <= score < high_thresh`` are matched by
+   IoU only, to the confirmed tracklets seen at t−1 and still unmatched (their box moved to the
+   predicted centre); unmatched low-confidence detections are dropped, so they never start tracklets.
+4. **Births.** In the first frame with detections, high-confidence detections become tracklets
+   directly (paper: first-frame initialisation). Later, unmatched high-confidence detections with
+   ``score >= new_track_thresh`` start tentative tracklets, which are first matched (by M_S) after
+   the confirmed ones, are confirmed after ``min_hits`` consecutive detections and are deleted when
+   missed before that (this is what keeps one-frame false positives out of the output).
+
+Only confirmed tracklets detected in the current frame are reported, with their detection boxes.
+
+Example:
+    >>> import numpy as np
+    >>> trk = SCTTracker(TrackerConfig(predictor="cv"), image_size=(640, 480))
+    >>> for f in range(1, 4):
+    ...     out = trk.update(np.array([[10.0 + 2 * f, 10, 20 + 2 * f, 20, 0.9]]))
+    >>> out.tolist()
+    [[16.0, 10.0, 26.0, 20.0, 1.0, 0.9]]
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from sctmot.errors import SctmotError
+from sctmot.motion import MotionPredictor, build_predictor
+from sctmot.registry import Registry
+from sctmot.tracking.association import assign
+from sctmot.tracking.similarity import (
+    SpatialParams,
+    appearance_similarity,
+    fuse,
+    iou_matrix,
+    spatial_similarity,
+)
+from sctmot.tracking.tracklet import TrackletBank
+
+TRACKERS: Registry = Registry("tracker")
+
+
+@dataclass
+class TrackerConfig:
+    """Every setting of :class:`SCTTracker` (YAML presets ``sctmot/configs/tracker*.yaml`` override these).
+
+    Attributes:
+        predictor: motion predictor for tracklets with T frames of history (registry name).
+        weights: weights file for a learned predictor (``None``: its bundled weights).
+        fallback: predictor for shorter tracklets (analytic, any history length).
+        window: T', the sliding window in frames; tracklets missed longer are dropped.
+        high_thresh: score splitting high- from low-confidence detections.
+        low_thresh: detections below it are ignored.
+        new_track_thresh: unmatched high-confidence detections at or above it start tracklets.
+        min_similarity: gate on M_F in the high-confidence stage.
+        low_iou: minimum IoU in the low-confidence stage.
+        min_hits: consecutive detections that confirm a tentative tracklet.
+        spatial: M_S parameters (:class:`~sctmot.tracking.similarity.SpatialParams`).
+    """
+
+    predictor: str = "smtp"
+    weights: str | None = None
+    fallback: str = "cv"
+    window: int = 16
+    high_thresh: float = 0.5
+    low_thresh: float = 0.1
+    new_track_thresh: float = 0.6
+    min_similarity: float = 0.1
+    low_iou: float = 0.2
+    min_hits: int = 2
+    spatial: SpatialParams = field(default_factory=SpatialParams)
+
+
+class TrackMotion:
+    """Batched prediction for a :class:`TrackletBank`: learned predictor for long histories, fallback otherwise.
+
+    Args:
+        predictor: the main predictor (its ``history`` is T, its ``horizon`` is P).
+        fallback: an analytic predictor accepting any history length (its horizon is set to P).
+    """
+
+    def __init__(self, predictor: MotionPredictor, fallback: MotionPredictor) -> None:
+        self.predictor = predictor
+        self.fallback = fallback
+        self.history = int(predictor.history)
+        self.horizon = int(predictor.horizon)
+        self.fallback.horizon = self.horizon
+
+    def predict(self, bank: TrackletBank, image_size: tuple[int, int]) -> np.ndarray:
+        """Future centres ``(K, P, 2)`` for frames t..t+P-1 from histories ending at t-1."""
+        out = np.zeros((len(bank), self.horizon, 2))
+        t = min(self.history, bank.window)
+        long = bank.length >= t
+        if long.any():
+            idx = np.flatnonzero(long)
+            pos = bank.centers[idx, -t:][None]  # (1, n, T, 2): the swarm is one batch item
+            wh = bank.sizes[idx, -t:][None]
+            out[idx] = self.predictor.predict(pos, np.ones((1, len(idx)), bool), image_size, sizes=wh)[0]
+        for length in np.unique(bank.length[~long]):
+            idx = np.flatnonzero(bank.length == length)
+            pos = bank.centers[idx, -length:][None]  # (1, n, L, 2)
+            wh = bank.sizes[idx, -length:][None]
+            out[idx] = self.fallback.predict(pos, np.ones((1, len(idx)), bool), image_size, sizes=wh)[0]
+        return out
+
+
+@TRACKERS.register("sctmot")
+class SCTTracker:
+    """Online multi-UAV tracker; see the module docstring for the per-frame steps.
+
+    Args:
+        config: settings; defaults to :class:`TrackerConfig` ().
+        image_size: ``(width, height)`` in pixels (learned predictors normalise by it);
+            ``None`` uses 1920x1080.
+        predictor: an already built main predictor (overrides ``config.predictor``/``weights``),
+            e.g. to share one loaded SMTP model across sequences.
+    """
+
+    def __init__(
+        self,
+        config: TrackerConfig | None = None,
+        image_size: tuple[int, int] | None = None,
+        predictor: MotionPredictor | None = None,
+    ) -> None:
+        self.config = config or TrackerConfig()
+        c = self.config
+        if not 0 <= c.low_thresh <= c.high_thresh:
+            raise SctmotError(f"tracker config: need 0 <= low_thresh <= high_thresh: {c.low_thresh}, {c.high_thresh}")
+        if c.window < 2 or c.min_hits < 1:
+            raise SctmotError(f"tracker config: need window >= 2 and min_hits >= 1, got {c.window}, {c.min_hits}")
+        if predictor is None:
+            kwargs = {} if c.weights is None else {"weights": c.weights}
+            predictor = build_predictor(c.predictor, **kwargs)
+        self.motion = TrackMotion(predictor, build_predictor(c.fallback, horizon=predictor.horizon))
+        self.reset(image_size)
+
+    def reset(self, image_size: tuple[int, int] | None = None) -> None:
+        """Forget every tracklet (ids restart at 1), e.g. before a new sequence."""
+        if image_size is not None:
+            self.image_size = (int(image_size[0]), int(image_size[1]))
+        elif not hasattr(self, "image_size"):
+            self.image_size = (1920, 1080)
+        self.bank: TrackletBank | None = None
+        self.frame = 0
+
+    # ------------------------------------------------------------------ public API
+    def update(
+        self, dets: np.ndarray | None, embeddings: np.ndarray | None = None, frame: int | None = None
+    ) -> np.ndarray:
+        """Track one frame.
+
+        Args:
+            dets: ``(N, 5)`` ``[x1, y1, x2, y2, score]`` (a sixth class column is accepted and ignored).
+            embeddings: optional ``(N, d)`` or ``(N, n_parts, d)`` appearance embeddings (M_A).
+            frame: the frame number (default: previous + 1); skipped frames count as empty frames.
+
+        Returns:
+            ``(M, 6)`` ``[x1, y1, x2, y2, track_id, score]`` for the confirmed tracklets detected in
+            this frame, ids from 1, sorted by id.
+
+        Raises:
+            SctmotError: malformed detections (wrong shape, NaN/inf, inverted boxes) or embeddings,
+                or a frame number that does not increase; the message names the frame.
+        """
+        frame = self.frame + 1 if frame is None else int(frame)
+        if frame <= self.frame:
+            raise SctmotError(f"frame {frame}: frames must increase (last was {self.frame})")
+        boxes, scores = self._check_dets(dets, frame)
+        embeds = self._check_embeddings(embeddings, len(boxes), frame)
+        while self.frame < frame - 1:
+            self._step(np.zeros((0, 4)), np.zeros(0), None, self.frame + 1)
+        return self._step(boxes, scores, embeds, frame)
+
+    # ------------------------------------------------------------------ steps
+    def _step(self, boxes: np.ndarray, scores: np.ndarray, embeds: np.ndarray | None, frame: int) -> np.ndarray:
+        c = self.config
+        self.frame = frame
+        keep = scores >= c.low_thresh
+        boxes, scores = boxes[keep], scores[keep]
+        embeds = None if embeds is None else embeds[keep]
+        if self.bank is None:
+            if len(boxes) == 0:
+                return np.zeros((0, 6))
+            dim, parts = (0, 1) if embeds is None else (embeds.shape[2], embeds.shape[1])
+            self.bank = TrackletBank(c.window, self.motion.horizon, dim, parts)
+            high = scores >= c.high_thresh
+            self.bank.add(boxes[high], scores[high], frame, True, None if embeds is None else embeds[high])
+            return self._output(frame)
+        bank = self.bank
+        if embeds is not None and (bank.embed_dim, bank.parts) != (embeds.shape[2], embeds.shape[1]):
+            raise SctmotError(f"frame {frame}: embeddings changed shape to {embeds.shape[1:]}")
+        futures = self.motion.predict(bank, self.image_size)  # (K, P, 2)
+        bank.push_futures(futures)
+        bank.advance(futures[:, 0])
+        high = scores >= c.high_thresh
+        hi_idx, lo_idx = np.flatnonzero(high), np.flatnonzero(~high)
+
+        def observe(trk: np.ndarray, det: np.ndarray) -> None:
+            bank.observe(trk, boxes[det], scores[det], frame, _rows(embeds, det))
+
+        # high-confidence stage: confirmed tracklets in the window vs high detections, on M_F
+        conf = np.flatnonzero(bank.confirmed)
+        m, _, un_hi = assign(self._fused(conf, boxes[hi_idx], embeds, hi_idx), c.min_similarity)
+        observe(conf[m[:, 0]], hi_idx[m[:, 1]])
+
+        # low-confidence stage: IoU with confirmed tracklets seen at t-1, unmatched ones are dropped
+        recent = np.flatnonzero(bank.confirmed & (bank.last_seen == frame - 1))
+        if len(recent) and len(lo_idx):
+            iou = iou_matrix(self._predicted_boxes(recent), boxes[lo_idx])
+            m, _, _ = assign(iou, c.low_iou)
+            observe(recent[m[:, 0]], lo_idx[m[:, 1]])
+
+        # tentative tracklets vs the remaining high detections
+        rest = hi_idx[un_hi]
+        tent = np.flatnonzero(~bank.confirmed)
+        m, _, un_rest = assign(self._fused(tent, boxes[rest], embeds, rest), c.min_similarity)
+        observe(tent[m[:, 0]], rest[m[:, 1]])
+
+        # lifecycle: drop missed tentatives and expired tracklets, confirm, give birth
+        seen = bank.last_seen == frame
+        bank.keep((bank.confirmed & (frame - bank.last_seen < c.window)) | seen)
+        bank.confirm(np.flatnonzero(~bank.confirmed & (bank.hits >= c.min_hits)))
+        born = rest[un_rest]
+        born = born[scores[born] >= c.new_track_thresh]
+        bank.add(boxes[born], scores[born], frame, c.min_hits <= 1, _rows(embeds, born))
+        return self._output(frame)
+
+    def _fused(
+        self, trk: np.ndarray, det_boxes: np.ndarray, embeds: np.ndarray | None, det_idx: np.ndarray
+    ) -> np.ndarray:
+        """M_F ``(len(trk), len(det_boxes))`` for tracklets ``trk`` of the bank (Eq. 24)."""
+        bank = self.bank
+        assert bank is not None
+        if len(trk) == 0 or len(det_boxes) == 0:
+            return np.zeros((len(trk), len(det_boxes)))
+        predicted, valid = bank.current_predictions()
+        scale = np.sqrt(np.prod(bank.last_size()[trk], axis=1))
+        lost = (self.frame - 1) - bank.last_seen[trk]
+        det_centers = (det_boxes[:, :2] + det_boxes[:, 2:]) / 2
+        m_s = spatial_similarity(predicted[trk], valid[trk], det_centers, scale, lost, self.config.spatial)
+        m_a = None
+        if embeds is not None and bank.embed_dim:
+            m_a = appearance_similarity(embeds[det_idx], bank.embeds[trk], bank.observed[trk])
+        return fuse(m_a, m_s)
+
+    def _predicted_boxes(self, idx: np.ndarray) -> np.ndarray:
+        """Last detected boxes of tracklets ``idx`` moved to their predicted centres ``(n, 4)``."""
+        bank = self.bank
+        assert bank is not None
+        half = bank.last_size()[idx] / 2
+        ctr = bank.centers[idx, -1]
+        return np.concatenate([ctr - half, ctr + half], 1)
+
+    def _output(self, frame: int) -> np.ndarray:
+        bank = self.bank
+        assert bank is not None
+        sel = np.flatnonzero(bank.confirmed & (bank.last_seen == frame))
+        sel = sel[np.argsort(bank.ids[sel])]
+        return np.concatenate([bank.box[sel], bank.ids[sel, None].astype(np.float64), bank.score[sel, None]], 1)
+
+    # ------------------------------------------------------------------ validation
+    @staticmethod
+    def _check_dets(dets: np.ndarray | None, frame: int) -> tuple[np.ndarray, np.ndarray]:
+        if dets is None:
+            return np.zeros((0, 4)), np.zeros(0)
+        d = np.asarray(dets, dtype=np.float64)
+        if d.size == 0:
+            return np.zeros((0, 4)), np.zeros(0)
+        if d.ndim != 2 or d.shape[1] not in (5, 6):
+            raise SctmotError(f"frame {frame}: detections must be (N, 5|6) [x1,y1,x2,y2,score(,cls)], got {d.shape}")
+        bad = ~np.isfinite(d).all(1)
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise SctmotError(f"frame {frame}: detection {i} has a NaN or infinite value: {d[i].tolist()}")
+        inv = (d[:, 2] <= d[:, 0]) | (d[:, 3] <= d[:, 1])
+        if inv.any():
+            i = int(np.flatnonzero(inv)[0])
+            box = d[i, :4].tolist()
+            raise SctmotError(f"frame {frame}: detection {i} is inverted or empty (need x2 > x1, y2 > y1): {box}")
+        return d[:, :4].copy(), d[:, 4].copy()
+
+    @staticmethod
+    def _check_embeddings(embeddings: np.ndarray | None, n: int, frame: int) -> np.ndarray | None:
+        if embeddings is None or n == 0:
+            return None
+        e = np.asarray(embeddings, dtype=np.float64)
+        if e.ndim == 2:
+            e = e[:, None, :]  # (N, 1, d)
+        if e.ndim != 3 or e.shape[0] != n:
+            shape = np.shape(embeddings)
+            raise SctmotError(f"frame {frame}: embeddings must be (N, d) or (N, parts, d) with N={n}, got {shape}")
+        if not np.isfinite(e).all():
+            raise SctmotError(f"frame {frame}: embeddings contain NaN or infinite values")
+        return e
+
+
+def _rows(x: np.ndarray | None, idx: np.ndarray) -> np.ndarray | None:
+    return None if x is None else x[idx]
