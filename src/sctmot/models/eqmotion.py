@@ -10,11 +10,11 @@ that rotate and translate with the input) and an **invariant** pattern feature `
 - invariant interaction reasoning: edge-type probabilities
   ``e_ij = softmax(φ_e(h_i, h_j, ‖G_i − G_j‖_c))`` over R relation types, from invariant inputs only;
 - L equivariant feature-learning layers, each with
-  inner-agent attention ``G_i ← Ḡ_i + φ_a(h_i) ⊙ (G_i − Ḡ_i)`` (Ḡ_i the channel mean),
-  inter-agent aggregation ``G_i ← G_i + 1/(N−1) Σ_j Σ_r e_ij,r φ_r(m_ij) ⊙ (G_i − G_j)`` with invariant
-  messages ``m_ij = φ_m(h_i, h_j, ‖G_i − G_j‖_c, ⟨G_i, G_j⟩_c)``,
-  the equivariant non-linearity ``G_i ← G_i + φ_n(h_i, ‖G_i‖_c) ⊙ G_i`` and
-  ``h_i ← h_i + φ_u(h_i, Σ_j m_ij)``;
+  inner-agent attention ``G_i ← Ḡ_i + (1 + tanh φ_a(h_i)) ⊙ (G_i − Ḡ_i)`` (Ḡ_i the channel mean),
+  inter-agent aggregation ``G_i ← G_i + 1/(N−1) Σ_j tanh(Σ_r e_ij,r φ_r(m_ij)) ⊙ (G_i − G_j) / (1 + ‖G_i − G_j‖)``
+  with invariant messages ``m_ij = φ_m(h_i, h_j, ‖G_i − G_j‖_c, ⟨G_i, G_j⟩_c)``,
+  the equivariant non-linearity ``G_i ← G_i ⊙ (1 + tanh φ_n(h_i, ‖G_i‖_c))`` and
+  ``h_i ← LN(h_i + φ_u(h_i, Σ_j m_ij))``;
 - output: ``Y_i = x_{i,t−1} + W_out G_i / disp_scale`` (a linear map C → P per coordinate).
 
 Deterministic single prediction, same normalised coordinates, displacement output and training
@@ -54,37 +54,51 @@ class EqMotionConfig:
     disp_scale: float = 20.0
 
 
+def safe_norm(x: torch.Tensor, dim: int = -1) -> torch.Tensor:
+    """Euclidean norm with a finite gradient at 0 (coincident agents, zero velocities)."""
+    return (x.pow(2).sum(dim) + 1e-12).sqrt()
+
+
 def _mlp(c_in: int, hidden: int, c_out: int) -> nn.Sequential:
     return nn.Sequential(nn.Linear(c_in, hidden), nn.SiLU(), nn.Linear(hidden, c_out))
 
 
 class EqLayer(nn.Module):
     """One equivariant feature-learning layer (inner-agent attention, inter-agent aggregation,
-    equivariant non-linearity, invariant update)."""
+    equivariant non-linearity, invariant update).
+
+    For stability (as in EGNN-style coordinate updates) the coordinate weights are bounded by tanh,
+    relative vectors are normalised by ``1 + ‖G_i − G_j‖`` and invariant inputs are layer-normalised.
+    """
 
     def __init__(self, channels: int, hidden: int, edge_types: int) -> None:
         super().__init__()
         self.att = _mlp(hidden, hidden, channels)
+        self.msg_norm = nn.LayerNorm(2 * hidden + 2 * channels)
         self.msg = _mlp(2 * hidden + 2 * channels, hidden, hidden)
         self.edge_w = nn.ModuleList(nn.Linear(hidden, channels) for _ in range(edge_types))
+        self.gate_norm = nn.LayerNorm(hidden + channels)
         self.gate = _mlp(hidden + channels, hidden, channels)
         self.upd = _mlp(2 * hidden, hidden, hidden)
+        self.h_norm = nn.LayerNorm(hidden)
 
     def forward(self, g: torch.Tensor, h: torch.Tensor, edges: torch.Tensor, pair: torch.Tensor) -> tuple:
         # g (B, N, C, 2), h (B, N, H), edges (B, N, N, R), pair (B, N, N) valid i != j
         g_bar = g.mean(2, keepdim=True)
-        g = g_bar + self.att(h)[..., None] * (g - g_bar)  # inner-agent attention
+        g = g_bar + (1 + torch.tanh(self.att(h)))[..., None] * (g - g_bar)  # inner-agent attention
         n = g.shape[1]
         diff = g[:, :, None] - g[:, None]  # (B, N, N, C, 2)
-        dist = torch.linalg.vector_norm(diff, dim=-1)  # (B, N, N, C)
+        dist = safe_norm(diff, dim=-1)  # (B, N, N, C)
         dot = (g[:, :, None] * g[:, None]).sum(-1)  # (B, N, N, C)
         hi, hj = h[:, :, None].expand(-1, -1, n, -1), h[:, None].expand(-1, n, -1, -1)
-        m = self.msg(torch.cat([hi, hj, dist, dot], -1)) * pair[..., None]  # (B, N, N, H)
-        w = sum(edges[..., r : r + 1] * lin(m) for r, lin in enumerate(self.edge_w))  # (B, N, N, C)
+        m = self.msg(self.msg_norm(torch.cat([hi, hj, dist, dot], -1))) * pair[..., None]  # (B, N, N, H)
+        w = torch.tanh(sum(edges[..., r : r + 1] * lin(m) for r, lin in enumerate(self.edge_w)))  # (B, N, N, C)
         denom = pair.sum(2).clamp(min=1.0)[:, :, None, None]
-        g = g + (w[..., None] * diff * pair[..., None, None]).sum(2) / denom  # inter-agent aggregation
-        g = g + self.gate(torch.cat([h, torch.linalg.vector_norm(g, dim=-1)], -1))[..., None] * g
-        h = h + self.upd(torch.cat([h, m.sum(2) / denom[..., 0]], -1))
+        rel = diff / (1 + dist[..., None])
+        g = g + (w[..., None] * rel * pair[..., None, None]).sum(2) / denom  # inter-agent aggregation
+        gate = self.gate(self.gate_norm(torch.cat([h, safe_norm(g, dim=-1)], -1)))
+        g = g * (1 + torch.tanh(gate))[..., None]  # equivariant non-linearity, gain in (0, 2)
+        h = self.h_norm(h + self.upd(torch.cat([h, m.sum(2) / denom[..., 0]], -1)))
         return g, h
 
 
@@ -96,7 +110,8 @@ class EqMotion(nn.Module):
         super().__init__()
         c = self.config = config or EqMotionConfig()
         self.w_g = nn.Linear(2 * c.history, c.channels, bias=False)  # bias would break equivariance
-        self.init_h = _mlp(3 * c.history, c.hidden, c.hidden)
+        self.init_h = nn.Sequential(_mlp(3 * c.history, c.hidden, c.hidden), nn.LayerNorm(c.hidden))
+        self.edge_norm = nn.LayerNorm(2 * c.hidden + c.channels)
         self.edge = _mlp(2 * c.hidden + c.channels, c.hidden, c.edge_types)
         self.layers = nn.ModuleList(EqLayer(c.channels, c.hidden, c.edge_types) for _ in range(c.layers))
         self.w_out = nn.Linear(c.channels, c.horizon, bias=False)
@@ -113,17 +128,17 @@ class EqMotion(nn.Module):
         ]  # X̄ (B, 1, 1, 2)
         x = torch.cat([(pos - center) * c.pos_scale, vel * c.vel_scale], 2)  # (B, N, 2T, 2)
         g = self.w_g(x.transpose(2, 3)).transpose(2, 3)  # (B, N, C, 2)
-        speed = torch.linalg.vector_norm(vel, dim=-1) * c.vel_scale  # (B, N, T)
+        speed = safe_norm(vel, dim=-1) * c.vel_scale  # (B, N, T)
         prev = torch.cat([vel[:, :, :1], vel[:, :, :-1]], 2)
         cross = prev[..., 0] * vel[..., 1] - prev[..., 1] * vel[..., 0]
         dotv = (prev * vel).sum(-1)
-        norm = (torch.linalg.vector_norm(prev, dim=-1) * torch.linalg.vector_norm(vel, dim=-1)).clamp(min=1e-9)
+        norm = (safe_norm(prev, dim=-1) * safe_norm(vel, dim=-1)).clamp(min=1e-9)
         h = self.init_h(torch.cat([speed, dotv / norm, cross / norm], -1))  # (B, N, H)
         pair = (mask[:, :, None] & mask[:, None]) & ~torch.eye(n, dtype=torch.bool, device=pos.device)
         pair = pair.to(pos.dtype)
-        dist = torch.linalg.vector_norm(g[:, :, None] - g[:, None], dim=-1)  # (B, N, N, C)
+        dist = safe_norm(g[:, :, None] - g[:, None], dim=-1)  # (B, N, N, C)
         hi, hj = h[:, :, None].expand(-1, -1, n, -1), h[:, None].expand(-1, n, -1, -1)
-        edges = torch.softmax(self.edge(torch.cat([hi, hj, dist], -1)), -1)  # (B, N, N, R)
+        edges = torch.softmax(self.edge(self.edge_norm(torch.cat([hi, hj, dist], -1))), -1)  # (B, N, N, R)
         for layer in self.layers:
             g, h = layer(g, h, edges, pair)
         disp = self.w_out(g.transpose(2, 3)).transpose(2, 3) / c.disp_scale  # (B, N, P, 2)

@@ -43,6 +43,9 @@ class MotionPredictor(ABC):
 
     history: int = 8
     horizon: int = 12
+    #: True when ``predict`` needs exactly ``history`` frames (learned models); callers with longer
+    #: windows then pass the last ``history`` frames.
+    fixed_history: bool = False
 
     @abstractmethod
     def predict(

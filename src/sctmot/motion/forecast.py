@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from sctmot.errors import SctmotError
 from sctmot.io import Sequence
 from sctmot.motion.base import MotionPredictor
 from sctmot.motion.windows import WindowGroup, extract_windows, pad_groups
@@ -62,7 +63,10 @@ class ForecastStats:
 
 
 def predict_groups(predictor: MotionPredictor, groups: list[WindowGroup], batch: int = 256) -> list[np.ndarray]:
-    """Run ``predictor`` on window groups (batched, padded); returns ``(N, P, 2)`` per group."""
+    """Run ``predictor`` on window groups (batched, padded); returns ``(N, P, 2)`` per group.
+
+    A predictor with a fixed, shorter history than the windows gets their last ``history`` frames.
+    """
     out: list[np.ndarray] = []
     for s in range(0, len(groups), batch):
         chunk = groups[s : s + batch]
@@ -72,7 +76,11 @@ def predict_groups(predictor: MotionPredictor, groups: list[WindowGroup], batch:
                 out.extend(predict_groups(predictor, [g], batch))
             continue
         arr = pad_groups(chunk)
-        pred = predictor.predict(arr["positions"], arr["mask"], chunk[0].image_size, sizes=arr["sizes"])
+        t = predictor.history if predictor.fixed_history else arr["positions"].shape[2]
+        if t > arr["positions"].shape[2]:
+            raise SctmotError(f"a predictor needs T={t} history frames; the windows have {arr['positions'].shape[2]}")
+        pos, sz = arr["positions"][:, :, -t:], arr["sizes"][:, :, -t:]
+        pred = predictor.predict(pos, arr["mask"], chunk[0].image_size, sizes=sz)
         out.extend(np.asarray(pred)[i, : len(g.ids)] for i, g in enumerate(chunk))
     return out
 

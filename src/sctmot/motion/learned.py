@@ -101,6 +101,8 @@ class LearnedPredictor(MotionPredictor):
     ``predict`` runs under ``torch.inference_mode`` on the whole batch at once.
     """
 
+    fixed_history = True
+
     def __init__(self, model: nn.Module, kind: str, info: dict[str, Any] | None = None) -> None:
         self.model = model.eval()
         self.kind = kind

@@ -1,0 +1,284 @@
+"""Training SMTP / EqMotion on forecast windows of MOT ground truth (Eq. 11 loss).
+
+Every window group of the training sequences (the forecast protocol of
+:mod:`sctmot.motion.windows`, every start frame t, i.e. every time offset) is one sample: the whole
+swarm context with the scored agents' P-step futures. Augmentations respect image geometry, in
+normalised coordinates: horizontal flip ``x -> 1 - x`` and a zoom ``c + s (x - c)`` about a random
+centre (a camera zoom: it scales positions and velocities alike). A validation split by sequence
+drives early stopping; a checkpoint after every epoch makes an interrupted run resumable
+(``resume=True`` continues from ``<out>.ckpt``); the best epoch's weights are written to ``out``.
+
+Batches group windows of similar swarm size (less padding); the batch order is shuffled.
+
+Example:
+    >>> cfg = TrainMotionConfig(predictor="eqmotion", epochs=2)
+    >>> cfg.history, cfg.horizon
+    (8, 12)
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence as SequenceABC
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from sctmot.config import from_dict
+from sctmot.errors import SctmotError
+from sctmot.io import Sequence
+from sctmot.models.smtp import motion_loss
+from sctmot.motion.learned import MOTION_MODELS, save_weights
+from sctmot.motion.windows import WindowGroup, extract_windows, pad_groups
+from sctmot.train.engine import load_checkpoint, save_checkpoint, warmup_cosine
+
+
+@dataclass
+class TrainMotionConfig:
+    """Hyperparameters of ``sctmot train motion`` (``model`` overrides the model config's fields)."""
+
+    predictor: str = "smtp"
+    history: int = 8
+    horizon: int = 12
+    epochs: int = 40
+    batch_size: int = 32
+    lr: float = 1e-3
+    weight_decay: float = 1e-4
+    warmup_steps: int = 100
+    grad_clip: float = 1.0
+    patience: int = 6
+    max_minutes: float = 0.0
+    val_fraction: float = 0.15
+    flip: bool = True
+    zoom: tuple[float, float] = (0.8, 1.25)
+    seed: int = 0
+    model: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class WindowTensors:
+    """Window groups as padded normalised tensors.
+
+    Attributes:
+        positions: ``(G, N, T, 2)`` normalised history centres.
+        target: ``(G, N, P, 2)`` normalised future centres.
+        mask: ``(G, N)`` real agents; ``target_mask`` ``(G, N)`` scored agents.
+        scale: ``(G, 2)`` image width/height (pixels per normalised unit).
+        count: ``(G,)`` agents per group (for size-bucketed batches).
+    """
+
+    positions: torch.Tensor
+    target: torch.Tensor
+    mask: torch.Tensor
+    target_mask: torch.Tensor
+    scale: torch.Tensor
+    count: np.ndarray
+
+    @classmethod
+    def from_groups(cls, groups: list[WindowGroup]) -> WindowTensors:
+        if not groups:
+            raise SctmotError("no forecast window in the training data (need T+P consecutive observed frames)")
+        arr = pad_groups(groups)
+        scale = arr["image_size"][:, None, None, :]
+        return cls(
+            positions=torch.tensor(arr["positions"] / scale, dtype=torch.float32),
+            target=torch.tensor(arr["target"] / scale, dtype=torch.float32),
+            mask=torch.tensor(arr["mask"]),
+            target_mask=torch.tensor(arr["target_mask"]),
+            scale=torch.tensor(arr["image_size"], dtype=torch.float32),
+            count=np.array([len(g.ids) for g in groups]),
+        )
+
+    def __len__(self) -> int:
+        return len(self.count)
+
+    def batches(self, batch_size: int, rng: np.random.Generator | None) -> list[np.ndarray]:
+        """Index batches of similar swarm size; shuffled (order and members) when ``rng`` is given."""
+        jitter = rng.random(len(self)) if rng is not None else np.zeros(len(self))
+        order = np.lexsort((jitter, self.count))
+        out = [order[s : s + batch_size] for s in range(0, len(order), batch_size)]
+        if rng is not None:
+            rng.shuffle(out)
+        return out
+
+    def batch(self, idx: np.ndarray) -> tuple[torch.Tensor, ...]:
+        """Tensors of one batch, cropped to its largest swarm."""
+        n = int(self.count[idx].max())
+        t = torch.as_tensor(idx)
+        return (
+            self.positions[t, :n],
+            self.target[t, :n],
+            self.mask[t, :n],
+            self.target_mask[t, :n],
+            self.scale[t],
+        )
+
+
+def load_windows(seqs: SequenceABC[Sequence], history: int, horizon: int) -> list[WindowGroup]:
+    """All window groups of ``seqs``."""
+    groups: list[WindowGroup] = []
+    for s in seqs:
+        groups.extend(extract_windows(s.load_gt(), s.info, history, horizon))
+    return groups
+
+
+def split_by_sequence(seqs: SequenceABC[Sequence], val_fraction: float, seed: int) -> tuple[list, list]:
+    """Deterministic train/validation split by sequence (at least one of each when possible)."""
+    seqs = list(seqs)
+    if len(seqs) < 2 or val_fraction <= 0:
+        return seqs, []
+    order = np.random.default_rng(seed).permutation(len(seqs))
+    n_val = min(len(seqs) - 1, max(1, round(val_fraction * len(seqs))))
+    val = {int(i) for i in order[:n_val]}
+    return [s for i, s in enumerate(seqs) if i not in val], [s for i, s in enumerate(seqs) if i in val]
+
+
+def augment(pos: torch.Tensor, tgt: torch.Tensor, cfg: TrainMotionConfig, gen: torch.Generator) -> tuple:
+    """Horizontal flip and zoom about a random centre, per sample, in normalised coordinates."""
+    b = pos.shape[0]
+    if cfg.flip:
+        flip = torch.rand(b, generator=gen) < 0.5
+        sign = torch.ones(b, 1, 1, 2)
+        sign[flip, ..., 0] = -1.0
+        offset = torch.zeros(b, 1, 1, 2)
+        offset[flip, ..., 0] = 1.0
+        pos, tgt = pos * sign + offset, tgt * sign + offset
+    lo, hi = cfg.zoom
+    if hi > lo:
+        s = torch.exp(torch.empty(b, 1, 1, 1).uniform_(math.log(lo), math.log(hi), generator=gen))
+        c = torch.rand(b, 1, 1, 2, generator=gen)
+        pos, tgt = c + s * (pos - c), c + s * (tgt - c)
+    return pos, tgt
+
+
+@torch.no_grad()
+def evaluate_model(model: torch.nn.Module, data: WindowTensors, batch_size: int = 128) -> dict[str, float]:
+    """Validation loss (Eq. 11, normalised units) and ADE/FDE in pixels of ``model`` and of mean-velocity cv."""
+    model.eval()
+    tot = {"loss": 0.0, "ade_px": 0.0, "fde_px": 0.0, "cv_ade_px": 0.0, "cv_fde_px": 0.0}
+    n_agents = 0
+    for idx in data.batches(batch_size, None):
+        pos, tgt, mask, tmask, scale = data.batch(idx)
+        pred = model(pos, mask)
+        k = int(tmask.sum())
+        tot["loss"] += float(motion_loss(pred, tgt, tmask)) * k
+        steps = torch.arange(1, tgt.shape[2] + 1, dtype=pos.dtype)[:, None]
+        cv = pos[:, :, -1:] + steps * ((pos[:, :, -1] - pos[:, :, 0]) / (pos.shape[2] - 1))[:, :, None]
+        for name, p in (("", pred), ("cv_", cv)):
+            err = torch.linalg.vector_norm((p - tgt) * scale[:, None, None, :], dim=-1)[tmask]  # (k, P)
+            tot[name + "ade_px"] += float(err.mean(1).sum())
+            tot[name + "fde_px"] += float(err[:, -1].sum())
+        n_agents += k
+    return {k: v / max(n_agents, 1) for k, v in tot.items()}
+
+
+def train_motion(
+    train_seqs: SequenceABC[Sequence],
+    out: str | Path,
+    cfg: TrainMotionConfig | None = None,
+    val_seqs: SequenceABC[Sequence] | None = None,
+    resume: bool = False,
+    progress: bool = True,
+    extra: dict[str, Any] | None = None,
+    log: Any = print,
+) -> dict[str, Any]:
+    """Train a learned motion model and write the best weights to ``out``.
+
+    Args:
+        train_seqs: sequences to train on (a validation part is split off by sequence unless
+            ``val_seqs`` is given).
+        out: output ``.safetensors`` path; the checkpoint is ``<out>.ckpt``.
+        cfg: hyperparameters.
+        val_seqs: explicit validation sequences.
+        resume: continue from ``<out>.ckpt`` when it exists.
+        progress: tqdm bar per epoch.
+        extra: metadata stored with the weights (e.g. the training command).
+        log: callable for one-line epoch summaries.
+
+    Returns:
+        Summary dict (epochs run, best epoch, best validation metrics).
+    """
+    from tqdm import tqdm
+
+    cfg = cfg or TrainMotionConfig()
+    spec = MOTION_MODELS.get(cfg.predictor)
+    model_cfg = from_dict(spec.config, {**cfg.model, "history": cfg.history, "horizon": cfg.horizon}, "model")
+    torch.manual_seed(cfg.seed)
+    model = spec.model(model_cfg)
+    if val_seqs is None:
+        train_seqs, val_seqs = split_by_sequence(train_seqs, cfg.val_fraction, cfg.seed)
+    train = WindowTensors.from_groups(load_windows(train_seqs, cfg.history, cfg.horizon))
+    val = WindowTensors.from_groups(load_windows(val_seqs, cfg.history, cfg.horizon)) if val_seqs else train
+    log(
+        f"train: {len(train_seqs)} sequences, {len(train)} window groups, {int(train.target_mask.sum())} windows; "
+        f"val: {len(val_seqs)} sequences, {int(val.target_mask.sum())} windows"
+    )
+    opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+    steps_per_epoch = math.ceil(len(train) / cfg.batch_size)
+    sched = torch.optim.lr_scheduler.LambdaLR(
+        opt, lambda it: warmup_cosine(it, cfg.epochs * steps_per_epoch, cfg.warmup_steps)
+    )
+    out = Path(out)
+    ckpt = out.with_name(out.name + ".ckpt")
+    state = {"epoch": 0, "best": math.inf, "best_epoch": 0, "bad": 0, "history": []}
+    if resume and ckpt.is_file():
+        c = load_checkpoint(ckpt)
+        model.load_state_dict(c["model"])
+        opt.load_state_dict(c["opt"])
+        sched.load_state_dict(c["sched"])
+        state = c["state"]
+        log(f"resumed from {ckpt} at epoch {state['epoch']}")
+    gen = torch.Generator().manual_seed(cfg.seed + state["epoch"])
+    rng = np.random.default_rng(cfg.seed + state["epoch"])
+    start = time.monotonic()
+    while state["epoch"] < cfg.epochs and state["bad"] < cfg.patience:
+        model.train()
+        bar = tqdm(train.batches(cfg.batch_size, rng), desc=f"epoch {state['epoch'] + 1}", disable=not progress)
+        run = 0.0
+        for i, idx in enumerate(bar):
+            pos, tgt, mask, tmask, _ = train.batch(idx)
+            pos, tgt = augment(pos, tgt, cfg, gen)
+            loss = motion_loss(model(pos, mask), tgt, tmask) * 100  # % of the image size
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip)
+            opt.step()
+            sched.step()
+            run = loss.item() if i == 0 else 0.95 * run + 0.05 * loss.item()
+            bar.set_postfix(loss=f"{run:.3f}")
+        metrics = evaluate_model(model, val)
+        state["epoch"] += 1
+        state["history"].append({"epoch": state["epoch"], "train_loss": run, **metrics})
+        improved = metrics["ade_px"] < state["best"]
+        if improved:
+            state.update(best=metrics["ade_px"], best_epoch=state["epoch"], bad=0)
+            info = {**(extra or {}), "epoch": state["epoch"], "val": metrics, "train_config": _plain(cfg)}
+            save_weights(model, cfg.predictor, out, info)
+        else:
+            state["bad"] += 1
+        log(
+            f"epoch {state['epoch']}: train {run:.4f}  val ADE {metrics['ade_px']:.3f}px FDE {metrics['fde_px']:.3f}px"
+            f"  (cv {metrics['cv_ade_px']:.3f}/{metrics['cv_fde_px']:.3f}){'  *' if improved else ''}"
+        )
+        save_checkpoint(
+            ckpt, {"model": model.state_dict(), "opt": opt.state_dict(), "sched": sched.state_dict(), "state": state}
+        )
+        if cfg.max_minutes and (time.monotonic() - start) / 60 > cfg.max_minutes:
+            log(f"stopping: time budget of {cfg.max_minutes} min reached")
+            break
+    return {
+        "epochs": state["epoch"],
+        "best_epoch": state["best_epoch"],
+        "best_val_ade_px": state["best"],
+        "history": state["history"],
+    }
+
+
+def _plain(cfg: TrainMotionConfig) -> dict[str, Any]:
+    from sctmot.config import to_dict
+
+    return to_dict(cfg)
