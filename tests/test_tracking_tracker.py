@@ -1,0 +1,187 @@
+"""SCTTracker behaviour: perfect detections, missed frames, crossings, low-confidence FPs, edge cases, errors."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from _tracking_helpers import gt_frames, ids_of_truth, linear_scene, run
+from sctmot.bench.backend import run_tracker, tracks_to_table
+from sctmot.errors import SctmotError
+from sctmot.eval import evaluate_tables
+from sctmot.io import MotTable, SeqInfo, discover_sequences
+from sctmot.motion import MotionPredictor
+from sctmot.tracking import SCTTracker, TrackerConfig
+from sctmot.tracking.similarity import SpatialParams
+
+
+def make(predictor: str = "cv", **kw) -> SCTTracker:
+    return SCTTracker(TrackerConfig(predictor=predictor, **kw), image_size=(640, 480))
+
+
+def hota(gt: MotTable, info: SeqInfo, outputs: list[np.ndarray]) -> float:
+    rows = [np.concatenate([np.full((len(o), 1), f), o], 1) for f, o in enumerate(outputs, 1) if len(o)]
+    res = tracks_to_table(np.concatenate(rows))
+    return evaluate_tables({info.name: (gt, info)}, {info.name: res})["combined"]["HOTA"]
+
+
+def test_perfect_detections_synthetic_hota_100():
+    gt = linear_scene([(50, 50), (300, 60), (100, 300), (500, 400)], [(2, 1), (-1.5, 2), (3, -0.5), (-2, -2)], 60)
+    info = SeqInfo("SYN", 60, 640, 480)
+    assert hota(gt, info, run(make(), gt_frames(gt, 60))) == pytest.approx(100.0)
+
+
+@pytest.mark.parametrize("predictor", ["cv", "kalman"])
+def test_perfect_detections_uavswarm_hota_100(uavswarm_root, predictor):
+    # min_hits=1: with perfect detections there is no false positive to hold back, so a UAV that
+    # enters after frame 1 is reported from its first frame (the default min_hits=2 drops that frame).
+    # (Some UAVSwarm gt cannot give 100 to any online tracker: UAVSwarm-53 swaps two ids' boxes at
+    # frame 37, UAVSwarm-69 loses id 2 for 87 frames.)
+    for seq in discover_sequences(uavswarm_root, ["UAVSwarm-03", "UAVSwarm-15"]):
+        gt = seq.load_gt()
+        trk = SCTTracker(TrackerConfig(predictor=predictor, min_hits=1), (seq.info.im_width, seq.info.im_height))
+        run_res = run_tracker(lambda info, t=trk: t, {seq.name: (gt_frames(gt, seq.info.seq_length), seq.info)})
+        scores = evaluate_tables({seq.name: (gt, seq.info)}, run_res.results)["combined"]
+        assert scores["HOTA"] == pytest.approx(100.0), seq.name
+        assert scores["IDSW"] == 0
+
+
+def test_uav_missed_for_5_frames_keeps_its_id():
+    gt = linear_scene([(50, 100), (50, 300)], [(4, 0.5), (3, -0.5)], 40)
+    frames = gt_frames(gt, 40)
+    for f in range(15, 20):  # frames 16..20: UAV 1 is not detected
+        keep = np.abs((frames[f][:, 1] + frames[f][:, 3]) / 2 - (100 + 0.5 * f)) > 5
+        frames[f] = frames[f][keep]
+        assert len(frames[f]) == 1
+    outputs = run(make(), frames)
+    ids1 = ids_of_truth(outputs, gt, 1)
+    assert len(ids1) == 35 and set(ids1) == {1}
+    assert set(ids_of_truth(outputs, gt, 2)) == {2}
+    assert all(len(o) == 1 for o in outputs[15:20])
+
+
+@pytest.mark.parametrize("predictor", ["cv", "kalman"])
+def test_crossing_uavs_keep_their_ids(predictor):
+    # two UAVs on an X: they meet (same centre) at frame 21 and part again
+    gt = linear_scene([(100, 100), (100, 260)], [(6, 4), (6, -4)], 40, size=14)
+    outputs = run(make(predictor), gt_frames(gt, 40))
+    ids1, ids2 = ids_of_truth(outputs, gt, 1), ids_of_truth(outputs, gt, 2)
+    assert set(ids1[:18]) == {1} and set(ids1[-18:]) == {1}
+    assert set(ids2[:18]) == {2} and set(ids2[-18:]) == {2}
+
+
+def test_low_confidence_false_positives_do_not_start_tracklets():
+    rng = np.random.default_rng(0)
+    gt = linear_scene([(100, 100)], [(2, 0)], 30)
+    frames = gt_frames(gt, 30, score=0.9)
+    trk = make()
+    for f, d in enumerate(frames):
+        xy = rng.uniform(200, 450, (4, 2))
+        fps = np.concatenate([xy, xy + 10, np.full((4, 1), 0.3)], 1)  # below high_thresh = 0.5
+        if f == 0:
+            fps = np.zeros((0, 5))  # first frame: only the real UAV
+        out = trk.update(np.concatenate([d, fps]))
+        assert out[:, 4].tolist() == [1.0]
+    only_low = make()
+    assert all(len(only_low.update(np.array([[10, 10, 20, 20, 0.3]]))) == 0 for _ in range(10))
+
+
+def test_low_confidence_detection_continues_a_tracklet_seen_at_t_minus_1():
+    gt = linear_scene([(100, 100)], [(2, 0)], 20)
+    frames = gt_frames(gt, 20, score=0.9)
+    frames[10][:, 4] = 0.3
+    out = run(make(), frames)
+    assert out[10][:, 4].tolist() == [1.0] and out[10][0, 5] == pytest.approx(0.3)
+
+
+def test_one_frame_high_confidence_false_positive_is_not_reported():
+    gt = linear_scene([(100, 100)], [(2, 0)], 20)
+    frames = gt_frames(gt, 20, score=0.9)
+    frames[8] = np.concatenate([frames[8], [[400, 400, 412, 412, 0.95]]])
+    out = run(make(), frames)
+    assert all(o[:, 4].tolist() == [1.0] for o in out)
+
+
+def test_empty_frames_and_single_detections():
+    trk = make()
+    assert trk.update(np.zeros((0, 5))).shape == (0, 6)
+    assert trk.update(None).shape == (0, 6)
+    out = trk.update(np.array([[10.0, 10, 22, 22, 0.9]]))  # first frame with a detection: initialised
+    assert out.tolist() == [[10.0, 10.0, 22.0, 22.0, 1.0, 0.9]]
+    assert trk.update(np.zeros((0, 5))).shape == (0, 6)
+    out = trk.update(np.array([[11.0, 10, 23, 22, 0.8, 0]]))  # a class column is accepted
+    assert out[:, 4].tolist() == [1.0]
+    assert trk.frame == 5
+
+
+def test_frame_numbers_skip_and_reset():
+    trk = make()
+    trk.update(np.array([[10.0, 10, 22, 22, 0.9]]), frame=3)
+    out = trk.update(np.array([[14.0, 10, 26, 22, 0.9]]), frame=6)  # frames 4, 5 count as empty
+    assert out[:, 4].tolist() == [1.0] and trk.frame == 6
+    with pytest.raises(SctmotError, match="frame 6: frames must increase"):
+        trk.update(None, frame=6)
+    trk.reset()
+    assert trk.frame == 0 and trk.update(np.array([[0.0, 0, 5, 5, 0.9]]))[:, 4].tolist() == [1.0]
+
+
+@pytest.mark.parametrize(
+    "bad, what",
+    [
+        ([[10, 10, 20, np.nan, 0.9]], "NaN or infinite"),
+        ([[10, 10, 20, 20, np.inf]], "NaN or infinite"),
+        ([[20, 10, 10, 20, 0.9]], "inverted or empty"),
+        ([[10, 20, 20, 20, 0.9]], "inverted or empty"),
+        ([[10, 10, 20, 20]], r"\(N, 5\|6\)"),
+    ],
+)
+def test_bad_detections_get_a_clear_error_naming_the_frame(bad, what):
+    trk = make()
+    trk.update(np.array([[0.0, 0, 5, 5, 0.9]]))
+    with pytest.raises(SctmotError, match=rf"frame 2: .*{what}"):
+        trk.update(np.array(bad, dtype=float))
+
+
+def test_bad_embeddings_and_config():
+    trk = make()
+    with pytest.raises(SctmotError, match="frame 1: embeddings must be"):
+        trk.update(np.array([[0.0, 0, 5, 5, 0.9]]), embeddings=np.zeros((2, 8)))
+    with pytest.raises(SctmotError, match="low_thresh"):
+        make(low_thresh=0.7, high_thresh=0.5)
+
+
+class SpyPredictor(MotionPredictor):
+    """Constant position; records the batch shapes it is called with."""
+
+    history, horizon = 8, 12
+
+    def __init__(self) -> None:
+        self.calls: list[tuple[int, ...]] = []
+
+    def predict(self, positions, mask, image_size, embeddings=None, sizes=None):
+        self.calls.append(positions.shape)
+        return np.repeat(positions[:, :, -1:], self.horizon, axis=2)
+
+
+def test_all_long_tracklets_go_through_one_batched_predict_call_per_frame():
+    n = 40
+    starts = [(20 + 14 * (i % 20), 40 + 200 * (i // 20)) for i in range(n)]
+    gt = linear_scene(starts, [(0.0, 0.5)] * n, 20, size=8)
+    spy = SpyPredictor()
+    trk = SCTTracker(TrackerConfig(predictor="cv"), (640, 480), predictor=spy)
+    out = run(trk, gt_frames(gt, 20))
+    assert len(out[-1]) == n
+    # frames 9..20 have 8 frames of history: one call per frame with the whole swarm (B=1, N=40, T=8)
+    assert spy.calls == [(1, n, 8, 2)] * 12
+
+
+def test_appearance_separates_uavs_that_swap_places():
+    # two UAVs exchange positions between frames 10 and 11; motion alone would keep the positions
+    gt = linear_scene([(100, 100), (130, 100)], [(0, 0), (0, 0)], 20)
+    frames = gt_frames(gt, 20)
+    emb = np.array([[1.0, 0.0], [0.0, 1.0]])
+    embs = [emb if f < 10 else emb[::-1] for f in range(20)]
+    trk = make(spatial=SpatialParams(sigma=3.0, gate=5.0))
+    outs = [trk.update(d, e) for d, e in zip(frames, embs, strict=True)]
+    assert outs[5][:, 4].tolist() == [1.0, 2.0] and outs[5][0, 0] == 94
+    assert outs[15][0, 0] == 124  # id 1 (embedding [1, 0]) is now the right-hand UAV
