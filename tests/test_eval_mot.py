@@ -14,6 +14,7 @@ import pytest
 
 from _eval_helpers import linear_tracks
 from sctmot.cli import main
+from sctmot.errors import SctmotError
 from sctmot.eval import METRIC_KEYS, MissingResultWarning, evaluate_mot, evaluate_tables
 from sctmot.io import MotTable, SeqInfo, discover_sequences, write_results
 
@@ -85,6 +86,22 @@ def test_combined_is_detection_weighted_over_sequences() -> None:
     out = evaluate_tables({"A": (gt, info_a), "B": (gt, info_b)}, {"A": gt, "B": half})
     assert out["sequences"]["A"]["MOTA"] == 100.0 and out["sequences"]["B"]["MOTA"] == pytest.approx(50.0)
     assert out["combined"]["FN"] == 10 and out["combined"]["MOTA"] == pytest.approx(75.0)
+
+
+def test_in_memory_tables_are_checked() -> None:
+    info = SeqInfo("A", 10, 320, 240)
+    gt = linear_tracks(2, 10)
+    dup = MotTable.concat([gt, gt.select(np.array([0]))])
+    with pytest.raises(SctmotError, match="A: TrackEval cannot score it"):
+        evaluate_tables({"A": (gt, info)}, {"A": dup})
+    neg = MotTable.from_arrays(gt.frame, -gt.ids, gt.boxes)
+    with pytest.raises(SctmotError, match="results for A: negative track id -2"):
+        evaluate_tables({"A": (gt, info)}, {"A": neg})
+    late = MotTable.from_arrays(gt.frame + 5, gt.ids, gt.boxes)
+    with pytest.raises(SctmotError, match=r"results for A: frames must lie in 1..10"):
+        evaluate_tables({"A": (gt, info)}, {"A": late})
+    with pytest.raises(SctmotError, match="no sequence to evaluate"):
+        evaluate_tables({}, {})
 
 
 def test_cli_eval_prints_table_and_writes_json(write_mot_seq, tmp_path: Path, capsys) -> None:

@@ -62,6 +62,18 @@ def test_det_and_results_round_trip(tmp_path: Path) -> None:
     assert len((tmp_path / "res.txt").read_text().splitlines()[0].split(",")) == 10
 
 
+def test_byte_order_mark_and_crlf_are_accepted(tmp_path: Path) -> None:
+    (tmp_path / "gt.txt").write_bytes(b"\xef\xbb\xbf1,1,0,0,5,5,1,1,1\r\n2,1,1,0,5,5,1,1,1\r\n")
+    assert read_gt(tmp_path / "gt.txt").frame.tolist() == [1, 2]
+
+
+def test_detection_files_may_repeat_id_minus_one(tmp_path: Path) -> None:
+    (tmp_path / "det.txt").write_text("1,-1,0,0,5,5,0.9\n1,-1,9,9,5,5,0.4\n")
+    assert read_det(tmp_path / "det.txt").ids.tolist() == [-1, -1]
+    with pytest.raises(InputFileError, match="id must be >= 0"):
+        read_results(tmp_path / "det.txt")
+
+
 def test_empty_files_read_as_empty_tables(tmp_path: Path) -> None:
     write_results(MotTable.empty(), tmp_path / "r.txt")
     assert (tmp_path / "r.txt").read_text() == ""
@@ -112,6 +124,11 @@ BAD_GT = {
     "h <= 0": ("1,1,0,0,5,5,1,1,1\n2,1,0,0,5,-2,1,1,1\n", "box width and height must be > 0, got w=5 h=-2"),
     "duplicate id": ("1,1,0,0,5,5,1,1,1\n1,1,9,9,5,5,1,1,1\n", "duplicate id 1 in frame 1 (first seen on line 1)"),
     "NaN": ("1,1,0,0,5,5,1,1,1\n2,1,nan,0,5,5,1,1,1\n", "NaN or infinite value"),
+    "infinite": ("1,1,0,0,5,5,1,1,1\n2,1,0,inf,5,5,1,1,1\n", "NaN or infinite value"),
+    "non-integer frame": ("1,1,0,0,5,5,1,1,1\n2.5,1,0,0,5,5,1,1,1\n", "frame must be an integer, got 2.5"),
+    "non-integer id": ("1,1,0,0,5,5,1,1,1\n2,1.5,0,0,5,5,1,1,1\n", "id must be an integer, got 1.5"),
+    "negative id": ("1,1,0,0,5,5,1,1,1\n2,-1,0,0,5,5,1,1,1\n", "id must be >= 0, got -1"),
+    "field count change": ("1,1,0,0,5,5,1,1,1\n2,1,0,0,5,5,1,1\n", "expected 9 fields like the lines above, got 8"),
 }
 
 

@@ -107,7 +107,7 @@ def evaluate_tables(
         ``{"sequences": {name: scores}, "combined": scores}`` with the keys of :data:`METRIC_KEYS`.
 
     Raises:
-        SctmotError: no sequence, or a result row outside the sequence's frames.
+        SctmotError: no sequence, a row outside the sequence's frames, a negative id, or a duplicate id in a frame.
     """
     if not gts:
         raise SctmotError("no sequence to evaluate")
@@ -118,8 +118,11 @@ def evaluate_tables(
         for name, (gt, info) in gts.items():
             _write_trackeval_rows(gt, root / "gt" / f"{name}.txt")
             res = results.get(name, MotTable.empty())
-            if len(res) and int(res.frame.max()) > info.seq_length:
-                raise SctmotError(f"results for {name}: frame {int(res.frame.max())} > seqLength {info.seq_length}")
+            for what, t in (("gt", gt), ("results", res)):
+                if len(t) and (int(t.frame.min()) < 1 or int(t.frame.max()) > info.seq_length):
+                    raise SctmotError(f"{what} for {name}: frames must lie in 1..{info.seq_length} (seqLength)")
+                if len(t) and int(t.ids.min()) < 0:
+                    raise SctmotError(f"{what} for {name}: negative track id {int(t.ids.min())}")
             _write_trackeval_rows(res, root / "trackers" / _TRACKER / f"{name}.txt")
         dataset = trackeval.datasets.MotChallenge2DBox(
             {

@@ -238,7 +238,7 @@ def _read_table(path: str | Path, kind: str, seqinfo: SeqInfo | None) -> MotTabl
     if not path.is_file():
         raise InputFileError(path, None, "no such file")
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8-sig")  # tolerate a byte-order mark
     except (OSError, UnicodeDecodeError) as exc:
         raise InputFileError(path, None, f"cannot read: {exc}") from None
     min_fields = _KIND_MIN_FIELDS[kind]
@@ -275,6 +275,8 @@ def _read_table(path: str | Path, kind: str, seqinfo: SeqInfo | None) -> MotTabl
             raise InputFileError(path, lineno, f"box width and height must be > 0, got w={parts[4]} h={parts[5]}")
         if kind != "det" and vals[1] != int(vals[1]):
             raise InputFileError(path, lineno, f"id must be an integer, got {parts[1]}")
+        if kind != "det" and vals[1] < 0:
+            raise InputFileError(path, lineno, f"id must be >= 0, got {parts[1]} (is this a detection file?)")
         rows.append(vals + [-1.0] * (10 - len(vals)))
         lines.append(lineno)
     if not rows:
@@ -323,7 +325,7 @@ def read_gt(path: str | Path, seqinfo: SeqInfo | None = None) -> MotTable:
 
     Raises:
         InputFileError: wrong field count, non-numeric or non-finite value, frame < 1 or
-            > seqLength, w/h <= 0, or a duplicate id within a frame.
+            > seqLength, w/h <= 0, a non-integer or negative id, or a duplicate id within a frame.
     """
     return _read_table(path, "gt", seqinfo)
 
