@@ -1,0 +1,139 @@
+"""SMTP (Eq. 1-11): shapes, masks, permutation equivariance, causality, single agent, embeddings."""
+
+import numpy as np
+import pytest
+import torch
+
+from _motion_helpers import tiny_smtp
+from sctmot.models.smtp import SMTP, CausalDilatedConv, motion_loss, nearest_neighbours, swarm_mean
+
+
+@pytest.fixture(scope="module")
+def model() -> SMTP:
+    torch.manual_seed(0)
+    return SMTP(tiny_smtp()).eval()
+
+
+def _swarm(b: int = 2, n: int = 5, t: int = 8, seed: int = 0) -> torch.Tensor:
+    g = torch.Generator().manual_seed(seed)
+    start = torch.rand(b, n, 1, 2, generator=g) * 0.6 + 0.2
+    vel = (torch.rand(b, n, 1, 2, generator=g) - 0.5) * 0.02
+    return start + vel * torch.arange(t, dtype=torch.float32)[:, None]
+
+
+def test_output_shape_and_finite(model):
+    out = model(_swarm(), torch.ones(2, 5, dtype=torch.bool))
+    assert out.shape == (2, 5, 12, 2)
+    assert torch.isfinite(out).all()
+
+
+def test_padded_agents_do_not_change_real_agents(model):
+    pos = _swarm(1, 3)
+    base = model(pos, torch.ones(1, 3, dtype=torch.bool))
+    junk = torch.cat([pos, torch.rand(1, 4, 8, 2) * 5], 1)  # 4 padded agents with garbage values
+    mask = torch.tensor([[True] * 3 + [False] * 4])
+    with torch.no_grad():
+        padded = model(junk, mask)
+    torch.testing.assert_close(padded[:, :3], base, atol=1e-5, rtol=1e-5)
+
+
+def test_permutation_equivariance(model):
+    pos = _swarm(1, 6, seed=3)
+    mask = torch.ones(1, 6, dtype=torch.bool)
+    perm = torch.tensor([3, 0, 5, 1, 4, 2])
+    with torch.no_grad():
+        out, out_p = model(pos, mask), model(pos[:, perm], mask)
+    torch.testing.assert_close(out_p, out[:, perm], atol=1e-5, rtol=1e-5)
+
+
+def test_single_agent_works(model):
+    out = model(_swarm(1, 1), torch.ones(1, 1, dtype=torch.bool))
+    assert out.shape == (1, 1, 12, 2) and torch.isfinite(out).all()
+
+
+def test_batch_items_are_independent(model):
+    pos = _swarm(3, 4, seed=5)
+    mask = torch.ones(3, 4, dtype=torch.bool)
+    with torch.no_grad():
+        full, one = model(pos, mask), model(pos[1:2], mask[1:2])
+    torch.testing.assert_close(full[1:2], one, atol=1e-5, rtol=1e-5)
+
+
+def test_causal_conv_does_not_see_the_future():
+    torch.manual_seed(0)
+    conv = CausalDilatedConv(6, 5, kernel=3, dilation=2)
+    s = torch.randn(2, 8, 6)
+    s2 = s.clone()
+    s2[:, 5:] += 10.0  # change steps 5..7
+    a, b = conv(s), conv(s2)
+    torch.testing.assert_close(a[:, :5], b[:, :5])
+    assert not torch.allclose(a[:, 5:], b[:, 5:])
+
+
+def test_encoder_is_causal_over_time(model):
+    """With the causal attention mask, steps < tau of O_st do not depend on inputs at steps >= tau;
+    so a model truncated to the first 5 steps gives the same first-5-step representation: checked by
+    hooking the conv input S."""
+    seen = []
+    h = model.conv.register_forward_hook(lambda m, i, o: seen.append(o.detach()))
+    pos = _swarm(1, 4)
+    pos2 = pos.clone()
+    pos2[:, :, 6:] += 0.05
+    mask = torch.ones(1, 4, dtype=torch.bool)
+    with torch.no_grad():
+        model(pos, mask)
+        model(pos2, mask)
+    h.remove()
+    torch.testing.assert_close(seen[0][:, :6], seen[1][:, :6], atol=1e-6, rtol=1e-6)
+    assert not torch.allclose(seen[0][:, 6:], seen[1][:, 6:])
+
+
+def test_embeddings_are_used(model):
+    pos = _swarm(1, 3)
+    mask = torch.ones(1, 3, dtype=torch.bool)
+    with torch.no_grad():
+        zero = model(pos, mask)
+        explicit_zero = model(pos, mask, torch.zeros(1, 3, 8, 8))
+        emb = model(pos, mask, torch.randn(1, 3, 8, 8))
+    torch.testing.assert_close(zero, explicit_zero)
+    assert not torch.allclose(zero, emb)
+
+
+def test_wrong_history_length_is_an_error(model):
+    with pytest.raises(ValueError, match="T=8"):
+        model(_swarm(t=5), torch.ones(2, 5, dtype=torch.bool))
+
+
+def test_swarm_mean_ignores_padding():
+    x = torch.tensor([[[[1.0, 1.0]], [[3.0, 5.0]], [[100.0, 100.0]]]])  # (1, 3, 1, 2)
+    m = swarm_mean(x, torch.tensor([[True, True, False]]))
+    assert m.tolist() == [[[[2.0, 3.0]]]]
+
+
+def test_nearest_neighbours_radius_and_mask():
+    last = torch.tensor([[[0.0, 0.0], [0.1, 0.0], [0.3, 0.0], [0.05, 0.0]]])
+    idx, valid = nearest_neighbours(last, torch.tensor([[True, True, True, False]]), k=2, radius=0.25)
+    assert idx[0, 0][valid[0, 0]].tolist() == [1]  # agent 2 (0.3 away) is beyond L, agent 3 is padding
+    assert sorted(idx[0, 1][valid[0, 1]].tolist()) == [0, 2]
+    assert 3 not in idx[0][valid[0]].tolist()  # padded agent never a neighbour
+
+
+def test_motion_loss_is_mean_euclidean_over_scored_agents():
+    pred = torch.zeros(1, 2, 2, 2)
+    tgt = torch.tensor([[[[3.0, 4.0], [0.0, 1.0]], [[100.0, 0.0], [0.0, 0.0]]]])
+    loss = motion_loss(pred, tgt, torch.tensor([[True, False]]))
+    assert float(loss) == pytest.approx(3.0)  # (5 + 1) / 2; agent 2 excluded
+
+
+def test_predictor_wrapper_pixels_round_trip(tmp_path):
+    from sctmot.motion.learned import LearnedPredictor, save_weights
+
+    torch.manual_seed(1)
+    m = SMTP(tiny_smtp())
+    save_weights(m, "smtp", tmp_path / "s.safetensors")
+    p = LearnedPredictor.from_weights(tmp_path / "s.safetensors")
+    pos = _swarm(1, 3).numpy() * np.array([640.0, 480.0])
+    out = p.predict(pos, np.ones((1, 3), bool), (640, 480))
+    with torch.no_grad():
+        ref = m.eval()(torch.tensor(pos / np.array([640.0, 480.0]), dtype=torch.float32), torch.ones(1, 3, dtype=bool))
+    np.testing.assert_allclose(out, ref.numpy() * np.array([640.0, 480.0]), rtol=1e-5, atol=1e-3)
