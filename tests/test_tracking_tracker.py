@@ -6,12 +6,13 @@ import numpy as np
 import pytest
 
 from _tracking_helpers import gt_frames, ids_of_truth, linear_scene, run
-from sctmot.bench.backend import run_tracker, tracks_to_table
+from sctmot.bench.backend import run_tracker
 from sctmot.errors import SctmotError
 from sctmot.eval import evaluate_tables
 from sctmot.io import MotTable, SeqInfo, discover_sequences
 from sctmot.motion import MotionPredictor
 from sctmot.tracking import SCTTracker, TrackerConfig
+from sctmot.tracking.sequence import tracks_to_table
 from sctmot.tracking.similarity import SpatialParams
 
 

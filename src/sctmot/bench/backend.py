@@ -22,7 +22,6 @@ Example:
 from __future__ import annotations
 
 import itertools
-import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field, replace
 from typing import Any
@@ -35,6 +34,7 @@ from sctmot.eval import METRIC_KEYS, evaluate_tables, perturb_detections
 from sctmot.io.mot import MotTable, SeqInfo
 from sctmot.motion import MotionPredictor, build_predictor
 from sctmot.tracking import SCTTracker, TrackerConfig
+from sctmot.tracking.sequence import frame_arrays, track_frames
 
 #: Small grids of each tracker's main thresholds for ``--tune-on`` (the product is searched).
 TUNING_GRIDS: dict[str, dict[str, list[Any]]] = {
@@ -126,15 +126,6 @@ class TrackerFactory:
         return build_baseline(spec.name, size, **spec.params)
 
 
-def frame_arrays(dets: MotTable, seq_length: int) -> list[np.ndarray]:
-    """Per-frame ``(N, 5)`` ``[x1, y1, x2, y2, score]`` arrays for frames 1..seq_length."""
-    out = [np.zeros((0, 5)) for _ in range(seq_length)]
-    for f in dets.frames():
-        rows = dets.at_frame(f)
-        out[f - 1] = np.concatenate([rows.xyxy, rows.score[:, None]], 1)
-    return out
-
-
 @dataclass
 class RunResult:
     """Results of one tracker over a set of sequences."""
@@ -157,23 +148,10 @@ def run_tracker(make: Callable[[SeqInfo], Any], frames: dict[str, tuple[list[np.
     """
     results, seconds, n = {}, 0.0, 0
     for seq, (per_frame, info) in frames.items():
-        tracker = make(info)
-        rows = []
-        t0 = time.perf_counter()
-        for f, dets in enumerate(per_frame, 1):
-            out = tracker.update(dets)
-            if len(out):
-                rows.append(np.concatenate([np.full((len(out), 1), f), out], 1))
-        seconds += time.perf_counter() - t0
+        results[seq], sec = track_frames(make(info), per_frame)
+        seconds += sec
         n += len(per_frame)
-        results[seq] = tracks_to_table(np.concatenate(rows) if rows else np.zeros((0, 7)))
     return RunResult(results, seconds, n)
-
-
-def tracks_to_table(rows: np.ndarray) -> MotTable:
-    """``(K, 7)`` ``[frame, x1, y1, x2, y2, id, score]`` rows as a results :class:`MotTable`."""
-    xywh = np.concatenate([rows[:, 1:3], rows[:, 3:5] - rows[:, 1:3]], 1)
-    return MotTable.from_arrays(rows[:, 0], rows[:, 5], xywh, rows[:, 6], -np.ones(len(rows)), -np.ones(len(rows)))
 
 
 def grid(name: str) -> list[dict[str, Any]]:

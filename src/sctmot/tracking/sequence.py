@@ -1,0 +1,55 @@
+"""Running a tracker over a whole sequence of detections (shared by ``sctmot track`` and the benchmark).
+
+Example:
+    >>> import numpy as np
+    >>> from sctmot.io import MotTable
+    >>> from sctmot.tracking import SCTTracker, TrackerConfig
+    >>> dets = MotTable.from_arrays([1, 2], [-1, -1], [[10, 10, 8, 8], [11, 10, 8, 8]], score=[0.9, 0.9])
+    >>> res, seconds = track_frames(SCTTracker(TrackerConfig(predictor="cv")), frame_arrays(dets, 2))
+    >>> res.frame.tolist(), res.ids.tolist(), res.boxes[1].tolist()
+    ([1, 2], [1, 1], [11.0, 10.0, 8.0, 8.0])
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+
+from sctmot.io.mot import MotTable
+
+
+def frame_arrays(dets: MotTable, seq_length: int) -> list[np.ndarray]:
+    """Per-frame ``(N, 5)`` ``[x1, y1, x2, y2, score]`` arrays for frames 1..seq_length."""
+    out = [np.zeros((0, 5)) for _ in range(seq_length)]
+    for f in dets.frames():
+        rows = dets.at_frame(f)
+        out[f - 1] = np.concatenate([rows.xyxy, rows.score[:, None]], 1)
+    return out
+
+
+def tracks_to_table(rows: np.ndarray) -> MotTable:
+    """``(K, 7)`` ``[frame, x1, y1, x2, y2, id, score]`` rows as a results :class:`MotTable`."""
+    xywh = np.concatenate([rows[:, 1:3], rows[:, 3:5] - rows[:, 1:3]], 1)
+    return MotTable.from_arrays(rows[:, 0], rows[:, 5], xywh, rows[:, 6], -np.ones(len(rows)), -np.ones(len(rows)))
+
+
+def track_frames(tracker: Any, per_frame: list[np.ndarray], on_frame: Any = None) -> tuple[MotTable, float]:
+    """Feed frames 1..len(per_frame) to ``tracker.update``; the results and the seconds spent in ``update``.
+
+    Args:
+        tracker: anything with ``update(dets (N, 5)) -> (M, 6) [x1, y1, x2, y2, id, score]``.
+        per_frame: detections per frame, from :func:`frame_arrays`.
+        on_frame: optional callback after each frame (e.g. a progress bar's ``update``).
+    """
+    rows, seconds = [], 0.0
+    for f, dets in enumerate(per_frame, 1):
+        t0 = time.perf_counter()
+        out = tracker.update(dets)
+        seconds += time.perf_counter() - t0
+        if len(out):
+            rows.append(np.concatenate([np.full((len(out), 1), f), out], 1))
+        if on_frame is not None:
+            on_frame(1)
+    return tracks_to_table(np.concatenate(rows) if rows else np.zeros((0, 7))), seconds
