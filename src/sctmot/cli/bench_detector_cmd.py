@@ -1,0 +1,89 @@
+"""``sctmot bench detector``: detector frames/s at batch 1 and GFLOP/s vs a large matmul, in one run."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import click
+
+
+def _size(value: str) -> tuple[int, int]:
+    from sctmot.errors import SctmotError
+
+    try:
+        w, h = (int(v) for v in value.lower().split("x"))
+    except ValueError:
+        raise SctmotError(f"--input must look like 640x384, got {value!r}") from None
+    if w % 32 or h % 32 or w <= 0 or h <= 0:
+        raise SctmotError(f"--input sides must be positive multiples of 32, got {value}")
+    return w, h
+
+
+@click.command("detector")
+@click.option(
+    "--preset",
+    "presets",
+    default="nano,tiny",
+    show_default=True,
+    help="Comma-separated presets (nano, tiny, s) timed with random weights.",
+)
+@click.option("--weights", default=None, help="Time this weights file (or bundled name) instead of presets.")
+@click.option("--input", "input_size", default="640x384", show_default=True, help="Network input WxH.")
+@click.option("--iters", type=click.IntRange(min=1), default=30, show_default=True, help="Timed frames (median).")
+@click.option(
+    "--threads", type=click.IntRange(min=0), default=2, show_default=True, help="torch CPU threads (0: default)."
+)
+@click.option("--device", default="cpu", show_default=True, help="cpu or cuda.")
+@click.option(
+    "--json", "json_out", type=click.Path(path_type=Path), default=None, help="Also write the results as JSON."
+)
+def bench_detector(
+    presets: str, weights: str | None, input_size: str, iters: int, threads: int, device: str, json_out: Path | None
+) -> None:
+    """Median frames/s of forward + post-processing (BatchNorm folded, channels_last on CPU) at batch 1.
+
+    Achieved GFLOP/s = counted FLOPs / time, next to a 2048x2048 fp32 matmul measured in the same run.
+
+    Example: sctmot bench detector --preset nano,tiny --input 640x384 --json bench.json
+    """
+    import torch
+
+    from sctmot.models.detector.bench import bench_detector as run
+    from sctmot.models.detector.model import Detector, DetectorConfig
+    from sctmot.models.detector.weights import load_detector
+
+    size = _size(input_size)
+    if threads:
+        torch.set_num_threads(threads)
+    models = (
+        {weights: load_detector(weights)}
+        if weights
+        else {p: Detector(DetectorConfig.preset(p, input_size=size)) for p in presets.split(",") if p}
+    )
+    rows = []
+    click.echo(f"{'model':<28}{'input':>10}{'ms':>9}{'fps':>8}{'GFLOP':>8}{'GFLOP/s':>9}{'matmul':>9}{'frac':>7}")
+    for name, model in models.items():
+        r = run(model, size, iters=iters, device=device)
+        rows.append(
+            {
+                "model": name,
+                "input": list(size),
+                "ms": r.ms_per_frame,
+                "fps": r.fps,
+                "gflop_per_frame": r.gflops_per_frame,
+                "achieved_gflops": r.achieved_gflops,
+                "matmul_gflops": r.matmul_gflops,
+                "fraction": r.fraction,
+                "threads": r.threads,
+                "device": device,
+            }
+        )
+        click.echo(
+            f"{name:<28}{input_size:>10}{r.ms_per_frame:>9.1f}{r.fps:>8.1f}{r.gflops_per_frame:>8.2f}"
+            f"{r.achieved_gflops:>9.1f}{r.matmul_gflops:>9.1f}{r.fraction:>7.2f}"
+        )
+    if json_out:
+        json_out.parent.mkdir(parents=True, exist_ok=True)
+        json_out.write_text(json.dumps(rows, indent=2) + "\n")
+        click.echo(f"wrote {json_out}")

@@ -1,0 +1,113 @@
+"""``sctmot train detector``: pre-train the YOLOX-style detector with L_det on MOT sequences with images."""
+
+from __future__ import annotations
+
+import shlex
+import sys
+from pathlib import Path
+
+import click
+
+from sctmot.io.splits import SPLITS
+
+
+def load_preset(preset: str, overrides: dict):
+    """A :class:`~sctmot.train.detector.DetectorPreset` from ``detector-<preset>`` or a YAML path, with overrides."""
+    from dataclasses import replace
+
+    from sctmot.config import load_config
+    from sctmot.train.detector import DetectorPreset
+
+    name = preset if preset.endswith((".yaml", ".yml")) else f"detector-{preset}"
+    p = load_config(DetectorPreset, name)
+    train = replace(p.train, **{k: v for k, v in overrides.items() if v is not None})
+    return replace(p, train=train)
+
+
+@click.command("detector")
+@click.option(
+    "--data", required=True, help="Comma-separated dataset roots of MOTChallenge sequences with img1/ and gt/."
+)
+@click.option(
+    "--split",
+    type=click.Choice(SPLITS),
+    default="all",
+    show_default=True,
+    help="Named split applied to every root (uavswarm-train keeps the validation sequences out).",
+)
+@click.option(
+    "--preset",
+    default="nano",
+    show_default=True,
+    help="nano | tiny | s (configs/detector-<name>.yaml) or a YAML file with model:/train: sections.",
+)
+@click.option("--out", required=True, type=click.Path(path_type=Path), help="Output weights (.safetensors).")
+@click.option("--iters", type=click.IntRange(min=1), default=None, help="Override the preset's step count.")
+@click.option("--batch-size", type=click.IntRange(min=1), default=None, help="Images per step per process.")
+@click.option("--lr", type=float, default=None, help="Override the preset's learning rate.")
+@click.option("--optimizer", type=click.Choice(["sgd", "adamw"]), default=None, help="Override the optimiser.")
+@click.option(
+    "--threads",
+    type=click.IntRange(min=0),
+    default=1,
+    show_default=True,
+    help="torch CPU threads per process (0: torch default).",
+)
+@click.option("--ckpt-every", type=float, default=None, help="Seconds between checkpoints (OUT.ckpt).")
+@click.option("--seed", type=int, default=None)
+@click.option("--device", default="auto", show_default=True, help="auto | cpu | cuda.")
+@click.option("--resume", is_flag=True, help="Continue from OUT.ckpt when it exists.")
+def train_detector(
+    data: str,
+    split: str,
+    preset: str,
+    out: Path,
+    iters: int | None,
+    batch_size: int | None,
+    lr: float | None,
+    optimizer: str | None,
+    threads: int,
+    ckpt_every: float | None,
+    seed: int | None,
+    device: str,
+    resume: bool,
+) -> None:
+    """Train the detector (L_det = 5 L_reg + L_obj + L_cls, SimOTA) and write EMA weights to OUT.
+
+    Works under torchrun for data-parallel training (gloo on CPU, NCCL on GPU); AMP is used on CUDA.
+    A checkpoint OUT.ckpt is written every --ckpt-every seconds and at the end (also the current
+    EMA weights to OUT), so an interrupted run continues with --resume.
+
+    Example: sctmot train detector --data data/synthswarm/train --preset nano
+    --out src/sctmot/weights/detector-nano-synthswarm.safetensors
+    """
+    from sctmot.io.mot import discover_sequences
+    from sctmot.io.splits import select_split
+    from sctmot.train.detector import check_sequences
+    from sctmot.train.detector import train_detector as run
+
+    cfg = load_preset(
+        preset,
+        {
+            "iters": iters,
+            "batch_size": batch_size,
+            "lr": lr,
+            "optimizer": optimizer,
+            "threads": threads,
+            "ckpt_every_s": ckpt_every,
+            "seed": seed,
+        },
+    )
+    seqs = []
+    for root in [r for r in data.split(",") if r]:
+        seqs += select_split(discover_sequences(root), split)
+    seqs = check_sequences(seqs)
+    info = {
+        "command": "sctmot " + shlex.join(sys.argv[1:]) if sys.argv else "",
+        "data": data,
+        "split": split,
+        "sequences": len(seqs),
+    }
+    logs = run(cfg, seqs, out, resume=resume, device=device, info=info)
+    if logs:
+        click.echo(f"wrote {out}  last losses: " + ", ".join(f"{k}={v:.4g}" for k, v in logs.items()))

@@ -1,0 +1,165 @@
+"""Detector evaluation on MOT-format sequences: COCO AP50 / AP50:95 (pycocotools) and recall per size bin.
+
+Recall is measured at the tracker's confidence thresholds (a gt counts as found when a detection
+with score >= threshold overlaps it with IoU >= 0.5, one-to-one greedy by score, per frame);
+the size of a UAV is ``sqrt(w h)`` in original pixels, binned ``<8, 8-16, 16-32, >32``.
+
+Example:
+    >>> import numpy as np
+    >>> size_bin(np.array([4., 8., 20., 40.])).tolist()
+    [0, 1, 2, 3]
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from sctmot.io.mot import Sequence
+from sctmot.models.detector.data import FrameIndex
+from sctmot.models.detector.model import Detector
+
+SIZE_BINS = ("<8", "8-16", "16-32", ">32")
+_BIN_EDGES = np.array([8.0, 16.0, 32.0])
+
+
+def size_bin(sizes: np.ndarray) -> np.ndarray:
+    """Bin index 0..3 of ``sqrt(w h)`` sizes."""
+    return np.searchsorted(_BIN_EDGES, sizes, side="right")
+
+
+@dataclass
+class FrameResult:
+    """Ground truth and detections of one frame, corner boxes in original pixels."""
+
+    gt: np.ndarray
+    boxes: np.ndarray
+    scores: np.ndarray
+
+
+@dataclass
+class DetectorReport:
+    """Aggregate figures; ``recall[thr][bin]`` with bins of :data:`SIZE_BINS` plus ``">=8"`` and ``"all"``."""
+
+    ap50: float
+    ap50_95: float
+    recall: dict[str, dict[str, float]] = field(default_factory=dict)
+    counts: dict[str, int] = field(default_factory=dict)
+    frames: int = 0
+    num_gt: int = 0
+
+    def to_dict(self) -> dict:
+        return {
+            "AP50": self.ap50,
+            "AP50:95": self.ap50_95,
+            "recall": self.recall,
+            "gt_per_bin": self.counts,
+            "frames": self.frames,
+            "num_gt": self.num_gt,
+        }
+
+
+def _iou_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    lt = np.maximum(a[:, None, :2], b[None, :, :2])
+    rb = np.minimum(a[:, None, 2:], b[None, :, 2:])
+    inter = (rb - lt).clip(min=0).prod(-1)
+    area_a = (a[:, 2:] - a[:, :2]).prod(-1)
+    area_b = (b[:, 2:] - b[:, :2]).prod(-1)
+    return inter / (area_a[:, None] + area_b[None] - inter + 1e-9)
+
+
+def matched_gt(res: FrameResult, thresh: float, iou: float = 0.5) -> np.ndarray:
+    """``(G,)`` bool: gts found by a detection with score >= ``thresh`` (greedy one-to-one by score)."""
+    found = np.zeros(len(res.gt), dtype=bool)
+    keep = res.scores >= thresh
+    boxes, scores = res.boxes[keep], res.scores[keep]
+    if not len(boxes) or not len(res.gt):
+        return found
+    ious = _iou_matrix(boxes[np.argsort(-scores)], res.gt)
+    for row in ious:
+        row = np.where(found, -1.0, row)
+        j = int(row.argmax())
+        if row[j] >= iou:
+            found[j] = True
+    return found
+
+
+def coco_ap(results: list[FrameResult]) -> tuple[float, float]:
+    """(AP50, AP50:95) over all frames with pycocotools, one class, ``maxDets=300``."""
+    from pycocotools.coco import COCO
+    from pycocotools.cocoeval import COCOeval
+
+    images, anns, dets = [], [], []
+    for i, r in enumerate(results):
+        images.append({"id": i, "width": 1, "height": 1})
+        for g in r.gt:
+            w, h = g[2] - g[0], g[3] - g[1]
+            anns.append(
+                {
+                    "id": len(anns) + 1,
+                    "image_id": i,
+                    "category_id": 1,
+                    "bbox": [g[0], g[1], w, h],
+                    "area": float(w * h),
+                    "iscrowd": 0,
+                }
+            )
+        for b, s in zip(r.boxes, r.scores, strict=True):
+            dets.append(
+                {"image_id": i, "category_id": 1, "bbox": [b[0], b[1], b[2] - b[0], b[3] - b[1]], "score": float(s)}
+            )
+    if not anns:
+        return 0.0, 0.0
+    if not dets:
+        return 0.0, 0.0
+    with contextlib.redirect_stdout(io.StringIO()):
+        gt = COCO()
+        gt.dataset = {"images": images, "annotations": anns, "categories": [{"id": 1, "name": "uav"}]}
+        gt.createIndex()
+        dt = gt.loadRes(dets)
+        ev = COCOeval(gt, dt, "bbox")
+        ev.params.maxDets = [1, 10, 300]
+        ev.evaluate()
+        ev.accumulate()
+        ev.summarize()
+    return float(ev.stats[1]), float(ev.stats[0])
+
+
+def summarize(results: list[FrameResult], thresholds: dict[str, float]) -> DetectorReport:
+    """AP and per-bin recall at each named threshold (e.g. ``{"low": 0.1, "high": 0.5}``)."""
+    ap50, ap = coco_ap(results)
+    gts = [r.gt for r in results if len(r.gt)]
+    all_gt = np.concatenate(gts) if gts else np.zeros((0, 4))
+    bins = size_bin(np.sqrt((all_gt[:, 2] - all_gt[:, 0]) * (all_gt[:, 3] - all_gt[:, 1])))
+    groups = {name: bins == i for i, name in enumerate(SIZE_BINS)}
+    groups[">=8"] = bins >= 1
+    groups["all"] = np.ones(len(bins), dtype=bool)
+    recall = {}
+    for tname, thr in thresholds.items():
+        found = np.concatenate([matched_gt(r, thr) for r in results]) if results else np.zeros(0, bool)
+        recall[f"{tname}@{thr:g}"] = {g: float(found[m].mean()) if m.any() else float("nan") for g, m in groups.items()}
+    return DetectorReport(ap50, ap, recall, {g: int(m.sum()) for g, m in groups.items()}, len(results), len(all_gt))
+
+
+def run_detector(
+    model: Detector, seqs: list[Sequence], batch_size: int = 4, progress: bool = True, max_frames: int | None = None
+) -> list[FrameResult]:
+    """Detect on every annotated frame of ``seqs`` (every ``k``-th frame when ``max_frames`` caps the count)."""
+    index = FrameIndex(seqs)
+    order = np.arange(len(index))
+    if max_frames is not None and len(order) > max_frames:
+        order = np.linspace(0, len(index) - 1, max_frames).round().astype(int)
+    results: list[FrameResult] = []
+    model.eval()
+    with torch.inference_mode():
+        for start in tqdm(range(0, len(order), batch_size), desc="detect", disable=not progress, dynamic_ncols=True):
+            chunk = [index.load(int(i)) for i in order[start : start + batch_size]]
+            dets = model.detect([img for img, _ in chunk])
+            for (_, gt), d in zip(chunk, dets, strict=True):
+                results.append(FrameResult(gt, d.boxes.numpy().astype(np.float64), d.scores.numpy().astype(np.float64)))
+    return results

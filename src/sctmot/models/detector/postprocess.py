@@ -1,0 +1,95 @@
+"""Inference post-processing: score threshold, class-agnostic NMS (torchvision), letterbox mapping.
+
+Defaults follow paper Sec. IV-B: confidence threshold 0.01, NMS IoU 0.1.
+
+Example:
+    >>> import numpy as np
+    >>> lb = Letterbox.fit((100, 50), (64, 64))
+    >>> lb.scale, lb.pad
+    (0.64, (0.0, 16.0))
+    >>> lb.to_original(np.array([[0., 16., 64., 48.]])).round(1).tolist()
+    [[0.0, 0.0, 100.0, 50.0]]
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+import torch
+import torchvision
+
+from sctmot.models.detector.boxes import cxcywh_to_xyxy
+from sctmot.models.detector.head import HeadOutput
+
+PAD_VALUE = 114
+
+
+@dataclass
+class Letterbox:
+    """Aspect-preserving resize of a ``(W, H)`` image into a ``(W_in, H_in)`` canvas, centred."""
+
+    scale: float
+    pad: tuple[float, float]
+    size: tuple[int, int]
+
+    @classmethod
+    def fit(cls, image_size: tuple[int, int], input_size: tuple[int, int]) -> Letterbox:
+        w, h = image_size
+        wi, hi = input_size
+        s = min(wi / w, hi / h)
+        return cls(s, ((wi - round(w * s)) / 2, (hi - round(h * s)) / 2), (wi, hi))
+
+    def apply(self, image: np.ndarray) -> np.ndarray:
+        """``(H, W, 3)`` uint8 image -> ``(H_in, W_in, 3)`` letterboxed uint8."""
+        h, w = image.shape[:2]
+        nw, nh = round(w * self.scale), round(h * self.scale)
+        canvas = np.full((self.size[1], self.size[0], 3), PAD_VALUE, dtype=np.uint8)
+        interp = cv2.INTER_AREA if self.scale < 1 else cv2.INTER_LINEAR
+        resized = image if (nw, nh) == (w, h) else cv2.resize(image, (nw, nh), interpolation=interp)
+        x0, y0 = int(self.pad[0]), int(self.pad[1])
+        canvas[y0 : y0 + nh, x0 : x0 + nw] = resized
+        return canvas
+
+    def to_original(self, xyxy: np.ndarray) -> np.ndarray:
+        """Map ``(N, 4)`` corner boxes from the input canvas back to the original image."""
+        out = xyxy.astype(np.float64).copy()
+        out[:, [0, 2]] = (out[:, [0, 2]] - int(self.pad[0])) / self.scale
+        out[:, [1, 3]] = (out[:, [1, 3]] - int(self.pad[1])) / self.scale
+        return out
+
+    def to_input(self, xyxy: np.ndarray) -> np.ndarray:
+        """Map ``(N, 4)`` corner boxes from the original image onto the input canvas."""
+        out = xyxy.astype(np.float64) * self.scale
+        out[:, [0, 2]] += int(self.pad[0])
+        out[:, [1, 3]] += int(self.pad[1])
+        return out
+
+
+@dataclass
+class Detections:
+    """Detections of one image: ``boxes (N, 4)`` x1,y1,x2,y2 px, ``scores (N,)``, ``classes (N,)``."""
+
+    boxes: torch.Tensor
+    scores: torch.Tensor
+    classes: torch.Tensor
+
+    def __len__(self) -> int:
+        return int(self.scores.shape[0])
+
+
+def postprocess(
+    out: HeadOutput, conf_thresh: float = 0.01, nms_iou: float = 0.1, max_det: int = 300
+) -> list[Detections]:
+    """Threshold ``sigmoid(obj) * sigmoid(cls)`` and apply class-agnostic NMS, per image."""
+    cls_prob, cls_idx = out.cls_logits.sigmoid().max(-1)  # (B,A)
+    scores = out.obj_logits.sigmoid() * cls_prob
+    boxes = cxcywh_to_xyxy(out.boxes)
+    results = []
+    for b in range(scores.shape[0]):
+        keep = scores[b] > conf_thresh
+        bx, sc, cl = boxes[b, keep].float(), scores[b, keep].float(), cls_idx[b, keep]
+        k = torchvision.ops.nms(bx, sc, nms_iou)[:max_det]
+        results.append(Detections(bx[k], sc[k], cl[k]))
+    return results

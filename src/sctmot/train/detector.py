@@ -1,0 +1,221 @@
+"""Detector pre-training with ``L_det`` (paper Sec. III-D / IV-B): SGD, EMA, checkpoints, resume, DDP, AMP.
+
+Iteration-based: each step draws ``batch_size`` random annotated frames (per process), augments
+them (:mod:`sctmot.models.detector.data`) and takes one SGD step. A checkpoint (model,
+EMA, optimizer, step, RNG seed) is written every ``ckpt_every_s`` seconds next to the output;
+``resume=True`` continues from it. The final EMA weights go to ``out`` as safetensors.
+
+Example (see ``sctmot train detector --help``)::
+
+    cfg = DetectorPreset(model=DetectorConfig.preset("nano"), train=TrainConfig(iters=100))
+    train_detector(cfg, ["data/synthswarm/train"], "weights/det.safetensors")
+"""
+
+from __future__ import annotations
+
+import contextlib
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+from tqdm import tqdm
+
+from sctmot.config import to_dict
+from sctmot.errors import SctmotError
+from sctmot.io.mot import Sequence
+from sctmot.models.detector.assign import SimOTAAssigner
+from sctmot.models.detector.data import AugmentConfig, FrameIndex, TrainAugment
+from sctmot.models.detector.loss import DetectionLoss
+from sctmot.models.detector.model import Detector, DetectorConfig
+from sctmot.models.detector.weights import save_detector
+from sctmot.train.engine import DistContext, ModelEMA, load_checkpoint, save_checkpoint, unwrap, warmup_cosine
+
+
+@dataclass
+class TrainConfig:
+    """Optimisation settings; the defaults are the paper's (SGD lr 0.002, momentum 0.9, wd 5e-4).
+
+    Attributes:
+        iters: optimisation steps.
+        batch_size: images per step per process.
+        optimizer: ``sgd`` (the paper's, Nesterov momentum) or ``adamw`` (converges in fewer steps from scratch,
+            which the short CPU presets need).
+        lr, momentum, weight_decay: optimiser settings (no decay on BatchNorm and biases).
+        warmup: linear warm-up steps, then cosine decay to ``min_lr_ratio * lr``.
+        ema_decay, ema_tau: weight EMA (the shipped weights are the EMA).
+        reg_weight: lambda in ``L_det = lambda L_reg + L_obj + L_cls``.
+        center_radius, min_box: SimOTA candidate radius (strides) and minimum box size (px).
+        augment: crop and augmentation settings.
+        ckpt_every_s: seconds between checkpoints.
+        threads: torch CPU threads per process (0 = leave torch's default).
+        seed: base RNG seed (each process adds its rank).
+    """
+
+    iters: int = 3000
+    batch_size: int = 8
+    optimizer: str = "sgd"
+    lr: float = 0.002
+    momentum: float = 0.9
+    weight_decay: float = 5e-4
+    warmup: int = 200
+    min_lr_ratio: float = 0.05
+    ema_decay: float = 0.9998
+    ema_tau: float = 500.0
+    reg_weight: float = 5.0
+    center_radius: float = 2.5
+    min_box: float = 8.0
+    augment: AugmentConfig = field(default_factory=AugmentConfig)
+    ckpt_every_s: float = 180.0
+    threads: int = 0
+    seed: int = 0
+
+
+@dataclass
+class DetectorPreset:
+    """A preset file ``configs/detector-<name>.yaml``: ``model:`` and ``train:`` sections."""
+
+    model: DetectorConfig = field(default_factory=DetectorConfig)
+    train: TrainConfig = field(default_factory=TrainConfig)
+
+
+def collate(samples: list[tuple[np.ndarray, np.ndarray]]) -> tuple[torch.Tensor, list[torch.Tensor]]:
+    """Stack RGB crops to ``(B, 3, H, W)`` float and keep per-image ``(G, 4)`` cx,cy,w,h boxes."""
+    imgs = torch.from_numpy(np.stack([s[0] for s in samples])).permute(0, 3, 1, 2).float()
+    return imgs, [torch.from_numpy(s[1]).float() for s in samples]
+
+
+def param_groups(model: nn.Module, weight_decay: float) -> list[dict[str, Any]]:
+    """Conv/linear weights decay; BatchNorm parameters and biases do not."""
+    decay, no_decay = [], []
+    for name, p in model.named_parameters():
+        if not p.requires_grad:
+            continue
+        (no_decay if p.ndim <= 1 or name.endswith(".bias") else decay).append(p)
+    return [{"params": decay, "weight_decay": weight_decay}, {"params": no_decay, "weight_decay": 0.0}]
+
+
+def build_optimizer(tc: TrainConfig, model: nn.Module) -> torch.optim.Optimizer:
+    """SGD (paper) or AdamW over :func:`param_groups`."""
+    groups = param_groups(model, tc.weight_decay)
+    if tc.optimizer == "sgd":
+        return torch.optim.SGD(groups, lr=tc.lr, momentum=tc.momentum, nesterov=True)
+    if tc.optimizer == "adamw":
+        return torch.optim.AdamW(groups, lr=tc.lr, betas=(tc.momentum, 0.999))
+    raise SctmotError(f"unknown optimizer {tc.optimizer!r}; known: adamw, sgd")
+
+
+def train_detector(
+    preset: DetectorPreset,
+    seqs: list[Sequence],
+    out: str | Path,
+    resume: bool = False,
+    device: str = "auto",
+    info: dict[str, Any] | None = None,
+    progress: bool = True,
+) -> dict[str, float]:
+    """Train and write EMA weights to ``out``; returns the last logged losses (rank 0)."""
+    tc, mc = preset.train, preset.model
+    out = Path(out)
+    ckpt_path = out.with_suffix(".ckpt")
+    ctx = DistContext.setup(device)
+    if tc.threads > 0 and ctx.device.type == "cpu":
+        torch.set_num_threads(tc.threads)
+    try:
+        frames = FrameIndex(seqs)
+        aug = TrainAugment(tc.augment, tuple(mc.input_size))
+        torch.manual_seed(tc.seed)
+        model: nn.Module = Detector(mc).to(ctx.device)
+        opt = build_optimizer(tc, model)
+        ema = ModelEMA(model, tc.ema_decay, tc.ema_tau)
+        start = 0
+        if resume and ckpt_path.is_file():
+            state = load_checkpoint(ckpt_path)
+            model.load_state_dict(state["model"])
+            ema.ema.load_state_dict(state["ema"])
+            ema.updates = int(state["ema_updates"])
+            opt.load_state_dict(state["optimizer"])
+            start = int(state["step"])
+        if ctx.distributed:
+            model = nn.parallel.DistributedDataParallel(
+                model, device_ids=[ctx.local_rank] if ctx.device.type == "cuda" else None
+            )
+        loss_fn = DetectionLoss(tc.reg_weight, SimOTAAssigner(center_radius=tc.center_radius, min_box=tc.min_box))
+        use_amp = ctx.device.type == "cuda"
+        scaler = torch.amp.GradScaler("cuda", enabled=use_amp)
+        rng = np.random.default_rng(tc.seed + 1000 * ctx.rank + start)
+        model.train()
+        logs: dict[str, float] = {}
+        bar = tqdm(
+            range(start, tc.iters),
+            initial=start,
+            total=tc.iters,
+            disable=not (progress and ctx.is_main),
+            desc="train detector",
+            dynamic_ncols=True,
+        )
+        last_ckpt = time.monotonic()
+        for step in bar:
+            mult = warmup_cosine(step, tc.iters, tc.warmup, tc.min_lr_ratio)
+            for g in opt.param_groups:
+                g["lr"] = tc.lr * mult
+            imgs, boxes = collate(
+                [aug(*frames.load(int(i)), rng) for i in rng.integers(len(frames), size=tc.batch_size)]
+            )
+            imgs = imgs.to(ctx.device)
+            if ctx.device.type == "cpu":
+                imgs = imgs.contiguous(memory_format=torch.channels_last)
+            boxes = [b.to(ctx.device) for b in boxes]
+            classes = [torch.zeros(len(b), dtype=torch.long, device=ctx.device) for b in boxes]
+            amp = torch.autocast("cuda", dtype=torch.float16) if use_amp else contextlib.nullcontext()
+            with amp:
+                parts = loss_fn(model(imgs), boxes, classes)
+            opt.zero_grad(set_to_none=True)
+            scaler.scale(parts["total"]).backward()
+            scaler.unscale_(opt)
+            nn.utils.clip_grad_norm_(model.parameters(), 10.0)
+            scaler.step(opt)
+            scaler.update()
+            ema.update(model)
+            logs = {k: float(v.detach()) for k, v in parts.items()}
+            bar.set_postfix(
+                loss=f"{logs['total']:.3f}",
+                reg=f"{logs['reg']:.3f}",
+                obj=f"{logs['obj']:.3f}",
+                cls=f"{logs['cls']:.3f}",
+                lr=f"{tc.lr * mult:.4g}",
+            )
+            if ctx.is_main and (time.monotonic() - last_ckpt > tc.ckpt_every_s or step + 1 == tc.iters):
+                save_checkpoint(
+                    ckpt_path,
+                    {
+                        "model": unwrap(model).state_dict(),
+                        "ema": ema.ema.state_dict(),
+                        "ema_updates": ema.updates,
+                        "optimizer": opt.state_dict(),
+                        "step": step + 1,
+                    },
+                )
+                save_detector(ema.ema, out, _provenance(preset, step + 1, info))
+                last_ckpt = time.monotonic()
+        if ctx.is_main:
+            save_detector(ema.ema, out, _provenance(preset, tc.iters, info))
+        ctx.barrier()
+        return logs
+    finally:
+        ctx.close()
+
+
+def _provenance(preset: DetectorPreset, step: int, info: dict[str, Any] | None) -> dict[str, Any]:
+    return {"train": to_dict(preset.train), "step": step, **(info or {})}
+
+
+def check_sequences(seqs: list[Sequence]) -> list[Sequence]:
+    """Keep sequences with images; error when none has any."""
+    with_images = [s for s in seqs if s.has_images]
+    if not with_images:
+        raise SctmotError("none of the sequences has images (img1/); the detector trains on frames")
+    return with_images
