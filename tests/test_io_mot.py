@@ -8,6 +8,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from _eval_helpers import linear_tracks
 from sctmot.errors import InputFileError, SctmotError
@@ -72,6 +74,33 @@ def test_detection_files_may_repeat_id_minus_one(tmp_path: Path) -> None:
     assert read_det(tmp_path / "det.txt").ids.tolist() == [-1, -1]
     with pytest.raises(InputFileError, match="id must be >= 0"):
         read_results(tmp_path / "det.txt")
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    rows=st.lists(
+        st.tuples(
+            st.integers(1, 50),
+            st.integers(0, 10**6),
+            st.floats(-500, 5000, allow_nan=False).map(lambda v: round(v, 2)),
+            st.floats(-500, 5000, allow_nan=False).map(lambda v: round(v, 2)),
+            st.floats(0.01, 900).map(lambda v: round(v, 2)).filter(lambda v: v > 0),
+            st.floats(0.01, 900).map(lambda v: round(v, 2)).filter(lambda v: v > 0),
+        ),
+        max_size=30,
+        unique_by=lambda r: (r[0], r[1]),
+    )
+)
+def test_results_round_trip_property(rows: list[tuple], tmp_path_factory: pytest.TempPathFactory) -> None:
+    table = MotTable.from_arrays(
+        [r[0] for r in rows], [r[1] for r in rows], np.array([r[2:] for r in rows], dtype=float).reshape(-1, 4)
+    )
+    path = tmp_path_factory.mktemp("prop") / "r.txt"
+    write_results(table, path)
+    back = read_results(path, SeqInfo("P", 50, 640, 480))
+    want = table.sorted()
+    assert np.array_equal(back.frame, want.frame) and np.array_equal(back.ids, want.ids)
+    assert np.allclose(back.boxes, want.boxes, atol=1e-9)
 
 
 def test_empty_files_read_as_empty_tables(tmp_path: Path) -> None:

@@ -195,6 +195,17 @@ def test_cli_perturb_unknown_preset_is_one_line_error(write_mot_seq, tmp_path: P
     assert capsys.readouterr().err.strip().startswith("error: unknown perturb preset 'x'")
 
 
+def test_cli_perturb_bad_gt_is_one_line_error_and_writes_nothing(write_mot_seq, tmp_path: Path, capsys) -> None:
+    write_mot_seq(linear_tracks(1, 3), name="A")
+    write_mot_seq(name="B", seq_length=3, gt_text="1,1,0,0,5,5,1,1,1\n2,1,0,0,5,0,1,1,1\n")
+    with pytest.raises(SystemExit) as done:
+        main(["perturb", "--gt", str(tmp_path / "gt"), "--out", str(tmp_path / "d"), "--seed", "0"])
+    assert done.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert err == f"error: {tmp_path / 'gt' / 'B' / 'gt' / 'gt.txt'}:2: box width and height must be > 0, got w=5 h=0"
+    assert not (tmp_path / "d").exists()
+
+
 def test_uavswarm_statistics_match_presets(uavswarm_root: Path) -> None:
     data = [(s.load_gt(), s.info) for s in discover_sequences(uavswarm_root)]
     n = sum(len(g) for g, _ in data)
