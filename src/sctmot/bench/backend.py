@@ -24,6 +24,7 @@ from __future__ import annotations
 import itertools
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -31,7 +32,8 @@ import numpy as np
 from sctmot.config import from_dict, to_dict
 from sctmot.errors import SctmotError
 from sctmot.eval import METRIC_KEYS, evaluate_tables, perturb_detections
-from sctmot.io.mot import MotTable, SeqInfo
+from sctmot.io.mot import MotTable, SeqInfo, discover_sequences, read_det
+from sctmot.io.splits import select_split
 from sctmot.motion import MotionPredictor, build_predictor
 from sctmot.tracking import SCTTracker, TrackerConfig
 from sctmot.tracking.sequence import frame_arrays, track_frames
@@ -51,6 +53,11 @@ TUNING_GRIDS: dict[str, dict[str, list[Any]]] = {
 
 #: The reference tracker for the time ratio.
 REFERENCE = "bytetrack"
+
+NOTES_TUNED = (
+    "Tuned rows: the grid of sctmot.bench.backend.TUNING_GRIDS searched for the best mean HOTA over perturb "
+    "presets {presets} (seed 0) of {n} uavswarm-train sequences (never the scored ones)."
+)
 
 
 @dataclass
@@ -152,6 +159,31 @@ def run_tracker(make: Callable[[SeqInfo], Any], frames: dict[str, tuple[list[np.
         seconds += sec
         n += len(per_frame)
     return RunResult(results, seconds, n)
+
+
+def load_bench_inputs(
+    gt_root: Path, det_dir: Path | None, split: str, limit: int | None = None
+) -> tuple[dict[str, tuple[MotTable, SeqInfo]], dict[str, tuple[list[np.ndarray], SeqInfo]]]:
+    """Gt tables and (when ``det_dir`` is given) per-frame detections of a split, validated up front.
+
+    Args:
+        gt_root: dataset root with ``SEQ/gt/gt.txt``.
+        det_dir: folder of ``<SEQ>.txt`` detection files, or ``None``.
+        split: a named split (:func:`~sctmot.io.splits.select_split`).
+        limit: keep this many sequences, evenly spread over the sorted names.
+    """
+    seqs = select_split(discover_sequences(gt_root), split)
+    if limit is not None and limit < len(seqs):
+        seqs = [seqs[i] for i in np.linspace(0, len(seqs) - 1, max(limit, 1)).round().astype(int)]
+    gts = {s.name: (s.load_gt(), s.info) for s in seqs}
+    frames = {}
+    if det_dir is not None:
+        for s in seqs:
+            path = Path(det_dir) / f"{s.name}.txt"
+            if not path.is_file():
+                raise SctmotError(f"{path}: no detection file for sequence {s.name}")
+            frames[s.name] = (frame_arrays(read_det(path, s.info), s.info.seq_length), s.info)
+    return gts, frames
 
 
 def grid(name: str) -> list[dict[str, Any]]:

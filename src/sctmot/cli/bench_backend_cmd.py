@@ -1,0 +1,139 @@
+"""``sctmot bench backend``: SCT-MOT and baseline trackers on the same detections, one table.
+
+Example:
+    sctmot perturb --gt ../shared/data/uavswarm/train --split uavswarm-val --preset medium --seed 0 \\
+        --out runs/det-medium
+    sctmot bench backend --gt ../shared/data/uavswarm/train --split uavswarm-val --detections runs/det-medium \\
+        --trackers sctmot,sctmot+kalman,bytetrack,ocsort --tune-on ../shared/data/uavswarm/train --json bench.json
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+from dataclasses import replace
+from datetime import datetime, timezone
+from pathlib import Path
+
+import click
+from tqdm import tqdm
+
+from sctmot.io.splits import SPLITS
+
+DEFAULT_TRACKERS = "sctmot,sctmot+kalman,sctmot+cv,sctmot+eqmotion,bytetrack,ocsort,hybridsort,botsort,deepocsort"
+
+NOTES = (
+    "Baselines run with their library defaults unless marked tuned: boxmot 25.0.0 ByteTrack, OcSort, HybridSort, "
+    "BotSort, DeepOcSort (use_embeddings=False, camera-motion compensation off, no ReID weights) and roboflow "
+    "trackers (rf-*). sctmot+X replaces SMTP by predictor X. Time = seconds inside update() per frame; "
+    "'x ByteTrack' is the ratio to default ByteTrack in this run."
+)
+
+
+@click.command("backend")
+@click.option("--gt", "gt_root", required=True, type=click.Path(path_type=Path), help="Dataset root with gt.")
+@click.option(
+    "--detections",
+    required=True,
+    type=click.Path(path_type=Path),
+    help="Folder of detection files DET/<SEQ>.txt (e.g. from sctmot perturb).",
+)
+@click.option("--trackers", default=DEFAULT_TRACKERS, show_default=True, help="Comma-separated tracker specs.")
+@click.option("--split", type=click.Choice(SPLITS), default="all", show_default=True, help="Gt split to score.")
+@click.option("--config", default=None, help="TrackerConfig YAML or preset name for the sctmot rows.")
+@click.option("--weights", default=None, help="SMTP weights for the sctmot rows (default: bundled).")
+@click.option(
+    "--tune-on",
+    type=click.Path(path_type=Path),
+    default=None,
+    help="Training gt root: also add a tuned row per tracker (small grid search on its uavswarm-train split).",
+)
+@click.option(
+    "--tune-presets", default="easy,medium,hard", show_default=True, help="Perturb presets the tuning averages over."
+)
+@click.option("--tune-seqs", type=int, default=8, show_default=True, help="Training sequences used for tuning.")
+@click.option(
+    "--params-from",
+    type=click.Path(path_type=Path),
+    default=None,
+    help="Reuse the tuned parameters stored in an earlier --json instead of tuning again.",
+)
+@click.option("--json", "json_out", type=click.Path(path_type=Path), default=None, help="Write rows + notes here.")
+def bench_backend(
+    gt_root: Path,
+    detections: Path,
+    trackers: str,
+    split: str,
+    config: str | None,
+    weights: str | None,
+    tune_on: Path | None,
+    tune_presets: str,
+    tune_seqs: int,
+    params_from: Path | None,
+    json_out: Path | None,
+) -> None:
+    """Run every tracker on the same detections in one process and print HOTA, DetA, AssA, MOTA, IDF1,
+    IDSW, FP, FN and back-end time per frame with its ratio to ByteTrack."""
+    from sctmot.bench.backend import (
+        NOTES_TUNED,
+        TrackerFactory,
+        TrackerSpec,
+        add_time_ratio,
+        format_table,
+        load_bench_inputs,
+        parse_trackers,
+        run_tracker,
+        score_row,
+        tune,
+    )
+    from sctmot.config import load_config
+    from sctmot.errors import SctmotError
+    from sctmot.tracking import TrackerConfig
+
+    specs = parse_trackers(trackers)
+    base = load_config(TrackerConfig, config)
+    if weights is not None:
+        base = replace(base, weights=weights)
+    gts, frames = load_bench_inputs(gt_root, detections, split)
+    factory = TrackerFactory(base)
+    tuned: dict[str, dict] = {}
+    if params_from is not None:
+        if not params_from.is_file():
+            raise SctmotError(f"{params_from}: no such file")
+        tuned = json.loads(params_from.read_text()).get("tuned", {})
+    elif tune_on is not None:
+        train, _ = load_bench_inputs(tune_on, None, "uavswarm-train", limit=tune_seqs)
+        presets = [p.strip() for p in tune_presets.split(",") if p.strip()]
+        for spec in tqdm(specs, desc="tune", unit="tracker", leave=False):
+            if spec.name == "sctmot" and spec.predictor is not None:
+                continue  # ablation rows share sctmot's tuned settings
+            best, tried = tune(spec, factory, train, presets, progress=tqdm.write)
+            tuned[spec.name] = {"params": best, "grid": [{"params": p, "mean_HOTA": h} for p, h in tried]}
+    rows_specs: list[TrackerSpec] = list(specs)
+    for spec in specs:
+        if spec.name in tuned and tuned[spec.name]["params"]:
+            rows_specs.append(replace(spec, label=f"{spec.label} (tuned)", params=tuned[spec.name]["params"]))
+    rows = []
+    for spec in tqdm(rows_specs, desc="bench", unit="tracker", leave=False):
+        rows.append(score_row(spec, run_tracker(lambda info, s=spec: factory(s, info), frames), gts))
+    add_time_ratio(rows)
+    n_frames = sum(len(f) for f, _ in frames.values())
+    click.echo(format_table(rows))
+    click.echo(f"\n{len(gts)} sequences, {n_frames} frames. {NOTES}")
+    if tuned:
+        click.echo(NOTES_TUNED.format(presets=tune_presets, n=tune_seqs))
+        for name, t in tuned.items():
+            click.echo(f"  tuned {name}: {t['params']}")
+    if json_out is not None:
+        json_out.parent.mkdir(parents=True, exist_ok=True)
+        doc = {
+            "rows": rows,
+            "tuned": tuned,
+            "notes": NOTES,
+            "sequences": sorted(gts),
+            "frames": n_frames,
+            "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+            "machine": platform.platform(),
+        }
+        json_out.write_text(json.dumps(doc, indent=2))
+        click.echo(f"wrote {json_out}")
