@@ -109,6 +109,7 @@ def test_cli_eval_prints_table_and_writes_json(write_mot_seq, tmp_path: Path, ca
     write_mot_seq(gt, name="S1")
     write_mot_seq(gt, name="S2")
     write_results(gt, tmp_path / "res" / "S1.txt")
+    write_results(gt, tmp_path / "res" / "S-typo.txt")
     main(["eval", "--gt", str(tmp_path / "gt"), "--results", str(tmp_path / "res"), "--json", str(tmp_path / "s.json")])
     out, err = capsys.readouterr()
     lines = out.splitlines()
@@ -117,6 +118,7 @@ def test_cli_eval_prints_table_and_writes_json(write_mot_seq, tmp_path: Path, ca
     assert lines[2].split() == ["S2", "0.00", "0.00", "0.00", "0.00", "0.00", "0", "0", "16"]
     assert lines[3].split()[0] == "COMBINED" and lines[3].split()[-1] == "16"
     assert "warning:" in err and "S2.txt: no result file" in err
+    assert "S-typo.txt: no gt sequence 'S-typo'; not scored" in err
     data = json.loads((tmp_path / "s.json").read_text())
     assert data["combined"]["FN"] == 16 and data["sequences"]["S1"]["IDF1"] == 100.0
 

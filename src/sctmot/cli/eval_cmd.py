@@ -60,26 +60,27 @@ def eval_cmd(gt_root: Path, results_dir: Path, json_out: Path | None, split: str
     """Score tracker results with TrackEval: HOTA, DetA, AssA, MOTA, IDF1 (percent), IDSW, FP, FN.
 
     Every gt box counts as the evaluated class (TrackEval's class 1), gt rows with conf 0 are
-    ignored. Prints one row per sequence and a COMBINED row.
+    ignored. Prints one row per sequence and a COMBINED row; warns about sequences without a result
+    file (scored as empty) and, with --split all, about result files that name no gt sequence.
 
     Example: sctmot eval --gt ../shared/data/uavswarm/train --results runs/res --json scores.json
     """
     from tqdm import tqdm
 
-    from sctmot.eval.mot_metrics import MissingResultWarning, evaluate_tables, load_eval_inputs
+    from sctmot.eval.mot_metrics import EvalWarning, evaluate_tables, load_eval_inputs
     from sctmot.io.mot import discover_sequences
     from sctmot.io.splits import select_split
 
-    names = [s.name for s in select_split(discover_sequences(gt_root), split)]
+    names = None if split == "all" else [s.name for s in select_split(discover_sequences(gt_root), split)]
     with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", MissingResultWarning)
+        warnings.simplefilter("always", EvalWarning)
         gts, results = load_eval_inputs(gt_root, results_dir, names)
     for w in caught:
-        if issubclass(w.category, MissingResultWarning):
+        if issubclass(w.category, EvalWarning):
             click.echo(f"warning: {w.message}", err=True)
         else:
             warnings.showwarning(w.message, w.category, w.filename, w.lineno)
-    with tqdm(total=len(names), desc="eval", unit="seq") as bar:
+    with tqdm(total=len(gts), desc="eval", unit="seq") as bar:
         scores = evaluate_tables(gts, results, progress=lambda _: bar.update())
     click.echo(format_table(scores))
     if json_out is not None:

@@ -2,7 +2,9 @@
 
 from sctmot.eval.mot_metrics import (
     METRIC_KEYS,
+    EvalWarning,
     MissingResultWarning,
+    UnmatchedResultWarning,
     evaluate_mot,
     evaluate_tables,
     load_eval_inputs,
@@ -19,7 +21,9 @@ from sctmot.eval.perturb import (
 __all__ = [
     "METRIC_KEYS",
     "PERTURB_PRESETS",
+    "EvalWarning",
     "MissingResultWarning",
+    "UnmatchedResultWarning",
     "PerturbConfig",
     "evaluate_mot",
     "evaluate_tables",

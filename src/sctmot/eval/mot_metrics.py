@@ -43,7 +43,9 @@ from sctmot.io.mot import MotTable, SeqInfo, discover_sequences, read_results
 
 __all__ = [
     "METRIC_KEYS",
+    "EvalWarning",
     "MissingResultWarning",
+    "UnmatchedResultWarning",
     "evaluate_mot",
     "evaluate_tables",
     "load_eval_inputs",
@@ -57,8 +59,16 @@ _TRACKER = "sctmot"
 _CLASS = "pedestrian"  # TrackEval's only MOTChallenge class (gt class 1); our UAVs are written as it.
 
 
-class MissingResultWarning(UserWarning):
+class EvalWarning(UserWarning):
+    """Base of the warnings :func:`evaluate_mot` gives about its inputs (the CLI prints them as one line)."""
+
+
+class MissingResultWarning(EvalWarning):
     """A sequence has no result file; it is scored as an empty result (every gt box a miss)."""
+
+
+class UnmatchedResultWarning(EvalWarning):
+    """A result file names no gt sequence (e.g. a misspelt name); it is not scored."""
 
 
 def summarize_trackeval(res: Mapping[str, Mapping[str, object]]) -> dict[str, float | int]:
@@ -169,6 +179,7 @@ def load_eval_inputs(
 
     Warns:
         MissingResultWarning: for every sequence without a result file (left out of the results).
+        UnmatchedResultWarning: when ``sequences`` is None, for every ``*.txt`` naming no gt sequence.
     """
     results_dir = Path(results_dir)
     if not results_dir.is_dir():
@@ -182,6 +193,10 @@ def load_eval_inputs(
             results[s.name] = read_results(path, s.info)
         else:
             warnings.warn(f"{path}: no result file for {s.name}; scored as empty", MissingResultWarning, stacklevel=3)
+    if sequences is None:
+        for path in sorted(results_dir.glob("*.txt")):
+            if path.stem not in gts:
+                warnings.warn(f"{path}: no gt sequence {path.stem!r}; not scored", UnmatchedResultWarning, stacklevel=3)
     return gts, results
 
 
@@ -207,6 +222,7 @@ def evaluate_mot(
 
     Warns:
         MissingResultWarning: for every sequence without a result file (scored as empty).
+        UnmatchedResultWarning: when ``sequences`` is None, for every ``*.txt`` naming no gt sequence.
 
     Example:
         >>> evaluate_mot("UAVSwarm/train", "runs/res", ["UAVSwarm-01"])["combined"]["IDF1"]  # doctest: +SKIP
