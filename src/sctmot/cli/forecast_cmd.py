@@ -31,7 +31,7 @@ def build_predictors(names: list[str], weights: dict[str, Path], history: int, h
     every ``--weights`` label (its kind read from the file)."""
     from sctmot.errors import SctmotError
     from sctmot.motion import PREDICTORS, build_predictor
-    from sctmot.motion.learned import LearnedPredictor
+    from sctmot.motion.learned import MOTION_MODELS, LearnedPredictor
 
     out = {}
     for name in dict.fromkeys(names + list(weights)):
@@ -40,9 +40,8 @@ def build_predictors(names: list[str], weights: dict[str, Path], history: int, h
         else:
             if name not in PREDICTORS:
                 raise SctmotError(f"unknown predictor {name!r}; known: {', '.join(PREDICTORS.names())}")
-            out[name] = build_predictor(name, history=history, horizon=horizon)
-            if out[name].fixed_history:
-                out[name] = build_predictor(name, horizon=horizon)
+            learned = name in MOTION_MODELS  # fixed T from its weights; checked below
+            out[name] = build_predictor(name, horizon=horizon, **({} if learned else {"history": history}))
         if out[name].horizon != horizon:
             raise SctmotError(f"predictor {name!r} forecasts {out[name].horizon} frames, --horizon is {horizon}")
         if out[name].history > history:

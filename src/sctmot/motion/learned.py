@@ -91,7 +91,10 @@ def load_weights(path: str | Path) -> tuple[nn.Module, str, dict[str, Any]]:
     kind = meta["kind"]
     spec = MOTION_MODELS.get(kind)
     model = spec.model(from_dict(spec.config, json.loads(meta["config"]), str(path)))
-    model.load_state_dict(state)
+    try:
+        model.load_state_dict(state)
+    except RuntimeError as exc:
+        raise SctmotError(f"{path}: weights do not match the {kind} model ({str(exc).splitlines()[0]})") from None
     return model.eval(), kind, json.loads(meta.get("extra", "{}"))
 
 
