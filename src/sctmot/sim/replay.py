@@ -1,0 +1,236 @@
+"""Replay renderer: draw the trajectories of an existing MOT gt (e.g. real UAVSwarm) into synthetic video.
+
+Every gt row becomes a UAV sprite that fills its box exactly (the sprite is drawn at its posture
+and its visible extent is resampled to the box), so the output's ``gt/gt.txt`` is a byte copy of
+the input gt: same frames, image size, boxes, ids and visibility. The posture comes from the
+trajectory: image-plane velocity and acceleration of the (smoothed) box centre, read as motion in
+a plane facing the camera, drive :func:`~sctmot.sim.sprites.body_axes`, so a UAV that accelerates
+to the right leans to the right. The camera is still (the recorded boxes already contain the real
+camera's motion); backgrounds, distractors, noise and JPEG follow the ``synthswarm`` defaults,
+without foreground clouds (they would contradict the recorded visibility).
+
+Example:
+    >>> import tempfile, numpy as np
+    >>> from pathlib import Path
+    >>> from sctmot.io import MotTable, SeqInfo, write_gt, write_seqinfo
+    >>> root = Path(tempfile.mkdtemp()); seq = root / "S1"
+    >>> write_gt(MotTable.from_arrays([1, 2], [1, 1], [[10, 10, 12, 8], [12, 10, 12, 8]]), seq / "gt" / "gt.txt")
+    >>> write_seqinfo(SeqInfo("S1", 2, 64, 48), seq / "seqinfo.ini")
+    >>> out = replay_dataset(root, Path(tempfile.mkdtemp()))
+    >>> (out[0] / "gt" / "gt.txt").read_text() == (seq / "gt" / "gt.txt").read_text()
+    True
+"""
+
+from __future__ import annotations
+
+import shutil
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import cv2
+import numpy as np
+from tqdm import tqdm
+
+from sctmot.io import MotTable, SeqInfo, Sequence, discover_sequences, write_seqinfo
+from sctmot.io.splits import select_split
+from sctmot.sim.background import BackgroundConfig, make_background
+from sctmot.sim.presets import sequence_rng
+from sctmot.sim.render import _composite
+from sctmot.sim.scene import Distractors
+from sctmot.sim.sprites import (
+    ALPHA_VISIBLE,
+    UAV_TYPES,
+    Sprite,
+    SpriteModel,
+    body_axes,
+    make_model,
+    render_sprite,
+)
+
+
+@dataclass
+class ReplayConfig:
+    """Replay drawing parameters.
+
+    Attributes:
+        background: background drawing (foreground clouds are always off).
+        smooth: frames of the centre smoothing window (real gt holds boxes for a few frames).
+        view_elevation: inclusive range of the angle (rad) the camera looks up at the UAVs.
+        noise_sigma: inclusive range of sensor noise.
+        jpeg_quality: inclusive range of JPEG quality.
+        birds: inclusive range of bird distractors.
+        specks: inclusive range of speck distractors.
+    """
+
+    background: BackgroundConfig = field(default_factory=lambda: BackgroundConfig(fg_cloud_prob=0.0))
+    smooth: int = 7
+    view_elevation: tuple[float, float] = (0.05, 0.35)
+    noise_sigma: tuple[float, float] = (1.0, 4.0)
+    jpeg_quality: tuple[int, int] = (80, 95)
+    birds: tuple[int, int] = (0, 3)
+    specks: tuple[int, int] = (0, 6)
+
+
+def _pick_type(rng: np.random.Generator, aspect: float) -> str:
+    """UAV type for a track of median box aspect ``w / h`` (wide flat boxes may be fixed-wing)."""
+    if aspect > 2.2 and rng.random() < 0.5:
+        return "fixedwing"
+    return str(rng.choice(list(UAV_TYPES[:2]), p=[0.75, 0.25]))
+
+
+def track_motion(table: MotTable, uid: int, n_frames: int, fps: float, smooth: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per-frame image velocity and acceleration (px/s, px/s^2) of track ``uid``'s smoothed centre.
+
+    Frames without a row are interpolated; the centre is smoothed with a ``smooth``-frame box filter
+    so that annotation steps (boxes held for several frames) do not become posture jitter.
+
+    Returns:
+        ``vel``, ``acc``: ``(n_frames, 2)``.
+    """
+    rows = table.select(table.ids == uid)
+    f = rows.frame.astype(np.float64)
+    c = rows.centers
+    order = np.argsort(f)
+    grid = np.arange(1, n_frames + 1, dtype=np.float64)
+    xy = np.stack([np.interp(grid, f[order], c[order, k]) for k in range(2)], axis=1)
+    k = max(1, smooth)
+    pad = np.pad(xy, ((k, k), (0, 0)), mode="edge")
+    kern = np.ones(k) / k
+    xy = np.stack([np.convolve(pad[:, j], kern, mode="same")[k:-k] for j in range(2)], axis=1)
+    vel = np.gradient(xy, axis=0) * fps
+    acc = np.gradient(vel, axis=0) * fps
+    return vel, acc
+
+
+def fit_sprite(spr: Sprite, box: np.ndarray) -> Sprite:
+    """Resample the visible extent of ``spr`` to fill ``box`` (``x, y, w, h``, rounded to pixels) exactly."""
+    ys, xs = np.nonzero(spr.alpha >= ALPHA_VISIBLE)
+    x, y, w, h = (int(round(v)) for v in box)
+    w, h = max(w, 1), max(h, 1)
+    if len(xs) == 0:
+        return Sprite(np.zeros((h, w, 3), np.float32), np.zeros((h, w), np.float32), x, y)
+    sl = (slice(ys.min(), ys.max() + 1), slice(xs.min(), xs.max() + 1))
+    colour = cv2.resize(np.ascontiguousarray(spr.colour[sl]), (w, h), interpolation=cv2.INTER_AREA)
+    alpha = cv2.resize(np.ascontiguousarray(spr.alpha[sl]), (w, h), interpolation=cv2.INTER_AREA)
+    colour = colour.reshape(h, w, 3)
+    alpha = alpha.reshape(h, w)
+    # keep the box tight: the outermost rows/columns must stay visible after resampling
+    for edge in (alpha[0], alpha[-1], alpha[:, 0], alpha[:, -1]):
+        if edge.max() < ALPHA_VISIBLE:
+            j = int(edge.argmax())
+            edge[j] = ALPHA_VISIBLE
+    return Sprite(colour, alpha, x, y)
+
+
+@dataclass
+class ReplaySequence:
+    """One sequence prepared for replay rendering."""
+
+    info: SeqInfo
+    gt: MotTable
+    models: dict[int, SpriteModel]
+    vel: dict[int, np.ndarray]
+    acc: dict[int, np.ndarray]
+    view: np.ndarray
+    down: np.ndarray
+    background: np.ndarray
+    distractors: Distractors
+    noise: np.ndarray | None
+    jpeg_quality: int
+
+
+def prepare(seq: Sequence, cfg: ReplayConfig, rng: np.random.Generator) -> ReplaySequence:
+    """Draw the models, postures, background and clutter of a replayed sequence."""
+    info = seq.info
+    gt = seq.load_gt()
+    W, H = info.im_width, info.im_height
+    models, vel, acc = {}, {}, {}
+    for uid in np.unique(gt.ids).tolist():
+        b = gt.boxes[gt.ids == uid]
+        models[uid] = make_model(_pick_type(rng, float(np.median(b[:, 2] / b[:, 3]))), rng)
+        v, a = track_motion(gt, uid, info.seq_length, info.frame_rate, cfg.smooth)
+        # image px -> metres in a plane facing the camera (y up), at the track's median scale
+        m_per_px = models[uid].span_m / max(float(np.median(b[:, 2:].max(1))), 1.0)
+        to_world = np.array([1.0, -1.0]) * m_per_px
+        vel[uid] = np.concatenate([v * to_world, np.zeros((len(v), 1))], axis=1)
+        acc[uid] = np.concatenate([a * to_world, np.zeros((len(a), 1))], axis=1)
+    e = rng.uniform(*cfg.view_elevation)
+    view = np.array([0.0, np.sin(e), np.cos(e)])
+    down = -np.array([0.0, np.cos(e), -np.sin(e)])
+    f0 = W / np.deg2rad(50.0)
+    horizon = H / 2 + f0 * rng.uniform(-0.05, 0.35)  # camera looks a little up: horizon low or below the frame
+    bg = make_background(cfg.background, rng, W, H, cx=W / 2, cy=horizon, f0=f0)
+
+    def count(r: tuple[int, int]) -> int:
+        return int(rng.integers(r[0], r[1] + 1))
+
+    nb, ns = count(cfg.birds), count(cfg.specks)
+    birds = np.column_stack([rng.uniform(0, W, nb), rng.uniform(0, H * 0.8, nb), rng.uniform(-2.5, 2.5, nb),
+                             rng.uniform(-0.6, 0.6, nb), rng.uniform(2.0, 7.0, nb), rng.uniform(0, 6.3, nb)])
+    specks = np.column_stack([rng.uniform(0, W, ns), rng.uniform(0, H, ns), rng.uniform(-4, 4, ns),
+                              rng.uniform(-3, 3, ns), rng.uniform(20, 90, ns)])
+    sigma = rng.uniform(*cfg.noise_sigma)
+    noise = np.clip(rng.normal(128.0, sigma, (4, H, W, 3)), 0, 255).astype(np.uint8) if sigma > 0 else None
+    return ReplaySequence(info, gt, models, vel, acc, view, down, bg.under, Distractors(birds, specks), noise,
+                          count(cfg.jpeg_quality))
+
+
+def render_replay_frame(rs: ReplaySequence, frame: int) -> np.ndarray:
+    """Render frame ``frame`` (1-based, like the gt) of a replayed sequence."""
+    img = rs.background.copy()
+    rs.distractors.draw(img, frame - 1)
+    rows = rs.gt.at_frame(frame)
+    right = np.array([1.0, 0.0, 0.0])
+    for k in np.argsort(rows.boxes[:, 2] * rows.boxes[:, 3]).tolist():  # small (far) first
+        uid = int(rows.ids[k])
+        box = rows.boxes[k]
+        model = rs.models[uid]
+        axes = body_axes(model.kind, rs.vel[uid][frame - 1], rs.acc[uid][frame - 1])
+        spr = render_sprite(model, axes, right, rs.down, rs.view, float(max(box[2], box[3], 4.0)) * 1.5, 0.0)
+        _composite(img, fit_sprite(spr, box))
+    if rs.noise is not None:
+        img = cv2.addWeighted(img, 1.0, rs.noise[frame % len(rs.noise)], 1.0, -128.0)
+    return img
+
+
+def replay_dataset(
+    gt_root: str | Path,
+    out: str | Path,
+    seed: int = 0,
+    split: str = "all",
+    cfg: ReplayConfig | None = None,
+    progress: bool = False,
+) -> list[Path]:
+    """Render every sequence under ``gt_root`` (MOT layout with gt) into ``out/SEQ``.
+
+    Args:
+        gt_root: a dataset root (or one sequence folder) with ``gt/gt.txt`` and ``seqinfo.ini``.
+        out: output root.
+        seed: drawing seed (types, colours, backgrounds).
+        split: ``all``, ``uavswarm-train`` or ``uavswarm-val``.
+        cfg: drawing parameters.
+        progress: show a tqdm progress bar.
+
+    Returns:
+        The written sequence folders.
+    """
+    cfg = cfg or ReplayConfig()
+    seqs = select_split(discover_sequences(gt_root), split)
+    out = Path(out)
+    cv2.setNumThreads(1)
+    written = []
+    with tqdm(total=sum(s.info.seq_length for s in seqs), unit="frame", desc="replay", disable=not progress) as bar:
+        for seq in seqs:
+            rs = prepare(seq, cfg, sequence_rng(seed, "replay:" + seq.name, 0))
+            dst = out / seq.name
+            (dst / "img1").mkdir(parents=True, exist_ok=True)
+            params = [cv2.IMWRITE_JPEG_QUALITY, rs.jpeg_quality]
+            for f in range(1, rs.info.seq_length + 1):
+                ok, buf = cv2.imencode(".jpg", render_replay_frame(rs, f), params)
+                (dst / "img1" / f"{f:06d}.jpg").write_bytes(buf.tobytes())
+                bar.update(1)
+            (dst / "gt").mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(seq.gt_path, dst / "gt" / "gt.txt")  # the input gt, byte for byte
+            write_seqinfo(replace(rs.info, im_dir="img1", im_ext=".jpg"), dst / "seqinfo.ini")
+            written.append(dst)
+    return written
