@@ -144,6 +144,10 @@ def evaluate_tables(
                 "SKIP_SPLIT_FOL": True,
                 "SEQ_INFO": {name: info.seq_length for name, (_, info) in gts.items()},
                 "PRINT_CONFIG": False,
+                # Preprocessing only drops tracker boxes matched to distractor gt classes and gt rows that are
+                # conf 0 or not class 1; with every gt row written as class 1 the only effect left is the conf-0
+                # filter, which TrackEval applies without preprocessing too. Same numbers, ~15% faster.
+                "DO_PREPROC": False,
             }
         )
         quiet = {"PRINT_CONFIG": False}
