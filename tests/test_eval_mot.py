@@ -94,9 +94,8 @@ def test_in_memory_tables_are_checked() -> None:
     dup = MotTable.concat([gt, gt.select(np.array([0]))])
     with pytest.raises(SctmotError, match="A: TrackEval cannot score it"):
         evaluate_tables({"A": (gt, info)}, {"A": dup})
-    neg = MotTable.from_arrays(gt.frame, -gt.ids, gt.boxes)
-    with pytest.raises(SctmotError, match="results for A: negative track id -2"):
-        evaluate_tables({"A": (gt, info)}, {"A": neg})
+    relabelled = MotTable.from_arrays(gt.frame, -gt.ids * 10**12, gt.boxes)  # any id values score the same
+    assert evaluate_tables({"A": (gt, info)}, {"A": relabelled})["combined"]["IDF1"] == 100.0
     late = MotTable.from_arrays(gt.frame + 5, gt.ids, gt.boxes)
     with pytest.raises(SctmotError, match=r"results for A: frames must lie in 1..10"):
         evaluate_tables({"A": (gt, info)}, {"A": late})

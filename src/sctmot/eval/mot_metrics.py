@@ -94,9 +94,14 @@ def summarize_trackeval(res: Mapping[str, Mapping[str, object]]) -> dict[str, fl
 
 
 def _write_trackeval_rows(table: MotTable, path: Path) -> None:
-    """``frame,id,x,y,w,h,conf,1,1,-1`` at full precision: class 1 for every row (TrackEval reads columns 0-7)."""
+    """``frame,id,x,y,w,h,conf,1,1,-1`` at full precision: class 1 for every row (TrackEval reads columns 0-7).
+
+    Ids are relabelled to ``0..n-1`` (the metrics do not depend on id values; TrackEval allocates an
+    array of size ``max id + 1``).
+    """
     ones = np.ones(len(table))
-    a = np.column_stack([table.frame, table.ids, table.boxes, table.score, ones, ones, -ones])
+    ids = np.unique(table.ids, return_inverse=True)[1].reshape(-1)
+    a = np.column_stack([table.frame, ids, table.boxes, table.score, ones, ones, -ones])
     path.parent.mkdir(parents=True, exist_ok=True)
     np.savetxt(path, a.reshape(-1, 10), fmt="%.10g", delimiter=",")
 
@@ -117,13 +122,14 @@ def evaluate_tables(
         ``{"sequences": {name: scores}, "combined": scores}`` with the keys of :data:`METRIC_KEYS`.
 
     Raises:
-        SctmotError: no sequence, a row outside the sequence's frames, a negative id, or a duplicate id in a frame.
+        SctmotError: no sequence, a row outside the sequence's frames, or a duplicate id in a frame.
     """
     if not gts:
         raise SctmotError("no sequence to evaluate")
     import trackeval  # heavy import, only when scoring
 
-    with tempfile.TemporaryDirectory(prefix="sctmot-eval-") as tmp, contextlib.redirect_stdout(io.StringIO()):
+    quiet = contextlib.redirect_stdout(io.StringIO())  # TrackEval prints; reusable, so wrap only its calls
+    with tempfile.TemporaryDirectory(prefix="sctmot-eval-") as tmp:
         root = Path(tmp)
         for name, (gt, info) in gts.items():
             _write_trackeval_rows(gt, root / "gt" / f"{name}.txt")
@@ -131,41 +137,47 @@ def evaluate_tables(
             for what, t in (("gt", gt), ("results", res)):
                 if len(t) and (int(t.frame.min()) < 1 or int(t.frame.max()) > info.seq_length):
                     raise SctmotError(f"{what} for {name}: frames must lie in 1..{info.seq_length} (seqLength)")
-                if len(t) and int(t.ids.min()) < 0:
-                    raise SctmotError(f"{what} for {name}: negative track id {int(t.ids.min())}")
             _write_trackeval_rows(res, root / "trackers" / _TRACKER / f"{name}.txt")
-        dataset = trackeval.datasets.MotChallenge2DBox(
-            {
-                "GT_FOLDER": str(root / "gt"),
-                "TRACKERS_FOLDER": str(root / "trackers"),
-                "GT_LOC_FORMAT": "{gt_folder}/{seq}.txt",
-                "TRACKER_SUB_FOLDER": "",
-                "TRACKERS_TO_EVAL": [_TRACKER],
-                "SKIP_SPLIT_FOL": True,
-                "SEQ_INFO": {name: info.seq_length for name, (_, info) in gts.items()},
-                "PRINT_CONFIG": False,
-                # Preprocessing only drops tracker boxes matched to distractor gt classes and gt rows that are
-                # conf 0 or not class 1; with every gt row written as class 1 the only effect left is the conf-0
-                # filter, which TrackEval applies without preprocessing too. Same numbers, ~15% faster.
-                "DO_PREPROC": False,
-            }
-        )
-        quiet = {"PRINT_CONFIG": False}
-        metrics = [trackeval.metrics.HOTA(quiet), trackeval.metrics.CLEAR(quiet), trackeval.metrics.Identity(quiet)]
+        with quiet:
+            dataset = trackeval.datasets.MotChallenge2DBox(
+                {
+                    "GT_FOLDER": str(root / "gt"),
+                    "TRACKERS_FOLDER": str(root / "trackers"),
+                    "GT_LOC_FORMAT": "{gt_folder}/{seq}.txt",
+                    "TRACKER_SUB_FOLDER": "",
+                    "TRACKERS_TO_EVAL": [_TRACKER],
+                    "SKIP_SPLIT_FOL": True,
+                    "SEQ_INFO": {name: info.seq_length for name, (_, info) in gts.items()},
+                    "PRINT_CONFIG": False,
+                    # Preprocessing only drops tracker boxes matched to distractor gt classes and gt rows that are
+                    # conf 0 or not class 1; with every gt row written as class 1 the only effect left is the conf-0
+                    # filter, which TrackEval applies without preprocessing too. Same numbers, ~15% faster.
+                    "DO_PREPROC": False,
+                }
+            )
+        no_print = {"PRINT_CONFIG": False}
+        metrics = [
+            trackeval.metrics.HOTA(no_print),
+            trackeval.metrics.CLEAR(no_print),
+            trackeval.metrics.Identity(no_print),
+        ]
         names = [m.get_name() for m in metrics]
         per_seq: dict[str, dict] = {}
         for name in gts:
             try:
-                raw = dataset.get_raw_seq_data(_TRACKER, name)
-                data = dataset.get_preprocessed_seq_data(raw, _CLASS)
+                with quiet:
+                    raw = dataset.get_raw_seq_data(_TRACKER, name)
+                    data = dataset.get_preprocessed_seq_data(raw, _CLASS)
+                    per_seq[name] = {n: m.eval_sequence(data) for n, m in zip(names, metrics, strict=True)}
             except trackeval.utils.TrackEvalException as exc:  # e.g. duplicate ids in an in-memory table
                 raise SctmotError(f"{name}: TrackEval cannot score it: {exc}") from None
-            per_seq[name] = {n: m.eval_sequence(data) for n, m in zip(names, metrics, strict=True)}
             if progress is not None:
                 progress(name)
-        combined = {
-            n: m.combine_sequences({s: r[n] for s, r in per_seq.items()}) for n, m in zip(names, metrics, strict=True)
-        }
+        with quiet:
+            combined = {
+                n: m.combine_sequences({s: r[n] for s, r in per_seq.items()})
+                for n, m in zip(names, metrics, strict=True)
+            }
     return {
         "sequences": {name: summarize_trackeval(r) for name, r in per_seq.items()},
         "combined": summarize_trackeval(combined),
