@@ -264,9 +264,8 @@ def perturb_with_sources(
     scores = np.concatenate([score, _uniform(rng, cfg.fp_score_range, len(near) + m)])
     source = np.concatenate([considered[keep], np.full(len(near) + m, -1, np.int64)])
     boxes = np.concatenate([centers - sizes / 2, sizes], axis=1)  # (K', 4) xywh
-    det = MotTable.from_arrays(frame, np.full(len(frame), -1), boxes, scores)
-    det.cls[:] = -1
-    det.vis[:] = -1
+    minus = np.full(len(frame), -1)
+    det = MotTable.from_arrays(frame, minus, boxes, scores, klass=minus, vis=minus)
     order = np.argsort(det.frame, kind="stable")
     return det.select(order), source[order]
 
