@@ -63,7 +63,9 @@ def eval_cmd(gt_root: Path, results_dir: Path, json_out: Path | None, split: str
     ignored. Prints one row per sequence and a COMBINED row; warns about sequences without a result
     file (scored as empty) and, with --split all, about result files that name no gt sequence.
 
-    Example: sctmot eval --gt ../shared/data/uavswarm/train --results runs/res --json scores.json
+    \b
+    Example:
+      sctmot eval --gt ../shared/data/uavswarm/train --results runs/res --json scores.json
     """
     from tqdm import tqdm
 

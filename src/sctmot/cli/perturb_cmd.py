@@ -42,7 +42,9 @@ def perturb(gt_root: Path, out_dir: Path, seed: int, preset: str, split: str) ->
     """Write seeded perturbed-gt detections for every sequence: centre/size jitter, random, burst and
     tiny-box misses, false positives near and away from targets, and low scores on a share of true boxes.
 
-    Example: sctmot perturb --gt ../shared/data/uavswarm/train --out runs/det-medium --seed 0 --preset medium
+    \b
+    Example:
+      sctmot perturb --gt ../shared/data/uavswarm/train --out runs/det-medium --seed 0 --preset medium
     """
     from tqdm import tqdm
 
