@@ -105,8 +105,8 @@ def bench_backend(
         train, _ = load_bench_inputs(tune_on, None, "uavswarm-train", limit=tune_seqs)
         presets = [p.strip() for p in tune_presets.split(",") if p.strip()]
         for spec in tqdm(specs, desc="tune", unit="tracker", leave=False):
-            if spec.name == "sctmot" and spec.predictor is not None:
-                continue  # ablation rows share sctmot's tuned settings
+            if spec.name in tuned:
+                continue  # sctmot is tuned once (first sctmot row's predictor); its ablation rows share it
             best, tried = tune(spec, factory, train, presets, progress=tqdm.write)
             tuned[spec.name] = {"params": best, "grid": [{"params": p, "mean_HOTA": h} for p, h in tried]}
     rows_specs: list[TrackerSpec] = list(specs)

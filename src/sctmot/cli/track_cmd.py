@@ -78,6 +78,7 @@ def track(
         if not Path(weights).is_file():
             raise SctmotError(f"{weights}: no such weights file")
         cfg = replace(cfg, weights=weights)
+    model = build_predictor(cfg.predictor, **({} if cfg.weights is None else {"weights": cfg.weights}))
     seqs = select_split(discover_sequences(seqs_root), split)
     dets = {}
     for seq in seqs:  # read and validate everything before the long part starts
@@ -85,7 +86,6 @@ def track(
         if not path.is_file():
             raise SctmotError(f"{path}: no detection file for sequence {seq.name}")
         dets[seq.name] = read_det(path, seq.info)
-    model = build_predictor(cfg.predictor, **({} if cfg.weights is None else {"weights": cfg.weights}))
     total = sum(s.info.seq_length for s in seqs)
     with tqdm(total=total, desc="track", unit="frame", leave=False) as bar:
         for seq in seqs:

@@ -21,7 +21,8 @@ Per frame t:
    the confirmed ones, are confirmed after ``min_hits`` consecutive detections and are deleted when
    missed before that (this is what keeps one-frame false positives out of the output).
 
-Only confirmed tracklets detected in the current frame are reported, with their detection boxes.
+Only confirmed tracklets detected in the current frame are reported, with their detection boxes
+(optionally smoothed towards the prediction, ``smoothing``).
 
 Example:
     >>> import numpy as np
@@ -69,6 +70,7 @@ class TrackerConfig:
         min_similarity: gate on M_F in the high-confidence stage.
         low_iou: minimum IoU in the low-confidence stage.
         min_hits: consecutive detections that confirm a tentative tracklet.
+        smoothing: reported boxes are pulled towards the prediction by this weight (0: detection boxes).
         spatial: M_S parameters (:class:`~sctmot.tracking.similarity.SpatialParams`).
     """
 
@@ -82,6 +84,7 @@ class TrackerConfig:
     min_similarity: float = 0.1
     low_iou: float = 0.2
     min_hits: int = 2
+    smoothing: float = 0.0
     spatial: SpatialParams = field(default_factory=SpatialParams)
 
 
@@ -210,7 +213,7 @@ class SCTTracker:
         hi_idx, lo_idx = np.flatnonzero(high), np.flatnonzero(~high)
 
         def observe(trk: np.ndarray, det: np.ndarray) -> None:
-            bank.observe(trk, boxes[det], scores[det], frame, _rows(embeds, det))
+            bank.observe(trk, boxes[det], scores[det], frame, _rows(embeds, det), c.smoothing)
 
         # high-confidence stage: confirmed tracklets in the window vs high detections, on M_F
         conf = np.flatnonzero(bank.confirmed)
@@ -270,7 +273,7 @@ class SCTTracker:
         assert bank is not None
         sel = np.flatnonzero(bank.confirmed & (bank.last_seen == frame))
         sel = sel[np.argsort(bank.ids[sel])]
-        return np.concatenate([bank.box[sel], bank.ids[sel, None].astype(np.float64), bank.score[sel, None]], 1)
+        return np.concatenate([bank.out_box[sel], bank.ids[sel, None].astype(np.float64), bank.score[sel, None]], 1)
 
     # ------------------------------------------------------------------ validation
     @staticmethod

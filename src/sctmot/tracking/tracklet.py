@@ -37,6 +37,8 @@ class TrackletBank:
         confirmed: ``(K,)`` bool.
         score: ``(K,)`` score of the last matched detection.
         box: ``(K, 4)`` last matched box ``x1, y1, x2, y2``.
+        out_box: ``(K, 4)`` the reported box: the matched box, smoothed towards the prediction
+            (see :meth:`observe`).
         futures: ``(K, A, P, 2)`` predicted centres, ``futures[:, a]`` made ``a`` frames ago.
         futures_valid: ``(K, A)`` bool.
         embeds: ``(K, W, n, d)`` appearance bank (only when ``embed_dim > 0``).
@@ -60,12 +62,13 @@ class TrackletBank:
         self.confirmed = np.zeros(0, bool)
         self.score = np.zeros(0)
         self.box = np.zeros((0, 4))
+        self.out_box = np.zeros((0, 4))
         self.futures = np.zeros((0, a, p, 2))
         self.futures_valid = np.zeros((0, a), bool)
         self.embeds = np.zeros((0, w, parts, max(embed_dim, 1)))
 
     _FIELDS = (
-        "ids", "centers", "sizes", "observed", "length", "last_seen", "hits", "confirmed", "score", "box",
+        "ids", "centers", "sizes", "observed", "length", "last_seen", "hits", "confirmed", "score", "box", "out_box",
         "futures", "futures_valid", "embeds",
     )  # fmt: skip
 
@@ -97,6 +100,7 @@ class TrackletBank:
             "confirmed": np.zeros(m, bool),
             "score": np.asarray(scores, np.float64).copy(),
             "box": np.asarray(boxes, np.float64).copy(),
+            "out_box": np.asarray(boxes, np.float64).copy(),
             "futures": np.zeros((m,) + self.futures.shape[1:]),
             "futures_valid": np.zeros((m, self.ages), bool),
             "embeds": np.zeros((m,) + self.embeds.shape[1:]),
@@ -140,11 +144,28 @@ class TrackletBank:
         self.length = np.minimum(self.length + 1, self.window)
 
     def observe(
-        self, idx: np.ndarray, boxes: np.ndarray, scores: np.ndarray, frame: int, embeds: np.ndarray | None = None
+        self,
+        idx: np.ndarray,
+        boxes: np.ndarray,
+        scores: np.ndarray,
+        frame: int,
+        embeds: np.ndarray | None = None,
+        smoothing: float = 0.0,
     ) -> None:
-        """Write the matched detections ``boxes`` ``(M, 4)`` into tracklets ``idx`` for this frame."""
+        """Write the matched detections ``boxes`` ``(M, 4)`` into tracklets ``idx`` for this frame.
+
+        The reported box ``out_box`` is the detection with its centre pulled towards the predicted
+        centre and its size towards the previous reported size by ``smoothing`` (0: the detection),
+        for tracklets also detected in the previous frame.
+        """
         if len(idx) == 0:
             return
+        det_c, det_wh = (boxes[:, :2] + boxes[:, 2:]) / 2, boxes[:, 2:] - boxes[:, :2]
+        prev_wh = self.out_box[idx, 2:] - self.out_box[idx, :2]
+        a = np.where(self.last_seen[idx] == frame - 1, smoothing, 0.0)[:, None]  # (M, 1)
+        c = (1 - a) * det_c + a * self.centers[idx, -1]  # centers[:, -1] still holds the prediction
+        wh = (1 - a) * det_wh + a * prev_wh
+        self.out_box[idx] = np.concatenate([c - wh / 2, c + wh / 2], 1)
         self.centers[idx, -1] = (boxes[:, :2] + boxes[:, 2:]) / 2
         self.sizes[idx, -1] = boxes[:, 2:] - boxes[:, :2]
         self.observed[idx, -1] = True

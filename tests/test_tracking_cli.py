@@ -1,0 +1,143 @@
+"""``sctmot track`` and ``sctmot bench backend`` end to end on small synthetic sequences; baseline adapters."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+
+import numpy as np
+import pytest
+
+from _tracking_helpers import gt_frames, linear_scene
+from sctmot.bench import backend
+from sctmot.cli import main
+from sctmot.io import MotTable, read_results, write_det
+
+HAS_BOXMOT = importlib.util.find_spec("boxmot") is not None
+
+
+def det_table(gt: MotTable, score: float = 0.9) -> MotTable:
+    return MotTable.from_arrays(gt.frame, -np.ones(len(gt)), gt.boxes, np.full(len(gt), score))
+
+
+@pytest.fixture
+def dataset(tmp_path, write_mot_seq):
+    """Two synthetic sequences (gt) and perfect detection files for them."""
+    scenes = {
+        "SYN-A": linear_scene([(40, 40), (200, 150)], [(2, 1), (-1, 1.5)], 30),
+        "SYN-B": linear_scene([(60, 200), (250, 60), (150, 100)], [(3, -1), (-2, 2), (0.5, 0.5)], 25),
+    }
+    for name, gt in scenes.items():
+        write_mot_seq(gt, name=name, size=(320, 240))
+        write_det(det_table(gt), tmp_path / "det" / f"{name}.txt")
+    return tmp_path / "gt", tmp_path / "det", scenes
+
+
+def run_cli(args: list[str]) -> int:
+    with pytest.raises(SystemExit) as exc:
+        main(args)
+    return int(exc.value.code or 0)
+
+
+def test_track_writes_results_for_every_sequence(dataset, tmp_path, capsys):
+    gt_root, det_dir, scenes = dataset
+    out = tmp_path / "res"
+    try:
+        main(["track", "--seqs", str(gt_root), "--detections", str(det_dir), "--out", str(out), "--predictor", "cv"])
+    except SystemExit as exc:
+        assert exc.code == 0
+    assert "tracked 2 sequence(s), 55 frames" in capsys.readouterr().out
+    for name, gt in scenes.items():
+        res = read_results(out / f"{name}.txt")
+        assert len(res) == len(gt)  # every object present from frame 1: all reported
+        assert sorted(np.unique(res.ids).tolist()) == list(range(1, len(np.unique(gt.ids)) + 1))
+        np.testing.assert_allclose(res.sorted().boxes, gt.sorted().boxes, atol=0.01)
+
+
+def test_track_reads_seq_det_when_no_detections_given(dataset, tmp_path):
+    gt_root, det_dir, _ = dataset
+    for name in ("SYN-A", "SYN-B"):
+        (gt_root / name / "det").mkdir()
+        (gt_root / name / "det" / "det.txt").write_text((det_dir / f"{name}.txt").read_text())
+    try:
+        main(["track", "--seqs", str(gt_root), "--out", str(tmp_path / "r"), "--predictor", "kalman"])
+    except SystemExit as exc:
+        assert exc.code == 0
+    assert (tmp_path / "r" / "SYN-B.txt").is_file()
+
+
+def test_track_errors_are_one_line(dataset, tmp_path, capsys):
+    gt_root, det_dir, _ = dataset
+    (det_dir / "SYN-B.txt").unlink()
+    code = run_cli(["track", "--seqs", str(gt_root), "--detections", str(det_dir), "--out", str(tmp_path / "r")])
+    assert code == 2 and "SYN-B.txt: no detection file for sequence SYN-B" in capsys.readouterr().err
+    code = run_cli(["track", "--seqs", str(gt_root), "--out", str(tmp_path / "r"), "--predictor", "nope"])
+    assert code == 2 and "unknown motion predictor 'nope'" in capsys.readouterr().err
+
+
+def test_bench_backend_table_and_json(dataset, tmp_path, capsys):
+    gt_root, det_dir, _ = dataset
+    trackers = "sctmot+cv,sctmot+kalman" + (",bytetrack,ocsort" if HAS_BOXMOT else "")
+    out = tmp_path / "bench.json"
+    try:
+        main(["bench", "backend", "--gt", str(gt_root), "--detections", str(det_dir), "--trackers", trackers,
+              "--json", str(out)])  # fmt: skip
+    except SystemExit as exc:
+        assert exc.code == 0
+    text = capsys.readouterr().out
+    assert "| sctmot+cv | 100.00 |" in text and "x ByteTrack" in text
+    doc = json.loads(out.read_text())
+    rows = {r["tracker"]: r for r in doc["rows"]}
+    assert rows["sctmot+kalman"]["HOTA"] == pytest.approx(100.0) and rows["sctmot+kalman"]["IDSW"] == 0
+    assert doc["sequences"] == ["SYN-A", "SYN-B"] and doc["frames"] == 55
+    if HAS_BOXMOT:
+        assert rows["bytetrack"]["time_ratio"] == pytest.approx(1.0)
+        assert rows["sctmot+cv"]["time_ratio"] > 0
+    else:
+        assert rows["sctmot+cv"]["time_ratio"] is None
+
+
+def test_bench_backend_tuning_adds_tuned_rows(dataset, tmp_path, monkeypatch, capsys):
+    gt_root, det_dir, _ = dataset
+    monkeypatch.setitem(backend.TUNING_GRIDS, "sctmot", {"high_thresh": [0.5, 0.95]})
+    out = tmp_path / "bench.json"
+    args = ["bench", "backend", "--gt", str(gt_root), "--detections", str(det_dir), "--trackers", "sctmot+cv"]
+    try:
+        main([*args, "--tune-on", str(gt_root), "--tune-presets", "easy", "--json", str(out)])
+    except SystemExit as exc:
+        assert exc.code == 0
+    doc = json.loads(out.read_text())
+    grid = doc["tuned"]["sctmot"]["grid"]
+    assert [g["params"] for g in grid] == [{"high_thresh": 0.5}, {"high_thresh": 0.95}]
+    # perturbed scores are mostly < 0.95, so the 0.95 threshold must lose
+    assert grid[0]["mean_HOTA"] > grid[1]["mean_HOTA"] and doc["tuned"]["sctmot"]["params"] == {"high_thresh": 0.5}
+    assert [r["tracker"] for r in doc["rows"]] == ["sctmot+cv", "sctmot+cv (tuned)"]
+    # reuse the tuned parameters without tuning again
+    try:
+        main([*args, "--params-from", str(out)])
+    except SystemExit as exc:
+        assert exc.code == 0
+    assert "sctmot+cv (tuned)" in capsys.readouterr().out
+
+
+def test_bench_backend_unknown_tracker(dataset, capsys):
+    gt_root, det_dir, _ = dataset
+    code = run_cli(["bench", "backend", "--gt", str(gt_root), "--detections", str(det_dir), "--trackers", "nope"])
+    assert code == 2 and "unknown tracker 'nope'" in capsys.readouterr().err
+
+
+def test_sctmot_config_dotted_overrides():
+    cfg = backend.sctmot_config(backend.TrackerConfig(), {"spatial.sigma": 2.5, "window": 20})
+    assert cfg.spatial.sigma == 2.5 and cfg.window == 20
+
+
+@pytest.mark.skipif(not HAS_BOXMOT, reason="boxmot (sctmot[baselines]) not installed")
+@pytest.mark.parametrize("name", ["bytetrack", "ocsort", "hybridsort", "botsort", "deepocsort", "rf-bytetrack"])
+def test_baseline_adapters_follow_the_tracker_interface(name):
+    from sctmot.tracking.baselines import build_baseline
+
+    gt = linear_scene([(40, 40), (200, 150)], [(2, 1), (-1, 1.5)], 12, size=16)
+    trk = build_baseline(name, (320, 240))
+    outs = [trk.update(d) for d in gt_frames(gt, 12, score=0.9)]
+    assert outs[-1].shape == (2, 6) and sorted(outs[-1][:, 4].tolist()) == [1.0, 2.0]
+    assert trk.update(np.zeros((0, 5))).shape == (0, 6)
