@@ -260,7 +260,7 @@ def perturb_with_sources(
 
     frame = np.concatenate([g.frame[keep], g.frame[near], far_frame])
     centers = np.concatenate([c, near_c, far_c])
-    sizes = np.concatenate([wh, near_wh, far_wh])
+    sizes = np.maximum(np.concatenate([wh, near_wh, far_wh]), 1.0)  # >= 1 px, so det files stay valid
     scores = np.concatenate([score, _uniform(rng, cfg.fp_score_range, len(near) + m)])
     source = np.concatenate([considered[keep], np.full(len(near) + m, -1, np.int64)])
     boxes = np.concatenate([centers - sizes / 2, sizes], axis=1)  # (K', 4) xywh
