@@ -6,6 +6,7 @@ profile (turns, S-curves, climbs, speed changes) and keeps itself inside an aren
 camera. Followers hold formation slots through second-order dynamics::
 
     a_i = a_ref + k_p (s_i - p_i) + k_d (v_ref - v_i) + k_sep Σ_j sep(p_i - p_j) + k_ali (mean_j v_j - v_i)
+          + k_form mean_j ((p_j - s_j) - (p_i - s_i))
 
 where the slot reference ``s_i`` is the leader's state *as seen* ``τ_i`` seconds ago (``τ_i`` grows
 with the slot's rank from the leader) extrapolated to now, plus the slot offset rotated into the
@@ -61,6 +62,7 @@ class DynamicsConfig:
         k_sep: separation gain.
         sep_radius: separation radius as a fraction of the spacing.
         k_ali: alignment gain (1/s).
+        k_form: neighbour consensus gain (1/s^2) on slot-relative offsets.
         ali_radius: alignment radius as a multiple of the spacing.
         a_max: follower acceleration limit (m/s^2).
         formations: formations to draw from.
@@ -78,7 +80,7 @@ class DynamicsConfig:
     merge_prob: float = 0.5
     spacing: tuple[float, float] = (2.0, 5.0)
     range_m: tuple[float, float] = (25.0, 120.0)
-    speed: tuple[float, float] = (4.0, 12.0)
+    speed: tuple[float, float] = (2.5, 8.0)
     transition_every: tuple[float, float] = (4.0, 8.0)
     transition_time: float = 1.5
     transition_speed: float = 2.0
@@ -89,6 +91,7 @@ class DynamicsConfig:
     k_sep: float = 6.0
     sep_radius: float = 0.6
     k_ali: float = 0.8
+    k_form: float = 2.0
     ali_radius: float = 1.6
     a_max: float = 12.0
     formations: tuple[str, ...] = FORMATIONS
@@ -190,7 +193,7 @@ def formation_offsets(name: str, n: int, spacing: float, rng: np.random.Generato
             off[1:, 2] = -radius * (1 + np.cos(ang) * 0.3)
     elif name == "cluster":
         pts = [np.zeros(3)]
-        scale = spacing * max(1.0, np.sqrt(n) * 0.9)
+        scale = spacing * max(1.0, np.sqrt(n) * 0.5)
         while len(pts) < n:
             cand = rng.normal(0, scale, 3) * np.array([1.0, 0.5, 0.8])
             if min(np.linalg.norm(cand - p) for p in pts) > spacing * 0.85:
@@ -281,6 +284,7 @@ class _Group:
     blend_time: float = 1.0
     bias_turn: float = 0.0  # extra yaw rate (rad/s) until ``bias_until``: a split-off group peels away
     bias_until: int = -1
+    turn_rate: float = 0.0
     slot_rank: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
 
@@ -378,6 +382,7 @@ def simulate_swarm(
     out_form = np.zeros((cfg.n_frames, n), np.int64)
     prev_slot = np.zeros((n, 3))
     prev_slot_vel = np.zeros((n, 3))
+    ff = np.zeros((n, 3))
     settle_steps = int(cfg.transition_time / dt)
     arena_c = np.array([0.0, r_mean * np.tan(elev), r_mean])
 
@@ -426,23 +431,25 @@ def simulate_swarm(
             p = pos[lead]
             to_c = arena_c - p
             desired = np.arctan2(to_c[0], to_c[2])
-            ang = np.arctan2(p[0], p[2])
-            depth = (p[2] - r_mean) / (cfg.arena_depth * r_mean)
+            ahead = p + vel[lead] * 2.0  # steer on where the leader will be in 2 s (big formations turn slowly)
+            ang = np.arctan2(ahead[0], ahead[2])
+            depth = (ahead[2] - r_mean) / (cfg.arena_depth * r_mean)
             if g.leaving:  # a leaving sub-swarm heads out sideways (and a little away from the camera)
                 desired = np.sign(p[0] - arena_c[0]) * 1.1
                 wt = 0.5
             else:  # blend from the manoeuvre profile to steering back as the leader leaves the arena
-                wt = min(1.0, 2 * max(0.0, abs(ang) / cfg.arena_half_angle - 0.5) + 2 * max(0.0, abs(depth) - 0.4))
+                wt = min(1.0, 2 * max(0.0, abs(ang) / cfg.arena_half_angle - 0.7) + 2 * max(0.0, abs(depth) - 0.8))
             turn = (1 - wt) * pr.turn[step] + wt * 1.5 * float(_wrap(desired - yaw[lead]))
             speed = pr.speed[step] * (1 - 0.4 * wt * (not g.leaving))
             if step < g.bias_until:
                 turn, wt = g.bias_turn, 1.0
-            # a formation of extent R turning at w needs about w (v + w R) of acceleration at its edge;
-            # steering back into the arena may exceed that (the formation then stretches)
+            # a formation of extent R turning at w needs about w (v + w R) of acceleration at its edge
             extent = float(np.linalg.norm(g.offsets, axis=1).max(initial=0.0))
             w_max = min(cfg.max_turn, 0.3 * cfg.a_max / (pr.speed[step] + cfg.max_turn * extent))
-            w_max += wt * (cfg.max_turn - w_max)
-            yaw[lead] += float(np.clip(turn, -w_max, w_max)) * dt
+            # ... and a change of turn rate w' needs about w' R: slew-limit the yaw rate as well
+            a_max_w = min(1.0, 0.15 * cfg.a_max / max(extent, 1.0))
+            g.turn_rate += float(np.clip(np.clip(turn, -w_max, w_max) - g.turn_rate, -a_max_w * dt, a_max_w * dt))
+            yaw[lead] += g.turn_rate * dt
             climb = pr.climb[step] - 0.5 * (p[1] - arena_c[1]) * (not g.leaving)
             v_new = speed * np.array([np.sin(yaw[lead]), 0.0, np.cos(yaw[lead])])
             v_new[1] = climb
@@ -469,7 +476,9 @@ def simulate_swarm(
             slot[g.leader] = pos[g.leader]
         slot_vel = (slot - prev_slot) / dt if step else np.zeros_like(slot)
         slot_acc = (slot_vel - prev_slot_vel) / dt if step > 1 else np.zeros_like(slot)
-        slot_acc = np.clip(slot_acc, -cfg.a_max, cfg.a_max)
+        # feed-forward of the slot's acceleration, low-passed (0.15 s): finite differences of the delayed,
+        # extrapolated reference are spiky whenever the leader's acceleration changes
+        ff += (np.clip(slot_acc, -cfg.a_max, cfg.a_max) - ff) * min(1.0, dt / 0.15)
         prev_slot, prev_slot_vel = slot.copy(), slot_vel.copy()
         diff = pos[:, None, :] - pos[None, :, :]  # (N, N, 3)
         dist = np.linalg.norm(diff, axis=2) + np.eye(n) * 1e9
@@ -481,7 +490,11 @@ def simulate_swarm(
         cnt = near.sum(1, keepdims=True)
         mean_v = np.where(cnt > 0, (near[..., None] * vel[None]).sum(1) / np.maximum(cnt, 1), vel)
         ali = cfg.k_ali * (mean_v - vel)
-        a_f = slot_acc + cfg.kp * (slot - pos) + cfg.kd * (slot_vel - vel) + sep + ali
+        # consensus: keep the slot-relative offsets to neighbours (a displaced neighbour pulls you along)
+        e = pos - slot
+        mean_e = np.where(cnt > 0, (near[..., None] * e[None]).sum(1) / np.maximum(cnt, 1), e)
+        ali += cfg.k_form * (mean_e - e)
+        a_f = ff + cfg.kp * (slot - pos) + cfg.kd * (slot_vel - vel) + sep + ali
         pushing = perturb is not None and perturb.frame <= step // cfg.substeps < perturb.frame + perturb.frames
         if pushing:
             a_f[perturb.uav] += np.asarray(perturb.accel)
