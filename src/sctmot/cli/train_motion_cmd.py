@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import shlex
-import sys
 from pathlib import Path
 
 import click
@@ -101,7 +100,7 @@ def train_motion(
         zoom=(1.0, 1.0) if no_zoom else TrainMotionConfig().zoom,
         seed=seed,
     )
-    command = "sctmot " + " ".join(shlex.quote(a) for a in sys.argv[1:])
+    command = _command_line(click.get_current_context())
     summary = run(
         seqs, out, cfg, resume=resume, extra={"command": command, "data": roots, "split": split}, log=click.echo
     )
@@ -109,3 +108,16 @@ def train_motion(
         f"wrote {out}: best epoch {summary['best_epoch']} of {summary['epochs']}, "
         f"validation ADE {summary['best_val_ade_px']:.3f} px"
     )
+
+
+def _command_line(ctx: click.Context) -> str:
+    """The full command with every option spelled out (stored with the weights, to reproduce them)."""
+    parts = ["sctmot", "train", "motion"]
+    for param in ctx.command.params:
+        value = ctx.params[param.name]
+        flag = max(param.opts, key=len)
+        if isinstance(value, bool):
+            parts += [flag] if value else []
+        else:
+            parts += [flag, shlex.quote(str(value))]
+    return " ".join(parts)

@@ -7,6 +7,8 @@ normalised coordinates: horizontal flip ``x -> 1 - x`` and a zoom ``c + s (x - c
 centre (a camera zoom: it scales positions and velocities alike). A validation split by sequence
 drives early stopping; a checkpoint after every epoch makes an interrupted run resumable
 (``resume=True`` continues from ``<out>.ckpt``); the best epoch's weights are written to ``out``.
+Validation and the written weights use an exponential moving average of the weights
+(``ema_decay`` ramped in over ``ema_tau`` steps; ``ema_decay=0`` disables it).
 
 Batches group windows of similar swarm size (less padding); the batch order is shuffled.
 
@@ -34,7 +36,7 @@ from sctmot.io import Sequence
 from sctmot.models.smtp import motion_loss
 from sctmot.motion.learned import MOTION_MODELS, save_weights
 from sctmot.motion.windows import WindowGroup, extract_windows, pad_groups
-from sctmot.train.engine import load_checkpoint, save_checkpoint, warmup_cosine
+from sctmot.train.engine import ModelEMA, load_checkpoint, save_checkpoint, warmup_cosine
 
 
 @dataclass
@@ -51,6 +53,8 @@ class TrainMotionConfig:
     warmup_steps: int = 100
     grad_clip: float = 1.0
     patience: int = 6
+    ema_decay: float = 0.999
+    ema_tau: float = 200.0
     max_minutes: float = 0.0
     val_fraction: float = 0.15
     flip: bool = True
@@ -222,6 +226,7 @@ def train_motion(
     sched = torch.optim.lr_scheduler.LambdaLR(
         opt, lambda it: warmup_cosine(it, cfg.epochs * steps_per_epoch, cfg.warmup_steps)
     )
+    ema = ModelEMA(model, cfg.ema_decay, cfg.ema_tau) if cfg.ema_decay > 0 else None
     out = Path(out)
     ckpt = out.with_name(out.name + ".ckpt")
     state = {"epoch": 0, "best": math.inf, "best_epoch": 0, "bad": 0, "history": []}
@@ -231,6 +236,9 @@ def train_motion(
         opt.load_state_dict(c["opt"])
         sched.load_state_dict(c["sched"])
         state = c["state"]
+        if ema is not None:
+            ema.ema.load_state_dict(c["ema"])
+            ema.updates = state["ema_updates"]
         log(f"resumed from {ckpt} at epoch {state['epoch']}")
     gen = torch.Generator().manual_seed(cfg.seed + state["epoch"])
     rng = np.random.default_rng(cfg.seed + state["epoch"])
@@ -248,25 +256,29 @@ def train_motion(
             torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip)
             opt.step()
             sched.step()
+            if ema is not None:
+                ema.update(model)
             run = loss.item() if i == 0 else 0.95 * run + 0.05 * loss.item()
             bar.set_postfix(loss=f"{run:.3f}")
-        metrics = evaluate_model(model, val)
+        final = ema.ema if ema is not None else model
+        metrics = evaluate_model(final, val)
         state["epoch"] += 1
         state["history"].append({"epoch": state["epoch"], "train_loss": run, **metrics})
         improved = metrics["ade_px"] < state["best"]
         if improved:
             state.update(best=metrics["ade_px"], best_epoch=state["epoch"], bad=0)
             info = {**(extra or {}), "epoch": state["epoch"], "val": metrics, "train_config": _plain(cfg)}
-            save_weights(model, cfg.predictor, out, info)
+            save_weights(final, cfg.predictor, out, info)
         else:
             state["bad"] += 1
         log(
             f"epoch {state['epoch']}: train {run:.4f}  val ADE {metrics['ade_px']:.3f}px FDE {metrics['fde_px']:.3f}px"
             f"  (cv {metrics['cv_ade_px']:.3f}/{metrics['cv_fde_px']:.3f}){'  *' if improved else ''}"
         )
-        save_checkpoint(
-            ckpt, {"model": model.state_dict(), "opt": opt.state_dict(), "sched": sched.state_dict(), "state": state}
-        )
+        if ema is not None:
+            state["ema_updates"] = ema.updates
+        blob = {"model": model.state_dict(), "opt": opt.state_dict(), "sched": sched.state_dict(), "state": state}
+        save_checkpoint(ckpt, {**blob, **({"ema": ema.ema.state_dict()} if ema is not None else {})})
         if cfg.max_minutes and (time.monotonic() - start) / 60 > cfg.max_minutes:
             log(f"stopping: time budget of {cfg.max_minutes} min reached")
             break
