@@ -69,9 +69,11 @@ def render_frame(scene, f: int, uavs: bool = True, noise: bool = True) -> tuple[
     annotations: list[Annotation] = []
     if uavs:
         sprites = _draw_uavs(scene, f, under)
+        fg = [_fg_patch(scene, M, c) if has_fg and c is not None else None
+              for c in (_clip(spr, W, H) for _, spr, _ in sprites)]
         if has_fg:
-            _overlay_fg(scene, M, frame, under, sprites)
-        annotations = _visibility(scene, f, M, sprites)
+            _overlay_fg(scene, frame, under, sprites, fg)
+        annotations = _visibility(scene, sprites, fg)
     if noise and scene.noise is not None:
         frame = cv2.addWeighted(frame, 1.0, scene.noise[f % len(scene.noise)], 1.0, -128.0)
     return frame, annotations
@@ -120,8 +122,9 @@ def _composite(img: np.ndarray, spr) -> None:
     img[ry, rx] = np.clip(region * (1 - a) + spr.colour[py, px] * 255.0, 0, 255).astype(np.uint8)
 
 
-def _fg_patch(scene, M: np.ndarray, ry: slice, rx: slice) -> np.ndarray:
-    """Foreground cloud alpha (float in [0, 1]) over an image region."""
+def _fg_patch(scene, M: np.ndarray, clip: tuple[slice, slice, slice, slice]) -> np.ndarray:
+    """Foreground cloud alpha (float in [0, 1]) over the image region of a clipped sprite."""
+    ry, rx = clip[0], clip[1]
     Mp = M.copy()
     Mp[:, 2] -= (rx.start, ry.start)
     a = cv2.warpAffine(scene.background.fg_alpha, Mp, (rx.stop - rx.start, ry.stop - ry.start),
@@ -129,25 +132,24 @@ def _fg_patch(scene, M: np.ndarray, ry: slice, rx: slice) -> np.ndarray:
     return a.astype(np.float32) / 255.0
 
 
-def _overlay_fg(scene, M: np.ndarray, frame: np.ndarray, under: np.ndarray, sprites) -> None:
+def _overlay_fg(scene, frame: np.ndarray, under: np.ndarray, sprites, fg: list) -> None:
     """Redo ``frame`` inside every sprite region as ``under`` (with the UAVs) under the foreground clouds."""
     colour = scene.background.fg_colour
-    for _, spr, _ in sprites:
+    for (_, spr, _), a in zip(sprites, fg, strict=True):
         c = _clip(spr, scene.width, scene.height)
         if c is None:
             continue
         ry, rx, _, _ = c
-        a = _fg_patch(scene, M, ry, rx)[..., None]
+        a = a[..., None]
         frame[ry, rx] = np.clip(under[ry, rx] * (1 - a) + colour * a, 0, 255).astype(np.uint8)
 
 
-def _visibility(scene, f: int, M: np.ndarray, sprites) -> list[Annotation]:
+def _visibility(scene, sprites, fg: list) -> list[Annotation]:
     """Annotations (tight boxes + visibility) from the sprites, processing near to far."""
     W, H = scene.width, scene.height
     cover = np.zeros((H, W), np.float32)  # accumulated opacity of nearer UAVs
-    has_fg = scene.background.fg_alpha is not None
     out = []
-    for i, spr, rng_m in reversed(sprites):
+    for (i, spr, rng_m), fg_a in zip(reversed(sprites), reversed(fg), strict=True):
         vis_px = spr.alpha >= ALPHA_VISIBLE
         total = int(vis_px.sum())
         c = _clip(spr, W, H)
@@ -158,8 +160,8 @@ def _visibility(scene, f: int, M: np.ndarray, sprites) -> list[Annotation]:
         if not inside.any():
             continue
         free = 1.0 - cover[ry, rx]
-        if has_fg:
-            free = free * (1.0 - _fg_patch(scene, M, ry, rx))
+        if fg_a is not None:
+            free = free * (1.0 - fg_a)
         vis = float((free * inside).sum()) / total
         cover[ry, rx] = 1.0 - (1.0 - cover[ry, rx]) * (1.0 - spr.alpha[py, px])
         ys, xs = np.nonzero(inside)

@@ -31,6 +31,9 @@ UAV_TYPES: tuple[str, ...] = ("quadrotor", "hexarotor", "fixedwing")
 ALPHA_VISIBLE = 0.2
 """Sprite pixels at or above this alpha count as visible (gt boxes and visibility use it)."""
 
+DETAIL_PX = 14.0
+"""Sprites smaller than this (span in px) skip their ``detail`` parts (sub-pixel anyway; saves time)."""
+
 G = 9.81
 _UP = np.array([0.0, 1.0, 0.0])
 
@@ -50,7 +53,7 @@ SPAN_M: dict[str, tuple[float, float]] = {"quadrotor": (0.35, 0.6), "hexarotor":
 class Part:
     """One drawable part. ``kind`` is ``seg`` (points[0]->points[1], ``width``), ``poly``, ``blob``
     (points[0], radius ``width``) or ``disc`` (centre points[0], radius ``width``, in the plane of
-    body axes ``plane``)."""
+    body axes ``plane``). ``detail`` parts (motors, gear, gimbal) are skipped below :data:`DETAIL_PX`."""
 
     kind: str
     points: np.ndarray
@@ -58,6 +61,21 @@ class Part:
     width: float = 0.0
     alpha: float = 1.0
     plane: tuple[int, int] = (0, 2)
+    detail: bool = False
+
+
+@dataclass
+class _Batch:
+    """Parts drawn with one OpenCV call (see :meth:`SpriteModel.compile`)."""
+
+    kind: str
+    parts: np.ndarray  # part indices (for the depth order)
+    points: np.ndarray  # point indices: (K, 2) strokes, (k,) polygon, (D, 14) discs
+    colour: tuple[float, ...]  # BGRA for OpenCV
+    width: float
+    detail: bool
+    alpha: float
+    bgr: np.ndarray
 
 
 @dataclass
@@ -73,8 +91,8 @@ class SpriteModel:
     points: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     slices: list[slice] = field(default_factory=list)
     centroids: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
-    widths: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    colours: list[tuple[float, ...]] = field(default_factory=list)
+    batches: list[_Batch] = field(default_factory=list)
+    batch_centroids: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
 
     def __post_init__(self) -> None:
         self.compile()
@@ -89,8 +107,24 @@ class SpriteModel:
             k += len(q)
         self.points = np.concatenate(pts) if pts else np.zeros((0, 3))
         self.centroids = np.array([self.points[sl].mean(0) for sl in self.slices]).reshape(-1, 3)
-        self.widths = np.array([p.width for p in self.parts])
-        self.colours = [(*p.colour.tolist(), 1.0) for p in self.parts]
+        # draw batches: strokes of the same kind/colour/width/detail go in one cv2.polylines call (a blob is a
+        # zero-length thick stroke), every polygon on its own, all rotor discs in one fillPoly
+        groups: dict[tuple, list[int]] = {}
+        for i, p in enumerate(self.parts):
+            key = (p.kind, i) if p.kind == "poly" else (p.kind, tuple(p.colour.tolist()), p.width, p.detail)
+            groups.setdefault(key, []).append(i)
+        self.batches = []
+        for idx in groups.values():
+            first = self.parts[idx[0]]
+            if first.kind == "disc":
+                pts = np.stack([np.arange(self.slices[i].start, self.slices[i].stop) for i in idx])
+            elif first.kind == "poly":
+                pts = np.arange(self.slices[idx[0]].start, self.slices[idx[0]].stop)
+            else:
+                pts = np.array([[self.slices[i].start, self.slices[i].start + (first.kind == "seg")] for i in idx])
+            self.batches.append(_Batch(first.kind, np.array(idx), pts, (*first.colour.tolist(), 1.0), first.width,
+                                       first.detail, first.alpha, first.colour))
+        self.batch_centroids = np.array([self.centroids[b.parts].mean(0) for b in self.batches]).reshape(-1, 3)
 
 
 def _circle(centre: np.ndarray, radius: float, plane: tuple[int, int], k: int = 14) -> np.ndarray:
@@ -125,18 +159,21 @@ def make_model(kind: str, rng: np.random.Generator) -> SpriteModel:
         centre = np.zeros(3)
         for m in motors:
             parts.append(Part("seg", np.stack([centre, m]), body, width=0.045))
-            parts.append(Part("blob", m[None] + np.array([[0, 0.02, 0]]), accent if n_rot == 6 else body, width=0.04))
+            parts.append(Part("blob", m[None] + np.array([[0, 0.02, 0]]), accent if n_rot == 6 else body, width=0.04,
+                              detail=True))
             parts.append(Part("disc", m[None] + np.array([[0, 0.045, 0]]), disc, width=r_rot, alpha=0.45))
         plate = 0.12 if n_rot == 4 else 0.14
         sq = np.array([[-1, 0, -1], [1, 0, -1], [1, 0, 1], [-1, 0, 1]], float) * plate
-        parts.append(Part("poly", sq + np.array([0, 0.03, 0]), accent))
+        parts.append(Part("poly", sq + np.array([0, 0.03, 0]), accent, detail=True))
         parts.append(Part("blob", np.array([[0, 0.0, 0.02]]), body, width=0.09))
-        parts.append(Part("blob", np.array([[0, -0.07, 0.06]]), _BODY_COLOURS[1], width=0.035))  # gimbal camera
+        parts.append(Part("blob", np.array([[0, -0.07, 0.06]]), _BODY_COLOURS[1], width=0.035, detail=True))  # gimbal
         if rng.random() < 0.6 or n_rot == 6:  # landing gear
             for sx in (-1, 1):
                 foot = np.array([sx * 0.13, -0.17, 0.0])
-                parts.append(Part("seg", np.stack([np.array([sx * 0.06, -0.03, 0]), foot]), body, width=0.02))
-                parts.append(Part("seg", np.stack([foot + [0, 0, -0.12], foot + [0, 0, 0.12]]), body, width=0.02))
+                leg = np.stack([np.array([sx * 0.06, -0.03, 0]), foot])
+                parts.append(Part("seg", leg, body, width=0.02, detail=True))
+                parts.append(Part("seg", np.stack([foot + [0, 0, -0.12], foot + [0, 0, 0.12]]), body, width=0.02,
+                                  detail=True))
     else:
         chord_root, chord_tip = rng.uniform(0.16, 0.22), rng.uniform(0.09, 0.13)
         sweep = rng.uniform(0.0, 0.08)
@@ -244,8 +281,8 @@ def render_sprite(
     c, s = np.cos(roll), np.sin(roll)
     rot = np.array([[c, -s], [s, c]])
     proj = px_per_span * rot @ np.stack([right, down]) @ axes  # (2, 3) body (span units) -> pixels
-    depth = model.centroids @ (axes.T @ view)  # (P,) part depth along the line of sight
-    ss = int(np.clip(round(64.0 / max(px_per_span, 1.0)), 2, 6))
+    depth = model.batch_centroids @ (axes.T @ view)  # (B,) batch depth along the line of sight
+    ss = min(6, max(2, int(round(64.0 / max(px_per_span, 1.0)))))
     blur_len = float(np.hypot(*blur))
     pad = int(np.ceil(0.5 * blur_len)) + 2
     q_all = model.points @ proj.T + np.asarray(centre)  # (K, 2) image pixels
@@ -257,23 +294,26 @@ def render_sprite(
     canvas = np.zeros((h * ss, w * ss, 4), np.float32)
     disc_mask = np.zeros((h * ss, w * ss), np.float32)
     disc_col, disc_alpha, disc_depth = np.zeros(3, np.float32), 0.0, 0.0
-    wpx = np.maximum(1, np.round(model.widths * (px_per_span * ss))).astype(int).tolist()
-    fl = fixed.tolist()
-    seg_min, blob_min, edge_min = ss, max(1, ss // 2), max(1, ss // 2)
-    for i in np.argsort(-depth, kind="stable").tolist():  # far parts first
-        part = model.parts[i]
-        sl = model.slices[i]
-        if part.kind == "disc":
-            cv2.fillPoly(disc_mask, fixed[sl][None], 1.0, cv2.LINE_8, shift=4)
-            disc_col, disc_alpha, disc_depth = part.colour, part.alpha, float(depth[i])
-        elif part.kind == "seg":
-            cv2.line(canvas, fl[sl.start], fl[sl.start + 1], model.colours[i], max(seg_min, wpx[i]), cv2.LINE_8, 4)
-        elif part.kind == "blob":
-            cv2.circle(canvas, fl[sl.start], max(blob_min, wpx[i]) * 16, model.colours[i], -1, cv2.LINE_8, 4)
+    small_sprite = px_per_span < DETAIL_PX
+    unit = px_per_span * ss
+    batches = model.batches
+    order = np.argsort(-depth, kind="stable").tolist()  # far first
+    for k in order:
+        b = batches[k]
+        if small_sprite and b.detail:
+            continue
+        wpx = max(1, int(round(b.width * unit)))
+        if b.kind == "disc":
+            cv2.fillPoly(disc_mask, fixed[b.points], 1.0, cv2.LINE_8, shift=4)
+            disc_col, disc_alpha, disc_depth = b.bgr, b.alpha, float(depth[k])
+        elif b.kind == "seg":
+            cv2.polylines(canvas, fixed[b.points], False, b.colour, max(ss, wpx), cv2.LINE_8, 4)
+        elif b.kind == "blob":
+            cv2.polylines(canvas, fixed[b.points], False, b.colour, 2 * max(ss // 2, wpx), cv2.LINE_8, 4)
         else:  # poly, with an outline so an edge-on wing still shows
-            poly = fixed[sl][None]
-            cv2.fillPoly(canvas, poly, model.colours[i], cv2.LINE_8, shift=4)
-            cv2.polylines(canvas, poly, True, model.colours[i], max(edge_min, wpx[i]), cv2.LINE_8, 4)
+            poly = fixed[b.points][None]
+            cv2.fillPoly(canvas, poly, b.colour, cv2.LINE_8, shift=4)
+            cv2.polylines(canvas, poly, True, b.colour, max(max(1, ss // 2), wpx), cv2.LINE_8, 4)
     small = cv2.resize(canvas, (w, h), interpolation=cv2.INTER_AREA)
     if disc_alpha > 0:
         # semi-transparent rotor discs: behind the opaque parts when they are farther than the body centre

@@ -1,0 +1,42 @@
+"""``sctmot bench simulator``: SynthSwarm rendering speed in frames/s per core."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import click
+
+
+@click.command("simulator")
+@click.option("--preset", default="synthswarm", show_default=True, help="Simulator preset whose scenes are drawn.")
+@click.option("--size", default="640x384", show_default=True, metavar="WxH", help="Frame size.")
+@click.option("--frames", type=click.IntRange(min=1), default=150, show_default=True, help="Frames per sequence.")
+@click.option("--sequences", type=click.IntRange(min=1), default=8, show_default=True, help="Sequences drawn.")
+@click.option("--seed", type=int, default=0, show_default=True, help="Seed of the benchmark scenes.")
+@click.option("--uavs", type=click.IntRange(min=1), default=None,
+              help="Force this many UAVs per sequence (default: the preset's 2-40 range).")
+@click.option("--json", "json_path", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Also write the result as JSON to this file.")
+def bench_simulator(
+    preset: str, size: str, frames: int, sequences: int, seed: int, uavs: int | None, json_path: Path | None
+) -> None:
+    """Time SynthSwarm rendering (one OpenCV thread; frames / process CPU time; target >= 50 frames/s/core).
+
+    Example: sctmot bench simulator --size 640x384 --json sim_bench.json
+    """
+    from sctmot.sim.bench import bench_simulator as run
+    from sctmot.sim.writer import parse_size
+
+    r = run(preset=preset, size=parse_size(size), frames=frames, sequences=sequences, seed=seed, n_uav=uavs)
+    ms = r["ms_per_frame"]
+    click.echo(f"SynthSwarm {r['preset']} {r['size']}: {r['frames']} frames, {r['mean_uavs']:.1f} UAVs/sequence")
+    click.echo(f"  render + JPEG   {r['fps_per_core']:8.1f} frames/s per core")
+    click.echo(f"  render only     {r['render_fps_per_core']:8.1f} frames/s per core")
+    click.echo(f"  incl. setup     {r['fps_with_scene_setup_per_core']:8.1f} frames/s per core")
+    click.echo(f"  ms/frame: render {ms['render']:.2f}, jpeg {ms['jpeg']:.2f}, scene setup {ms['scene_setup']:.2f}")
+    click.echo(f"  wall clock      {r['wall_fps']:8.1f} frames/s ({r['machine']})")
+    if json_path is not None:
+        json_path.parent.mkdir(parents=True, exist_ok=True)
+        json_path.write_text(json.dumps(r, indent=2) + "\n")
+        click.echo(f"wrote {json_path}")
