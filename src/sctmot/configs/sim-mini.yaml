@@ -5,7 +5,7 @@ sequences: 3
 scene:
   size: [320, 192]
   frames: [40, 40]
-  sprite_px: [7.0, 20.0]
+  sprite_px: [8.0, 24.0]
   sprite_clip: [4.0, 40.0]
   birds: [0, 2]
   specks: [0, 4]

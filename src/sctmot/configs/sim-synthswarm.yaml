@@ -5,7 +5,7 @@ splits: {train: 24, val: 6, test: 10}
 scene:
   size: [640, 384]
   frames: [150, 300]
-  sprite_px: [7.0, 34.0]
+  sprite_px: [9.0, 45.0]
   sprite_clip: [4.0, 60.0]
   dynamics:
     n_uav: [2, 40]

@@ -49,6 +49,7 @@ class DynamicsConfig:
         groups: inclusive range of initial sub-swarms.
         split_prob: probability that a sequence has a split event (group of >= 4 UAVs).
         merge_prob: probability that two groups merge (after a split or from the start).
+        enter_prob: probability that each further initial sub-swarm starts outside the view and flies in.
         spacing: inclusive range of slot spacing (metres).
         range_m: inclusive range of the swarm's mean distance from the camera (metres).
         speed: inclusive range of leader cruise speeds (m/s).
@@ -78,6 +79,7 @@ class DynamicsConfig:
     groups: tuple[int, int] = (1, 2)
     split_prob: float = 0.4
     merge_prob: float = 0.5
+    enter_prob: float = 0.5
     spacing: tuple[float, float] = (2.0, 5.0)
     range_m: tuple[float, float] = (25.0, 120.0)
     speed: tuple[float, float] = (2.5, 8.0)
@@ -356,7 +358,13 @@ def simulate_swarm(
         start += int(size)
         g = new_group(members, members[0], gi, 0)
         gyaw = yaw0 + rng.uniform(-0.4, 0.4)
-        gc = centre + np.array([rng.uniform(-1, 1), rng.uniform(-0.4, 0.4), rng.uniform(-0.5, 0.5)]) * spacing * 4 * gi
+        jitter = np.array([rng.uniform(-1, 1), rng.uniform(-0.4, 0.4), rng.uniform(-0.5, 0.5)]) * spacing * 4 * gi
+        gc = centre + jitter
+        if gi > 0 and rng.random() < cfg.enter_prob:  # a late sub-swarm starts outside the view and flies in
+            side = rng.choice([-1.0, 1.0])
+            ang = side * rng.uniform(0.5, 0.7)
+            gc = np.array([r_mean * np.sin(ang), centre[1] + jitter[1], r_mean * np.cos(ang)])
+            gyaw = float(np.arctan2(centre[0] - gc[0], centre[2] - gc[2]))
         frame = _heading_frame(gyaw)
         pos[members] = gc + g.offsets @ frame.T
         vel[members] = frame[:, 2] * profiles[gi].speed[0]

@@ -37,6 +37,7 @@ class SceneConfig:
         types: UAV types to draw from.
         mixed_types_prob: probability that a swarm mixes types (otherwise one type per sequence).
         spacing_spans: inclusive range of formation spacing in UAV spans (shrinks mildly for large swarms).
+        fixedwing_speedup: speed factor of all-fixed-wing swarms.
         birds: inclusive range of bird distractors.
         specks: inclusive range of speck distractors.
         exposure: inclusive range of the exposure time as a fraction of the frame interval (motion blur).
@@ -51,11 +52,12 @@ class SceneConfig:
     size: tuple[int, int] = (640, 384)
     frames: tuple[int, int] = (150, 300)
     fps: float = 30.0
-    sprite_px: tuple[float, float] = (7.0, 34.0)
+    sprite_px: tuple[float, float] = (9.0, 45.0)
     sprite_clip: tuple[float, float] = (4.0, 60.0)
     types: tuple[str, ...] = UAV_TYPES
     mixed_types_prob: float = 0.25
     spacing_spans: tuple[float, float] = (4.0, 10.0)
+    fixedwing_speedup: float = 2.0
     birds: tuple[int, int] = (0, 4)
     specks: tuple[int, int] = (0, 8)
     exposure: tuple[float, float] = (0.2, 0.8)
@@ -168,6 +170,8 @@ def make_scene(
     size_mean = float(np.exp(rng.uniform(np.log(cfg.sprite_px[0]), np.log(cfg.sprite_px[1]))))
     span_mean = float(np.mean([m.span_m for m in models]))
     dyn = DynamicsConfig(**{**cfg.dynamics.__dict__, "n_frames": frames, "fps": cfg.fps})
+    if not mixed and primary == "fixedwing":  # fixed-wings cannot hover: they cruise faster
+        dyn.speed = (dyn.speed[0] * cfg.fixedwing_speedup, dyn.speed[1] * cfg.fixedwing_speedup)
     spacing = span_mean * _draw(rng, cfg.spacing_spans) * float(np.clip((6.0 / n) ** 0.25, 0.6, 1.0))
     traj = simulate_swarm(dyn, rng, perturb=perturb, n_uav=n, range_m=f0 * span_mean / size_mean, spacing=spacing,
                           elevation=elevation)
