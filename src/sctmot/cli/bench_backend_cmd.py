@@ -55,8 +55,8 @@ NOTES = (
 @click.option(
     "--params-from",
     type=click.Path(path_type=Path),
-    default=None,
-    help="Reuse the tuned parameters stored in an earlier --json instead of tuning again.",
+    multiple=True,
+    help="Reuse the tuned parameters stored in earlier --json files instead of tuning (repeatable; later wins).",
 )
 @click.option("--json", "json_out", type=click.Path(path_type=Path), default=None, help="Write rows + notes here.")
 def bench_backend(
@@ -69,7 +69,7 @@ def bench_backend(
     tune_on: Path | None,
     tune_presets: str,
     tune_seqs: int,
-    params_from: Path | None,
+    params_from: tuple[Path, ...],
     json_out: Path | None,
 ) -> None:
     """Run every tracker on the same detections in one process and print HOTA, DetA, AssA, MOTA, IDF1,
@@ -97,11 +97,11 @@ def bench_backend(
     gts, frames = load_bench_inputs(gt_root, detections, split)
     factory = TrackerFactory(base)
     tuned: dict[str, dict] = {}
-    if params_from is not None:
-        if not params_from.is_file():
-            raise SctmotError(f"{params_from}: no such file")
-        tuned = json.loads(params_from.read_text()).get("tuned", {})
-    elif tune_on is not None:
+    for path in params_from:
+        if not path.is_file():
+            raise SctmotError(f"{path}: no such file")
+        tuned.update(json.loads(path.read_text()).get("tuned", {}))
+    if tune_on is not None and not params_from:
         train, _ = load_bench_inputs(tune_on, None, "uavswarm-train", limit=tune_seqs)
         presets = [p.strip() for p in tune_presets.split(",") if p.strip()]
         for spec in tqdm(specs, desc="tune", unit="tracker", leave=False):

@@ -15,7 +15,7 @@ from scipy.optimize import linear_sum_assignment
 
 
 def assign(similarity: np.ndarray, min_similarity: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Maximum-similarity one-to-one assignment; pairs below ``min_similarity`` are not allowed.
+    """Maximum-similarity one-to-one assignment (Hungarian); pairs below ``min_similarity`` are not allowed.
 
     Args:
         similarity: ``(K, N)`` tracklet-by-detection similarities (0 = gated out).
@@ -29,7 +29,10 @@ def assign(similarity: np.ndarray, min_similarity: float) -> tuple[np.ndarray, n
     allowed = (similarity >= min_similarity) & (similarity > 0)
     if k == 0 or n == 0 or not allowed.any():
         return np.zeros((0, 2), np.int64), np.arange(k), np.arange(n)
-    cost = np.where(allowed, -similarity, 1.0)  # forbidden pairs cost more than leaving both unmatched
+    # Maximum-weight matching with weights ``similarity - min_similarity`` (>= 0 where allowed): a
+    # forbidden pair costs 0, the same as leaving both unmatched, so the solver's complete assignment
+    # never trades one good pair for two poor ones just to match more (a +cost for forbidden pairs would).
+    cost = np.where(allowed, min_similarity - similarity, 0.0)
     rows, cols = linear_sum_assignment(cost)
     ok = allowed[rows, cols]
     matches = np.stack([rows[ok], cols[ok]], 1).astype(np.int64)

@@ -9,9 +9,9 @@ Per frame t:
    the ``fallback`` (constant velocity), batched per history length. A frame where a tracklet is not
    detected stores its prediction, so lost tracklets keep moving where they are looked for.
 2. **High-confidence stage.** Detections with ``score >= high_thresh`` are matched to the
-   confirmed tracklets of the sliding window (seen within the last ``window`` = T' = 16 frames, so
-   this is also the lost-track buffer) by Hungarian assignment on ``M_F = M_A ⊗ M_S`` (Eq. 24;
-   :mod:`sctmot.tracking.similarity`), gated by ``min_similarity``.
+   confirmed tracklets (those missed for fewer than ``max_lost`` frames: the lost-track buffer) by
+   Hungarian assignment on ``M_F = M_A ⊗ M_S`` (Eq. 24; :mod:`sctmot.tracking.similarity`) over the
+   sliding window of ``window`` = T' = 16 frames, gated by ``min_similarity``.
 3. **Low-confidence stage.** Detections with ``low_thresh <= score < high_thresh`` are matched by
    IoU only, to the confirmed tracklets seen at t−1 and still unmatched (their box moved to the
    predicted centre); unmatched low-confidence detections are dropped, so they never start tracklets.
@@ -63,7 +63,8 @@ class TrackerConfig:
         predictor: motion predictor for tracklets with T frames of history (registry name).
         weights: weights file for a learned predictor (``None``: its bundled weights).
         fallback: predictor for shorter tracklets (analytic, any history length).
-        window: T', the sliding window in frames; tracklets missed longer are dropped.
+        window: T', the sliding window in frames (history kept per tracklet, M_S and M_A banks).
+        max_lost: the lost-track buffer: a tracklet missed for this many frames is dropped.
         high_thresh: score splitting high- from low-confidence detections.
         low_thresh: detections below it are ignored.
         new_track_thresh: unmatched high-confidence detections at or above it start tracklets.
@@ -78,6 +79,7 @@ class TrackerConfig:
     weights: str | None = None
     fallback: str = "cv"
     window: int = 16
+    max_lost: int = 30
     high_thresh: float = 0.5
     low_thresh: float = 0.1
     new_track_thresh: float = 0.6
@@ -143,8 +145,8 @@ class SCTTracker:
         c = self.config
         if not 0 <= c.low_thresh <= c.high_thresh:
             raise SctmotError(f"tracker config: need 0 <= low_thresh <= high_thresh: {c.low_thresh}, {c.high_thresh}")
-        if c.window < 2 or c.min_hits < 1:
-            raise SctmotError(f"tracker config: need window >= 2 and min_hits >= 1, got {c.window}, {c.min_hits}")
+        if c.window < 2 or c.min_hits < 1 or c.max_lost < 1:
+            raise SctmotError(f"tracker config: need window >= 2, min_hits >= 1, max_lost >= 1; got {c}")
         if predictor is None:
             kwargs = {} if c.weights is None else {"weights": c.weights}
             predictor = build_predictor(c.predictor, **kwargs)
@@ -235,7 +237,7 @@ class SCTTracker:
 
         # lifecycle: drop missed tentatives and expired tracklets, confirm, give birth
         seen = bank.last_seen == frame
-        bank.keep((bank.confirmed & (frame - bank.last_seen < c.window)) | seen)
+        bank.keep((bank.confirmed & (frame - bank.last_seen < c.max_lost)) | seen)
         bank.confirm(np.flatnonzero(~bank.confirmed & (bank.hits >= c.min_hits)))
         born = rest[un_rest]
         born = born[scores[born] >= c.new_track_thresh]
