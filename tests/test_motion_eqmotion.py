@@ -12,7 +12,9 @@ from sctmot.models.eqmotion import EqMotion
 @pytest.fixture(scope="module")
 def model() -> EqMotion:
     torch.manual_seed(0)
-    return EqMotion(tiny_eqmotion()).eval().double()
+    m = EqMotion(tiny_eqmotion()).eval().double()
+    torch.nn.init.normal_(m.w_out.weight, std=0.5)  # the cv-anchored output layer starts at zero
+    return m
 
 
 def _swarm(n: int = 5, seed: int = 0) -> torch.Tensor:

@@ -11,7 +11,9 @@ from sctmot.models.smtp import SMTP, CausalDilatedConv, motion_loss, nearest_nei
 @pytest.fixture(scope="module")
 def model() -> SMTP:
     torch.manual_seed(0)
-    return SMTP(tiny_smtp()).eval()
+    m = SMTP(tiny_smtp()).eval()
+    torch.nn.init.normal_(m.decoder[-1].weight, std=0.5)  # the cv-anchored decoder starts at zero
+    return m
 
 
 def _swarm(b: int = 2, n: int = 5, t: int = 8, seed: int = 0) -> torch.Tensor:
@@ -97,6 +99,15 @@ def test_embeddings_are_used(model):
         emb = model(pos, mask, torch.randn(1, 3, 8, 8))
     torch.testing.assert_close(zero, explicit_zero)
     assert not torch.allclose(zero, emb)
+
+
+def test_untrained_cv_anchor_is_constant_velocity():
+    torch.manual_seed(0)
+    pos = _swarm(1, 3)
+    out = SMTP(tiny_smtp()).eval()(pos, torch.ones(1, 3, dtype=torch.bool))
+    v = (pos[:, :, -1] - pos[:, :, 0]) / 7
+    expect = pos[:, :, -1:] + torch.arange(1, 13, dtype=torch.float32)[:, None] * v[:, :, None]
+    torch.testing.assert_close(out, expect)
 
 
 def test_wrong_history_length_is_an_error(model):

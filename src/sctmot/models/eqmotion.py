@@ -15,7 +15,9 @@ that rotate and translate with the input) and an **invariant** pattern feature `
   with invariant messages ``m_ij = φ_m(h_i, h_j, ‖G_i − G_j‖_c, ⟨G_i, G_j⟩_c)``,
   the equivariant non-linearity ``G_i ← G_i ⊙ (1 + tanh φ_n(h_i, ‖G_i‖_c))`` and
   ``h_i ← LN(h_i + φ_u(h_i, Σ_j m_ij))``;
-- output: ``Y_i = x_{i,t−1} + W_out G_i / disp_scale`` (a linear map C → P per coordinate).
+- output: ``Y_i = anchor_i + W_out G_i / disp_scale`` (a linear map C → P per coordinate), with the
+  same anchor as SMTP (``cv``: the mean-velocity extrapolation, W_out starting at zero; ``last``:
+  the last position). Both anchors are linear in the positions, so equivariance is kept.
 
 Deterministic single prediction, same normalised coordinates, displacement output and training
 loop (Eq. 11 loss) as SMTP, so the comparison is fair. Padded agents are masked out of every mean
@@ -36,7 +38,7 @@ from dataclasses import dataclass
 import torch
 from torch import nn
 
-from sctmot.models.smtp import first_differences
+from sctmot.models.smtp import anchor_forecast, first_differences
 
 
 @dataclass
@@ -52,6 +54,7 @@ class EqMotionConfig:
     pos_scale: float = 4.0
     vel_scale: float = 100.0
     disp_scale: float = 20.0
+    anchor: str = "cv"
 
 
 def safe_norm(x: torch.Tensor, dim: int = -1) -> torch.Tensor:
@@ -115,6 +118,8 @@ class EqMotion(nn.Module):
         self.edge = _mlp(2 * c.hidden + c.channels, c.hidden, c.edge_types)
         self.layers = nn.ModuleList(EqLayer(c.channels, c.hidden, c.edge_types) for _ in range(c.layers))
         self.w_out = nn.Linear(c.channels, c.horizon, bias=False)
+        if c.anchor == "cv":  # start from the constant-velocity forecast
+            nn.init.zeros_(self.w_out.weight)
 
     def forward(self, positions: torch.Tensor, mask: torch.Tensor, embeddings: torch.Tensor | None = None):
         c = self.config
@@ -142,4 +147,4 @@ class EqMotion(nn.Module):
         for layer in self.layers:
             g, h = layer(g, h, edges, pair)
         disp = self.w_out(g.transpose(2, 3)).transpose(2, 3) / c.disp_scale  # (B, N, P, 2)
-        return pos[:, :, -1:, :] + disp
+        return anchor_forecast(pos, c.horizon, c.anchor) + disp

@@ -3,7 +3,13 @@
 Coordinates are box centres normalised by image width/height (DESIGN §2). The network predicts
 **displacements from the last observed position**, in normalised units times ``disp_scale``
 (Eq. 10's output space, re-anchored: ``C^pred = c_{t-1} + out / disp_scale``), which trains far
-better than absolute positions and is the same output space.
+better than absolute positions and is the same output space. With ``anchor="cv"`` (default) the
+displacement is a residual on the mean-velocity extrapolation,
+``C^pred_k = c_{t-1} + k (c_{t-1} - c_{t-T}) / (T-1) + out_k / disp_scale``, and the decoder's last
+layer starts at zero, so training starts from the constant-velocity forecast and the network only
+learns corrections (a learned model that must rediscover the velocity scale of every sequence
+generalises poorly to slow sequences; see docs/sections/motion.md). ``anchor="last"`` is the plain
+displacement output.
 
 Reading of the paper (DESIGN §2 reading notes), each a config field where it is a choice:
 
@@ -57,6 +63,7 @@ class SMTPConfig:
     pos_scale: float = 4.0
     vel_scale: float = 100.0
     disp_scale: float = 20.0
+    anchor: str = "cv"
 
 
 def swarm_mean(x: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
@@ -68,6 +75,22 @@ def swarm_mean(x: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
 def first_differences(pos: torch.Tensor) -> torch.Tensor:
     """``v_t = c_t - c_{t-1}`` along the time axis, with ``v`` at the first step = 0; shape kept."""
     return torch.cat([torch.zeros_like(pos[:, :, :1]), pos[:, :, 1:] - pos[:, :, :-1]], 2)
+
+
+def anchor_forecast(pos: torch.Tensor, horizon: int, anchor: str) -> torch.Tensor:
+    """The forecast a model's displacement output is added to: ``(B, N, T, 2)`` -> ``(B, N, P, 2)``.
+
+    ``last``: the last observed position repeated; ``cv``: the mean-velocity extrapolation
+    ``c_{t-1} + k (c_{t-1} - c_{t-T}) / (T - 1)``.
+    """
+    last = pos[:, :, -1:, :]
+    if anchor == "last":
+        return last.expand(-1, -1, horizon, -1)
+    if anchor == "cv":
+        v = (pos[:, :, -1] - pos[:, :, 0]) / max(pos.shape[2] - 1, 1)  # (B, N, 2)
+        steps = torch.arange(1, horizon + 1, dtype=pos.dtype, device=pos.device)[:, None]
+        return last + steps * v[:, :, None]
+    raise ValueError(f"unknown anchor {anchor!r}; use 'cv' or 'last'")
 
 
 def nearest_neighbours(
@@ -150,6 +173,9 @@ class SMTP(nn.Module):
         self.decoder = nn.Sequential(
             nn.Linear(c.d_out, c.decoder_hidden), nn.SiLU(), nn.Linear(c.decoder_hidden, c.horizon * 2)
         )
+        if c.anchor == "cv":  # start from the constant-velocity forecast
+            nn.init.zeros_(self.decoder[-1].weight)
+            nn.init.zeros_(self.decoder[-1].bias)
 
     def forward(
         self, positions: torch.Tensor, mask: torch.Tensor, embeddings: torch.Tensor | None = None
@@ -190,7 +216,7 @@ class SMTP(nn.Module):
         o = self.w_res(s) + self.conv(s)  # (B*N, T, d_out)
         # Eq. 10: decode from the last step to P displacements
         disp = self.decoder(o[:, -1]).reshape(b, n, c.horizon, 2) / c.disp_scale
-        return pos[:, :, -1:, :] + disp  # (B, N, P, 2)
+        return anchor_forecast(pos, c.horizon, c.anchor) + disp  # (B, N, P, 2)
 
     def _interactions(self, cc: torch.Tensor, vv: torch.Tensor, idx: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
         """Eq. 5 summed over neighbours: ``Σ_j A_ij`` with ``A_ij = W_ne_fuse([V_i; V_j; W_neighbor(C_i - C_j)])``."""
