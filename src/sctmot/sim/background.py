@@ -143,7 +143,7 @@ def make_background(
     # background clouds: thresholded fBm, brighter on top, fading toward the horizon
     cover = rng.uniform(*cfg.cloud_cover)
     if cover > 0.02:
-        n = fbm(rng, height, width, base=max(3, int(width / f0 * 4)))
+        n = fbm(rng, height, width, base=max(3, int(width / f0 * 4)), octaves=6)
         dens = _smoothstep((n - (1 - cover)) / 0.25) * np.clip(0.3 + el / 0.1, 0, 1)[:, None]
         shade = 0.82 + 0.18 * _smoothstep((n - 0.3) / 0.7)
         white = np.array([245, 245, 245], np.float32) * (0.9 if style != "dusk" else 0.8)

@@ -20,11 +20,17 @@ Example:
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import cv2
 import numpy as np
 
-from sctmot.sim.sprites import ALPHA_VISIBLE, render_sprite
+from sctmot.sim.sprites import ALPHA_VISIBLE, Sprite, render_sprite
+
+if TYPE_CHECKING:
+    from sctmot.sim.scene import Scene
+
+_Drawn = tuple[int, Sprite, float]  # (uav index, sprite, range in metres)
 
 
 @dataclass
@@ -44,7 +50,7 @@ class Annotation:
     depth: float
 
 
-def render_frame(scene, f: int, uavs: bool = True, noise: bool = True) -> tuple[np.ndarray, list[Annotation]]:
+def render_frame(scene: Scene, f: int, uavs: bool = True, noise: bool = True) -> tuple[np.ndarray, list[Annotation]]:
     """Render frame ``f`` (0-based) of ``scene``.
 
     Args:
@@ -79,7 +85,7 @@ def render_frame(scene, f: int, uavs: bool = True, noise: bool = True) -> tuple[
     return frame, annotations
 
 
-def _draw_uavs(scene, f: int, under: np.ndarray) -> list[tuple[int, object, float]]:
+def _draw_uavs(scene: Scene, f: int, under: np.ndarray) -> list[_Drawn]:
     """Composite every UAV onto ``under`` (far to near); returns ``(uav, sprite, range)`` far to near."""
     W, H = scene.width, scene.height
     uv, rng_m = scene.uv[f], scene.range[f]
@@ -97,12 +103,12 @@ def _draw_uavs(scene, f: int, under: np.ndarray) -> list[tuple[int, object, floa
             scene.models[i], scene.axes[f, i], scene.right[f, i], scene.down[f, i], scene.view[f, i], size,
             float(scene.camera.roll[f]), centre=(float(u), float(v)), blur=tuple(scene.blur[f, i]),
         )
-        _composite(under, spr)
+        composite_sprite(under, spr)
         out.append((i, spr, float(rng_m[i])))
     return out
 
 
-def _clip(spr, W: int, H: int) -> tuple[slice, slice, slice, slice] | None:
+def _clip(spr: Sprite, W: int, H: int) -> tuple[slice, slice, slice, slice] | None:
     h, w = spr.alpha.shape
     x0, y0 = max(spr.x0, 0), max(spr.y0, 0)
     x1, y1 = min(spr.x0 + w, W), min(spr.y0 + h, H)
@@ -111,7 +117,7 @@ def _clip(spr, W: int, H: int) -> tuple[slice, slice, slice, slice] | None:
     return slice(y0, y1), slice(x0, x1), slice(y0 - spr.y0, y1 - spr.y0), slice(x0 - spr.x0, x1 - spr.x0)
 
 
-def _composite(img: np.ndarray, spr) -> None:
+def composite_sprite(img: np.ndarray, spr: Sprite) -> None:
     """Premultiplied "over" of a sprite onto a uint8 image, in place."""
     c = _clip(spr, img.shape[1], img.shape[0])
     if c is None:
@@ -122,7 +128,7 @@ def _composite(img: np.ndarray, spr) -> None:
     img[ry, rx] = np.clip(region * (1 - a) + spr.colour[py, px] * 255.0, 0, 255).astype(np.uint8)
 
 
-def _fg_patch(scene, M: np.ndarray, clip: tuple[slice, slice, slice, slice]) -> np.ndarray:
+def _fg_patch(scene: Scene, M: np.ndarray, clip: tuple[slice, slice, slice, slice]) -> np.ndarray:
     """Foreground cloud alpha (float in [0, 1]) over the image region of a clipped sprite."""
     ry, rx = clip[0], clip[1]
     Mp = M.copy()
@@ -132,7 +138,7 @@ def _fg_patch(scene, M: np.ndarray, clip: tuple[slice, slice, slice, slice]) -> 
     return a.astype(np.float32) / 255.0
 
 
-def _overlay_fg(scene, frame: np.ndarray, under: np.ndarray, sprites, fg: list) -> None:
+def _overlay_fg(scene: Scene, frame: np.ndarray, under: np.ndarray, sprites: list[_Drawn], fg: list) -> None:
     """Redo ``frame`` inside every sprite region as ``under`` (with the UAVs) under the foreground clouds."""
     colour = scene.background.fg_colour
     for (_, spr, _), a in zip(sprites, fg, strict=True):
@@ -144,7 +150,7 @@ def _overlay_fg(scene, frame: np.ndarray, under: np.ndarray, sprites, fg: list) 
         frame[ry, rx] = np.clip(under[ry, rx] * (1 - a) + colour * a, 0, 255).astype(np.uint8)
 
 
-def _visibility(scene, sprites, fg: list) -> list[Annotation]:
+def _visibility(scene: Scene, sprites: list[_Drawn], fg: list) -> list[Annotation]:
     """Annotations (tight boxes + visibility) from the sprites, processing near to far."""
     W, H = scene.width, scene.height
     cover = np.zeros((H, W), np.float32)  # accumulated opacity of nearer UAVs

@@ -35,7 +35,7 @@ from sctmot.io import MotTable, SeqInfo, Sequence, discover_sequences, write_seq
 from sctmot.io.splits import select_split
 from sctmot.sim.background import BackgroundConfig, make_background
 from sctmot.sim.presets import sequence_rng
-from sctmot.sim.render import _composite
+from sctmot.sim.render import composite_sprite
 from sctmot.sim.scene import Distractors
 from sctmot.sim.sprites import (
     ALPHA_VISIBLE,
@@ -187,7 +187,7 @@ def render_replay_frame(rs: ReplaySequence, frame: int) -> np.ndarray:
         model = rs.models[uid]
         axes = body_axes(model.kind, rs.vel[uid][frame - 1], rs.acc[uid][frame - 1])
         spr = render_sprite(model, axes, right, rs.down, rs.view, float(max(box[2], box[3], 4.0)) * 1.5, 0.0)
-        _composite(img, fit_sprite(spr, box))
+        composite_sprite(img, fit_sprite(spr, box))
     if rs.noise is not None:
         img = cv2.addWeighted(img, 1.0, rs.noise[frame % len(rs.noise)], 1.0, -128.0)
     return img

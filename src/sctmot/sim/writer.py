@@ -148,7 +148,7 @@ def write_preview(seq_dirs: list[Path], path: str | Path, tiles: int = 6, tile_w
         sheet[r * th : r * th + im.shape[0], c * tile_width : c * tile_width + im.shape[1]] = im
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    cv2.imwrite(str(path), sheet)
+    cv2.imwrite(str(path), sheet, [cv2.IMWRITE_PNG_COMPRESSION, 9])
     return path
 
 
