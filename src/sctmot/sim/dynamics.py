@@ -488,20 +488,20 @@ def simulate_swarm(
         # extrapolated reference are spiky whenever the leader's acceleration changes
         ff += (np.clip(slot_acc, -cfg.a_max, cfg.a_max) - ff) * min(1.0, dt / 0.15)
         prev_slot, prev_slot_vel = slot.copy(), slot_vel.copy()
-        diff = pos[:, None, :] - pos[None, :, :]  # (N, N, 3)
-        dist = np.linalg.norm(diff, axis=2) + np.eye(n) * 1e9
+        sq = (pos * pos).sum(1)
+        dist = np.sqrt(np.maximum(sq[:, None] + sq[None, :] - 2 * pos @ pos.T, 0.0)) + np.eye(n) * 1e9  # (N, N)
         r_sep = cfg.sep_radius * spacing
-        w_sep = np.clip(1.0 - dist / r_sep, 0.0, None)[..., None]
-        sep = (w_sep * diff / dist[..., None]).sum(1) * cfg.k_sep * spacing
-        same = gid[:, None] == gid[None, :]
-        near = (dist < cfg.ali_radius * spacing) & same
+        c_sep = np.clip(1.0 - dist / r_sep, 0.0, None) / dist  # weight of unit vector (p_i - p_j) / d_ij
+        sep = (pos * c_sep.sum(1, keepdims=True) - c_sep @ pos) * (cfg.k_sep * spacing)
+        near = ((dist < cfg.ali_radius * spacing) & (gid[:, None] == gid[None, :])).astype(np.float64)
         cnt = near.sum(1, keepdims=True)
-        mean_v = np.where(cnt > 0, (near[..., None] * vel[None]).sum(1) / np.maximum(cnt, 1), vel)
-        ali = cfg.k_ali * (mean_v - vel)
-        # consensus: keep the slot-relative offsets to neighbours (a displaced neighbour pulls you along)
+        has = cnt > 0
+        # alignment to the neighbours' mean velocity, and consensus on slot-relative offsets
+        # (a displaced neighbour pulls you along)
         e = pos - slot
-        mean_e = np.where(cnt > 0, (near[..., None] * e[None]).sum(1) / np.maximum(cnt, 1), e)
-        ali += cfg.k_form * (mean_e - e)
+        mean_v = np.where(has, near @ vel / np.maximum(cnt, 1), vel)
+        mean_e = np.where(has, near @ e / np.maximum(cnt, 1), e)
+        ali = cfg.k_ali * (mean_v - vel) + cfg.k_form * (mean_e - e)
         a_f = ff + cfg.kp * (slot - pos) + cfg.kd * (slot_vel - vel) + sep + ali
         pushing = perturb is not None and perturb.frame <= step // cfg.substeps < perturb.frame + perturb.frames
         if pushing:

@@ -127,7 +127,8 @@ def simulate_dataset(
 def write_preview(seq_dirs: list[Path], path: str | Path, tiles: int = 6, tile_width: int = 480) -> Path:
     """Contact sheet of frames with gt boxes and ids, each with a 4x inset of its largest UAV.
 
-    Tiles are taken from up to ``tiles`` sequences (two frames each when there are fewer sequences).
+    Tiles are taken from up to ``tiles`` sequences (several frames each when there are fewer sequences);
+    each shows the frame, within its slice of the sequence, where the largest UAV is largest.
     """
     seqs = [s for d in seq_dirs for s in discover_sequences(d)]
     if not seqs:
@@ -135,8 +136,17 @@ def write_preview(seq_dirs: list[Path], path: str | Path, tiles: int = 6, tile_w
     picks = []
     per_seq = max(1, int(np.ceil(tiles / len(seqs))))
     for s in seqs:
+        gt = read_gt(s.gt_path)
+        n = s.info.seq_length
         for j in range(per_seq):
-            picks.append((s, max(1, int(round(s.info.seq_length * (j + 1) / (per_seq + 1))))))
+            # in each of per_seq equal time slices, the frame whose largest UAV is largest (the inset shows it)
+            lo, hi = 1 + j * n // per_seq, max(1 + j * n // per_seq, (j + 1) * n // per_seq)
+            m = (gt.frame >= lo) & (gt.frame <= hi)
+            if m.any():
+                area = gt.boxes[m, 2] * gt.boxes[m, 3]
+                picks.append((s, int(gt.frame[m][np.argmax(area)])))
+            else:
+                picks.append((s, (lo + hi) // 2))
     picks = picks[:tiles]
     images = [_preview_tile(s, f, tile_width) for s, f in picks]
     cols = min(3, len(images))
