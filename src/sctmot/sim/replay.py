@@ -36,7 +36,7 @@ from sctmot.io.splits import select_split
 from sctmot.sim.background import BackgroundConfig, make_background
 from sctmot.sim.presets import sequence_rng
 from sctmot.sim.render import composite_sprite
-from sctmot.sim.scene import Distractors
+from sctmot.sim.scene import Distractors, make_distractors, make_noise_bank
 from sctmot.sim.sprites import (
     ALPHA_VISIBLE,
     UAV_TYPES,
@@ -46,6 +46,7 @@ from sctmot.sim.sprites import (
     make_model,
     render_sprite,
 )
+from sctmot.sim.writer import clear_frames
 
 
 @dataclass
@@ -161,18 +162,10 @@ def prepare(seq: Sequence, cfg: ReplayConfig, rng: np.random.Generator) -> Repla
     horizon = H / 2 + f0 * rng.uniform(-0.05, 0.35)  # camera looks a little up: horizon low or below the frame
     bg = make_background(cfg.background, rng, W, H, cx=W / 2, cy=horizon, f0=f0)
 
-    def count(r: tuple[int, int]) -> int:
-        return int(rng.integers(r[0], r[1] + 1))
-
-    nb, ns = count(cfg.birds), count(cfg.specks)
-    birds = np.column_stack([rng.uniform(0, W, nb), rng.uniform(0, H * 0.8, nb), rng.uniform(-2.5, 2.5, nb),
-                             rng.uniform(-0.6, 0.6, nb), rng.uniform(2.0, 7.0, nb), rng.uniform(0, 6.3, nb)])
-    specks = np.column_stack([rng.uniform(0, W, ns), rng.uniform(0, H, ns), rng.uniform(-4, 4, ns),
-                              rng.uniform(-3, 3, ns), rng.uniform(20, 90, ns)])
-    sigma = rng.uniform(*cfg.noise_sigma)
-    noise = np.clip(rng.normal(128.0, sigma, (4, H, W, 3)), 0, 255).astype(np.uint8) if sigma > 0 else None
-    return ReplaySequence(info, gt, models, vel, acc, view, down, bg.under, Distractors(birds, specks), noise,
-                          count(cfg.jpeg_quality))
+    distractors = make_distractors(rng, W, H, cfg.birds, cfg.specks)
+    noise = make_noise_bank(rng, W, H, rng.uniform(*cfg.noise_sigma))
+    quality = int(rng.integers(cfg.jpeg_quality[0], cfg.jpeg_quality[1] + 1))
+    return ReplaySequence(info, gt, models, vel, acc, view, down, bg.under, distractors, noise, quality)
 
 
 def render_replay_frame(rs: ReplaySequence, frame: int) -> np.ndarray:
@@ -223,7 +216,7 @@ def replay_dataset(
         for seq in seqs:
             rs = prepare(seq, cfg, sequence_rng(seed, "replay:" + seq.name, 0))
             dst = out / seq.name
-            (dst / "img1").mkdir(parents=True, exist_ok=True)
+            clear_frames(dst / "img1")
             params = [cv2.IMWRITE_JPEG_QUALITY, rs.jpeg_quality]
             for f in range(1, rs.info.seq_length + 1):
                 ok, buf = cv2.imencode(".jpg", render_replay_frame(rs, f), params)

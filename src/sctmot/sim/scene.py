@@ -203,18 +203,28 @@ def make_scene(
     blur[0] = blur[1] if frames > 1 else 0.0
     blur = np.nan_to_num(blur)
 
-    def count(r: tuple[int, int]) -> int:
-        return int(rng.integers(r[0], r[1] + 1))
-
-    nb, ns = count(cfg.birds), count(cfg.specks)
-    birds = np.column_stack([rng.uniform(0, W, nb), rng.uniform(0, H * 0.8, nb), rng.uniform(-2.5, 2.5, nb),
-                             rng.uniform(-0.6, 0.6, nb), rng.uniform(2.0, 7.0, nb), rng.uniform(0, 6.3, nb)])
-    specks = np.column_stack([rng.uniform(0, W, ns), rng.uniform(0, H, ns), rng.uniform(-4, 4, ns),
-                              rng.uniform(-3, 3, ns), rng.uniform(20, 90, ns)])
-    sigma = _draw(rng, cfg.noise_sigma)
-    noise = None
-    if sigma > 0:
-        noise = np.clip(rng.normal(128.0, sigma, (4, H, W, 3)), 0, 255).astype(np.uint8)
-    quality = count(cfg.jpeg_quality)
+    distractors = make_distractors(rng, W, H, cfg.birds, cfg.specks)
+    noise = make_noise_bank(rng, W, H, _draw(rng, cfg.noise_sigma))
+    quality = int(rng.integers(cfg.jpeg_quality[0], cfg.jpeg_quality[1] + 1))
     return Scene(W, H, cfg.fps, traj, camera, background, models, types, uv, rng_m, px, axes, right, down, view,
-                 blur, Distractors(birds, specks), noise, quality, cfg.min_visibility)
+                 blur, distractors, noise, quality, cfg.min_visibility)
+
+
+def make_distractors(
+    rng: np.random.Generator, width: int, height: int, birds: tuple[int, int], specks: tuple[int, int]
+) -> Distractors:
+    """Draw bird and speck distractors (counts in the inclusive ranges) moving across a frame."""
+    nb = int(rng.integers(birds[0], birds[1] + 1))
+    ns = int(rng.integers(specks[0], specks[1] + 1))
+    b = np.column_stack([rng.uniform(0, width, nb), rng.uniform(0, height * 0.8, nb), rng.uniform(-2.5, 2.5, nb),
+                         rng.uniform(-0.6, 0.6, nb), rng.uniform(2.0, 7.0, nb), rng.uniform(0, 6.3, nb)])
+    s = np.column_stack([rng.uniform(0, width, ns), rng.uniform(0, height, ns), rng.uniform(-4, 4, ns),
+                         rng.uniform(-3, 3, ns), rng.uniform(20, 90, ns)])
+    return Distractors(b, s)
+
+
+def make_noise_bank(rng: np.random.Generator, width: int, height: int, sigma: float) -> np.ndarray | None:
+    """Four frames of Gaussian sensor noise (uint8 centred on 128) cycled over a sequence; ``None`` when sigma is 0."""
+    if sigma <= 0:
+        return None
+    return np.clip(rng.normal(128.0, sigma, (4, height, width, 3)), 0, 255).astype(np.uint8)

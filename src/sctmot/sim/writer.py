@@ -39,7 +39,7 @@ def write_sequence(scene: Scene, seq_dir: str | Path, progress: tqdm | None = No
     """Render every frame of ``scene`` into ``seq_dir`` (MOTChallenge layout); returns the gt table."""
     seq_dir = Path(seq_dir)
     img_dir = seq_dir / "img1"
-    img_dir.mkdir(parents=True, exist_ok=True)
+    clear_frames(img_dir)
     params = [cv2.IMWRITE_JPEG_QUALITY, int(scene.jpeg_quality)]
     per_frame = []
     for f in range(scene.n_frames):
@@ -55,6 +55,13 @@ def write_sequence(scene: Scene, seq_dir: str | Path, progress: tqdm | None = No
     write_gt(table, seq_dir / "gt" / "gt.txt")
     write_seqinfo(SeqInfo(seq_dir.name, scene.n_frames, scene.width, scene.height, scene.fps), seq_dir / "seqinfo.ini")
     return table
+
+
+def clear_frames(img_dir: Path) -> None:
+    """Create ``img_dir`` and delete frames (``NNNNNN.jpg``) a previous, longer run may have left there."""
+    img_dir.mkdir(parents=True, exist_ok=True)
+    for old in img_dir.glob("[0-9][0-9][0-9][0-9][0-9][0-9].jpg"):
+        old.unlink()
 
 
 def parse_size(text: str) -> tuple[int, int]:
