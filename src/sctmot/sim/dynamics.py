@@ -456,7 +456,8 @@ def simulate_swarm(
             w_max = min(cfg.max_turn, 0.3 * cfg.a_max / (pr.speed[step] + cfg.max_turn * extent))
             # ... and a change of turn rate w' needs about w' R: slew-limit the yaw rate as well
             a_max_w = min(1.0, 0.15 * cfg.a_max / max(extent, 1.0))
-            g.turn_rate += float(np.clip(np.clip(turn, -w_max, w_max) - g.turn_rate, -a_max_w * dt, a_max_w * dt))
+            dw = min(max(turn, -w_max), w_max) - g.turn_rate
+            g.turn_rate += min(max(dw, -a_max_w * dt), a_max_w * dt)
             yaw[lead] += g.turn_rate * dt
             climb = pr.climb[step] - 0.5 * (p[1] - arena_c[1]) * (not g.leaving)
             v_new = speed * np.array([np.sin(yaw[lead]), 0.0, np.cos(yaw[lead])])
@@ -486,12 +487,12 @@ def simulate_swarm(
         slot_acc = (slot_vel - prev_slot_vel) / dt if step > 1 else np.zeros_like(slot)
         # feed-forward of the slot's acceleration, low-passed (0.15 s): finite differences of the delayed,
         # extrapolated reference are spiky whenever the leader's acceleration changes
-        ff += (np.clip(slot_acc, -cfg.a_max, cfg.a_max) - ff) * min(1.0, dt / 0.15)
+        ff += (np.minimum(np.maximum(slot_acc, -cfg.a_max), cfg.a_max) - ff) * min(1.0, dt / 0.15)
         prev_slot, prev_slot_vel = slot.copy(), slot_vel.copy()
         sq = (pos * pos).sum(1)
         dist = np.sqrt(np.maximum(sq[:, None] + sq[None, :] - 2 * pos @ pos.T, 0.0)) + np.eye(n) * 1e9  # (N, N)
         r_sep = cfg.sep_radius * spacing
-        c_sep = np.clip(1.0 - dist / r_sep, 0.0, None) / dist  # weight of unit vector (p_i - p_j) / d_ij
+        c_sep = np.maximum(1.0 - dist / r_sep, 0.0) / dist  # weight of unit vector (p_i - p_j) / d_ij
         sep = (pos * c_sep.sum(1, keepdims=True) - c_sep @ pos) * (cfg.k_sep * spacing)
         near = ((dist < cfg.ali_radius * spacing) & (gid[:, None] == gid[None, :])).astype(np.float64)
         cnt = near.sum(1, keepdims=True)
@@ -537,7 +538,7 @@ def simulate_swarm(
 
 def _blended(g: _Group, step: int, cfg: DynamicsConfig, dt: float) -> np.ndarray:
     """Slot offsets of a group at ``step`` (smoothstep blend during a transition)."""
-    u = np.clip((step - g.blend_start) * dt / g.blend_time, 0.0, 1.0)
+    u = min(max((step - g.blend_start) * dt / g.blend_time, 0.0), 1.0)
     w = u * u * (3 - 2 * u)
     return (1 - w) * g.prev_offsets + w * g.offsets
 

@@ -227,4 +227,5 @@ def make_noise_bank(rng: np.random.Generator, width: int, height: int, sigma: fl
     """Four frames of Gaussian sensor noise (uint8 centred on 128) cycled over a sequence; ``None`` when sigma is 0."""
     if sigma <= 0:
         return None
-    return np.clip(rng.normal(128.0, sigma, (4, height, width, 3)), 0, 255).astype(np.uint8)
+    noise = rng.standard_normal((4, height, width, 3), dtype=np.float32) * np.float32(sigma) + np.float32(128.5)
+    return np.clip(noise, 0, 255).astype(np.uint8)
