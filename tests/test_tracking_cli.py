@@ -43,7 +43,8 @@ def test_track_writes_results_for_every_sequence(dataset, tmp_path, capsys):
     gt_root, det_dir, scenes = dataset
     out = tmp_path / "res"
     try:
-        main(["track", "--seqs", str(gt_root), "--detections", str(det_dir), "--out", str(out), "--predictor", "cv"])
+        main(["track", "--seqs", str(gt_root), "--detections", str(det_dir), "--out", str(out), "--predictor", "cv",
+              "--config", "tracker-raw"])  # fmt: skip
     except SystemExit as exc:
         assert exc.code == 0
     assert "tracked 2 sequence(s), 55 frames" in capsys.readouterr().out
@@ -81,7 +82,7 @@ def test_bench_backend_table_and_json(dataset, tmp_path, capsys):
     out = tmp_path / "bench.json"
     try:
         main(["bench", "backend", "--gt", str(gt_root), "--detections", str(det_dir), "--trackers", trackers,
-              "--json", str(out)])  # fmt: skip
+              "--config", "tracker-raw", "--json", str(out)])  # fmt: skip
     except SystemExit as exc:
         assert exc.code == 0
     text = capsys.readouterr().out
@@ -141,3 +142,15 @@ def test_baseline_adapters_follow_the_tracker_interface(name):
     outs = [trk.update(d) for d in gt_frames(gt, 12, score=0.9)]
     assert outs[-1].shape == (2, 6) and sorted(outs[-1][:, 4].tolist()) == [1.0, 2.0]
     assert trk.update(np.zeros((0, 5))).shape == (0, 6)
+
+
+@pytest.mark.parametrize("preset", ["tracker", "tracker-raw", "tracker-kalman"])
+def test_tracker_presets_load(preset):
+    from sctmot.config import load_config
+    from sctmot.tracking import TrackerConfig
+
+    cfg = load_config(TrackerConfig, preset)
+    assert cfg.window == 16 and (cfg.predictor == "kalman") == (preset == "tracker-kalman")
+    assert (cfg.smoothing == 0.0) == (preset == "tracker-raw")
+    if preset == "tracker":
+        assert cfg == TrackerConfig()  # the written-out preset is the defaults

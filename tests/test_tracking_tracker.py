@@ -29,18 +29,22 @@ def hota(gt: MotTable, info: SeqInfo, outputs: list[np.ndarray]) -> float:
 def test_perfect_detections_synthetic_hota_100():
     gt = linear_scene([(50, 50), (300, 60), (100, 300), (500, 400)], [(2, 1), (-1.5, 2), (3, -0.5), (-2, -2)], 60)
     info = SeqInfo("SYN", 60, 640, 480)
-    assert hota(gt, info, run(make(), gt_frames(gt, 60))) == pytest.approx(100.0)
+    # smoothing=0: reported boxes are the detections (smoothing deliberately moves them towards the prediction)
+    assert hota(gt, info, run(make(smoothing=0.0), gt_frames(gt, 60))) == pytest.approx(100.0)
+    assert hota(gt, info, run(make(), gt_frames(gt, 60))) > 99.0
 
 
 @pytest.mark.parametrize("predictor", ["cv", "kalman"])
 def test_perfect_detections_uavswarm_hota_100(uavswarm_root, predictor):
     # min_hits=1: with perfect detections there is no false positive to hold back, so a UAV that
-    # enters after frame 1 is reported from its first frame (the default min_hits=2 drops that frame).
+    # enters after frame 1 is reported from its first frame (the default min_hits=2 drops that frame);
+    # smoothing=0 reports the detection boxes themselves; report_lost=0 stops reporting UAVs that left.
     # (Some UAVSwarm gt cannot give 100 to any online tracker: UAVSwarm-53 swaps two ids' boxes at
     # frame 37, UAVSwarm-69 loses id 2 for 87 frames.)
     for seq in discover_sequences(uavswarm_root, ["UAVSwarm-03", "UAVSwarm-15"]):
         gt = seq.load_gt()
-        trk = SCTTracker(TrackerConfig(predictor=predictor, min_hits=1), (seq.info.im_width, seq.info.im_height))
+        cfg = TrackerConfig(predictor=predictor, min_hits=1, smoothing=0.0, report_lost=0)
+        trk = SCTTracker(cfg, (seq.info.im_width, seq.info.im_height))
         run_res = run_tracker(lambda info, t=trk: t, {seq.name: (gt_frames(gt, seq.info.seq_length), seq.info)})
         scores = evaluate_tables({seq.name: (gt, seq.info)}, run_res.results)["combined"]
         assert scores["HOTA"] == pytest.approx(100.0), seq.name
@@ -54,11 +58,15 @@ def test_uav_missed_for_5_frames_keeps_its_id():
         keep = np.abs((frames[f][:, 1] + frames[f][:, 3]) / 2 - (100 + 0.5 * f)) > 5
         frames[f] = frames[f][keep]
         assert len(frames[f]) == 1
-    outputs = run(make(), frames)
+    outputs = run(make(report_lost=0), frames)
     ids1 = ids_of_truth(outputs, gt, 1)
     assert len(ids1) == 35 and set(ids1) == {1}
     assert set(ids_of_truth(outputs, gt, 2)) == {2}
     assert all(len(o) == 1 for o in outputs[15:20])
+    # report_lost=3: the missed UAV is still reported for 3 frames, at its predicted position
+    outputs = run(make(report_lost=3), frames)
+    assert [len(o) for o in outputs[14:21]] == [2, 2, 2, 2, 1, 1, 2]
+    assert len(ids_of_truth(outputs, gt, 1, max_dist=2.0)) == 38 and set(ids_of_truth(outputs, gt, 1)) == {1}
 
 
 @pytest.mark.parametrize("predictor", ["cv", "kalman"])
@@ -104,7 +112,7 @@ def test_one_frame_high_confidence_false_positive_is_not_reported():
 
 
 def test_empty_frames_and_single_detections():
-    trk = make()
+    trk = make(smoothing=0.0, report_lost=0)
     assert trk.update(np.zeros((0, 5))).shape == (0, 6)
     assert trk.update(None).shape == (0, 6)
     out = trk.update(np.array([[10.0, 10, 22, 22, 0.9]]))  # first frame with a detection: initialised
@@ -182,7 +190,7 @@ def test_appearance_separates_uavs_that_swap_places():
     frames = gt_frames(gt, 20)
     emb = np.array([[1.0, 0.0], [0.0, 1.0]])
     embs = [emb if f < 10 else emb[::-1] for f in range(20)]
-    trk = make(spatial=SpatialParams(sigma=3.0, gate=5.0))
+    trk = make(spatial=SpatialParams(sigma=3.0, gate=5.0), smoothing=0.0)
     outs = [trk.update(d, e) for d, e in zip(frames, embs, strict=True)]
     assert outs[5][:, 4].tolist() == [1.0, 2.0] and outs[5][0, 0] == 94
     assert outs[15][0, 0] == 124  # id 1 (embedding [1, 0]) is now the right-hand UAV

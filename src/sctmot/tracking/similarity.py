@@ -40,7 +40,7 @@ class SpatialParams:
     sigma: float = 1.0
     gate: float = 3.0
     recency: float = 0.5
-    lost_growth: float = 0.1
+    lost_growth: float = 0.05
     min_size: float = 4.0
 
 

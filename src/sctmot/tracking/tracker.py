@@ -21,8 +21,9 @@ Per frame t:
    the confirmed ones, are confirmed after ``min_hits`` consecutive detections and are deleted when
    missed before that (this is what keeps one-frame false positives out of the output).
 
-Only confirmed tracklets detected in the current frame are reported, with their detection boxes
-(optionally smoothed towards the prediction, ``smoothing``).
+Confirmed tracklets detected in the current frame are reported with their detection boxes
+(optionally smoothed towards the prediction, ``smoothing``); with ``report_lost`` > 0, those missed for
+at most that many frames are reported too, at their predicted position.
 
 Example:
     >>> import numpy as np
@@ -72,6 +73,8 @@ class TrackerConfig:
         low_iou: minimum IoU in the low-confidence stage.
         min_hits: consecutive detections that confirm a tentative tracklet.
         smoothing: reported boxes are pulled towards the prediction by this weight (0: detection boxes).
+        report_lost: confirmed tracklets missed for at most this many frames are still reported, at
+            their predicted position while it is inside the image (0: only tracklets detected in the frame).
         spatial: M_S parameters (:class:`~sctmot.tracking.similarity.SpatialParams`).
     """
 
@@ -79,14 +82,15 @@ class TrackerConfig:
     weights: str | None = None
     fallback: str = "cv"
     window: int = 16
-    max_lost: int = 30
+    max_lost: int = 50
     high_thresh: float = 0.5
     low_thresh: float = 0.1
     new_track_thresh: float = 0.6
     min_similarity: float = 0.1
     low_iou: float = 0.2
     min_hits: int = 2
-    smoothing: float = 0.0
+    smoothing: float = 0.3
+    report_lost: int = 3
     spatial: SpatialParams = field(default_factory=SpatialParams)
 
 
@@ -273,9 +277,15 @@ class SCTTracker:
     def _output(self, frame: int) -> np.ndarray:
         bank = self.bank
         assert bank is not None
-        sel = np.flatnonzero(bank.confirmed & (bank.last_seen == frame))
+        lost = frame - bank.last_seen
+        w, h = self.image_size
+        inside = (bank.centers[:, -1] >= 0).all(1) & (bank.centers[:, -1, 0] < w) & (bank.centers[:, -1, 1] < h)
+        sel = np.flatnonzero(bank.confirmed & ((lost == 0) | ((lost <= self.config.report_lost) & inside)))
         sel = sel[np.argsort(bank.ids[sel])]
-        return np.concatenate([bank.out_box[sel], bank.ids[sel, None].astype(np.float64), bank.score[sel, None]], 1)
+        boxes = bank.out_box[sel].copy()
+        coasting = lost[sel] > 0  # missed this frame: its last box, moved to the predicted centre
+        boxes[coasting] = self._predicted_boxes(sel[coasting])
+        return np.concatenate([boxes, bank.ids[sel, None].astype(np.float64), bank.score[sel, None]], 1)
 
     # ------------------------------------------------------------------ validation
     @staticmethod
