@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import hashlib
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -57,6 +58,10 @@ def test_mot_layout_and_gt_fields(mini: Path) -> None:
         assert len(gt) > 0
         assert set(gt.cls.tolist()) == {1} and set(gt.score.tolist()) == {1.0}
         assert gt.vis.min() >= cfg.scene.min_visibility and gt.vis.max() <= 1.0
+        meta = json.loads((s.path / "synthswarm.json").read_text())
+        assert meta["preset"] == "mini" and meta["camera"] in ("static", "track", "pan", "zoom")
+        assert set(np.unique(gt.ids).astype(str)) <= set(meta["types"])
+        assert meta["groups"][0][0] == 1 and meta["formations"][0][0] == 1
         # boxes are inside the image (clipped to visible pixels)
         assert gt.boxes[:, :2].min() >= 0
         assert (gt.xyxy[:, 2] <= s.info.im_width).all() and (gt.xyxy[:, 3] <= s.info.im_height).all()

@@ -184,19 +184,28 @@ def _draw_ground(img: np.ndarray, rng: np.random.Generator, cfg: BackgroundConfi
     y0 = int(np.ceil(cy))
     rows = np.arange(y0, height, dtype=np.float32)
     depth = np.clip((rows - cy) / (0.25 * f0), 0, 1)[:, None, None]  # 0 at the horizon (hazy) -> 1 near
-    base = np.array(rng.choice([[60, 95, 80], [70, 110, 120], [55, 80, 65], [95, 120, 130]]), np.float32)
-    tex = fbm(rng, height - y0, width, base=int(width / f0 * 12) + 4, octaves=4)[..., None]
-    ground = base * (0.75 + 0.5 * tex)
+    palette = np.array([[60, 95, 80], [70, 110, 120], [55, 80, 65], [95, 120, 130], [75, 100, 105]], np.float32)
+    col_a, col_b = palette[rng.choice(len(palette), 2, replace=False)]
+    gh = height - y0
+    # fields: a low-frequency patchwork of two ground colours, with fine texture on top
+    fields = _smoothstep((fbm(rng, gh, width, base=int(width / f0 * 6) + 3, octaves=3) - 0.5) / 0.08)[..., None]
+    tex = fbm(rng, gh, width, base=int(width / f0 * 30) + 8, octaves=5)[..., None]
+    ground = (col_a * (1 - fields) + col_b * fields) * (0.7 + 0.6 * tex)
     haze = horizon * 0.85
     img[y0:] = haze * (1 - depth**0.6) + ground * depth**0.6
-    # skyline: buildings (rectangles) or a tree line (bumpy silhouette) standing on the horizon
+    # skyline: buildings (rectangles with window rows) or a tree line (bumpy silhouette) on the horizon
     if rng.random() < cfg.building_prob:
         x = 0
         while x < width:
             bw = int(rng.uniform(0.01, 0.06) * f0)
             bh = int(rng.uniform(0.005, 0.05) * f0)
-            col = np.array(rng.uniform(70, 140, 3), np.float32) * 0.6 + haze * 0.4
-            img[max(0, y0 - bh) : y0 + 1, x : x + bw] = col
+            grey = rng.uniform(55, 150)
+            col = (grey + rng.uniform(-10, 10, 3)).astype(np.float32) * 0.65 + haze * 0.35
+            top = max(0, y0 - bh)
+            img[top : y0 + 1, x : x + bw] = col
+            if bw >= 8 and bh >= 8:  # windows: a strided grid, darker or lit
+                shade = 0.7 if rng.random() < 0.7 else 1.25
+                img[top + 2 : y0 - 1 : 4, x + 2 : x + bw - 1 : 4] = col * shade
             x += bw + int(rng.uniform(0, 0.03) * f0)
     else:
         prof = fbm(rng, 1, width, base=int(width / f0 * 20) + 4, octaves=4)[0]

@@ -20,7 +20,7 @@ import numpy as np
 
 from sctmot.sim.background import SKY_STYLES, Background, BackgroundConfig, make_background
 from sctmot.sim.camera import CAMERA_MODES, CameraConfig, CameraPath, make_camera
-from sctmot.sim.dynamics import DynamicsConfig, Perturbation, Trajectories, simulate_swarm
+from sctmot.sim.dynamics import FORMATIONS, DynamicsConfig, Perturbation, Trajectories, simulate_swarm
 from sctmot.sim.sprites import UAV_TYPES, SpriteModel, body_axes, make_model
 
 
@@ -119,6 +119,8 @@ class Scene:
     noise: np.ndarray | None  # (B, H, W, 3) uint8 noise bank centred on 128
     jpeg_quality: int
     min_visibility: float
+    exposure: float = 0.0
+    noise_sigma: float = 0.0
 
     @property
     def n_frames(self) -> int:
@@ -204,10 +206,39 @@ def make_scene(
     blur = np.nan_to_num(blur)
 
     distractors = make_distractors(rng, W, H, cfg.birds, cfg.specks)
-    noise = make_noise_bank(rng, W, H, _draw(rng, cfg.noise_sigma))
+    sigma = _draw(rng, cfg.noise_sigma)
+    noise = make_noise_bank(rng, W, H, sigma)
     quality = int(rng.integers(cfg.jpeg_quality[0], cfg.jpeg_quality[1] + 1))
     return Scene(W, H, cfg.fps, traj, camera, background, models, types, uv, rng_m, px, axes, right, down, view,
-                 blur, distractors, noise, quality, cfg.min_visibility)
+                 blur, distractors, noise, quality, cfg.min_visibility, exposure, sigma)
+
+
+def scene_summary(scene: Scene) -> dict[str, object]:
+    """JSON-ready description of a scene's conditions (for slicing results by condition).
+
+    Keys: camera mode, sky style, ground, UAV types (per track id), sub-swarm count changes
+    (``[frame, groups]`` at frame 1 and at each split/merge, 1-based frames), the main sub-swarm's formation
+    changes (``[frame, name]``), blur exposure, noise sigma, JPEG quality and distractor counts.
+    """
+    traj = scene.traj
+    groups = [len(np.unique(g)) for g in traj.group]
+    main_leader = np.argmax(traj.is_leader & (traj.group == 0), axis=1)  # (F,) the main sub-swarm's leader
+    forms = traj.formation[np.arange(traj.n_frames), main_leader]
+    return {
+        "camera": scene.camera.mode,
+        "sky": scene.background.style,
+        "ground": bool(scene.background.ground),
+        "fg_clouds": scene.background.fg_alpha is not None,
+        "n_uav": scene.n_uav,
+        "types": {str(i + 1): t for i, t in enumerate(scene.types)},
+        "groups": [[f + 1, int(g)] for f, g in enumerate(groups) if f == 0 or g != groups[f - 1]],
+        "formations": [[f + 1, FORMATIONS[int(k)]] for f, k in enumerate(forms) if f == 0 or k != forms[f - 1]],
+        "exposure": round(float(scene.exposure), 3),
+        "noise_sigma": round(float(scene.noise_sigma), 3),
+        "jpeg_quality": int(scene.jpeg_quality),
+        "birds": int(len(scene.distractors.birds)),
+        "specks": int(len(scene.distractors.specks)),
+    }
 
 
 def make_distractors(

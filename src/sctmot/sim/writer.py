@@ -12,6 +12,7 @@ Example:
 
 from __future__ import annotations
 
+import json
 from collections.abc import Iterable
 from pathlib import Path
 
@@ -23,7 +24,7 @@ from sctmot.errors import SctmotError
 from sctmot.io import MotTable, SeqInfo, discover_sequences, read_gt, write_gt, write_seqinfo
 from sctmot.sim.presets import load_preset, sequence_name, sequence_rng
 from sctmot.sim.render import Annotation, render_frame
-from sctmot.sim.scene import Scene, make_scene
+from sctmot.sim.scene import Scene, make_scene, scene_summary
 
 
 def annotations_table(per_frame: Iterable[list[Annotation]]) -> MotTable:
@@ -35,8 +36,14 @@ def annotations_table(per_frame: Iterable[list[Annotation]]) -> MotTable:
     return MotTable.from_arrays(r[:, 0], r[:, 1], r[:, 2:6], np.ones(len(r)), np.ones(len(r)), r[:, 6])
 
 
-def write_sequence(scene: Scene, seq_dir: str | Path, progress: tqdm | None = None) -> MotTable:
-    """Render every frame of ``scene`` into ``seq_dir`` (MOTChallenge layout); returns the gt table."""
+def write_sequence(
+    scene: Scene, seq_dir: str | Path, progress: tqdm | None = None, meta: dict[str, object] | None = None
+) -> MotTable:
+    """Render every frame of ``scene`` into ``seq_dir`` (MOTChallenge layout); returns the gt table.
+
+    Besides the MOTChallenge files, ``SEQ/synthswarm.json`` records the scene's conditions
+    (:func:`~sctmot.sim.scene.scene_summary`, plus ``meta``); MOT readers ignore it.
+    """
     seq_dir = Path(seq_dir)
     img_dir = seq_dir / "img1"
     clear_frames(img_dir)
@@ -54,6 +61,8 @@ def write_sequence(scene: Scene, seq_dir: str | Path, progress: tqdm | None = No
     table = annotations_table(per_frame)
     write_gt(table, seq_dir / "gt" / "gt.txt")
     write_seqinfo(SeqInfo(seq_dir.name, scene.n_frames, scene.width, scene.height, scene.fps), seq_dir / "seqinfo.ini")
+    summary = {**(meta or {}), **scene_summary(scene)}
+    (seq_dir / "synthswarm.json").write_text(json.dumps(summary, indent=1) + "\n")
     return table
 
 
@@ -124,7 +133,7 @@ def simulate_dataset(
                 rng.integers(cfg.scene.frames[0], cfg.scene.frames[1] + 1)  # the length draw above
                 scene = make_scene(cfg.scene, rng, index=i, n_frames=scenes_lengths[split][i])
                 seq_dir = (out / split if split else out) / sequence_name(cfg.name, split, i)
-                write_sequence(scene, seq_dir, bar)
+                write_sequence(scene, seq_dir, bar, {"preset": cfg.name, "seed": seed, "split": split, "index": i})
                 written.append(seq_dir)
     if preview:
         write_preview(written, out / "preview.png")
