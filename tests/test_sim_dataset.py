@@ -6,16 +6,16 @@ import hashlib
 import json
 import subprocess
 import sys
+from dataclasses import replace
 from pathlib import Path
 
-import cv2
 import numpy as np
 import pytest
 
 from sctmot.cli import main
-from sctmot.io import MotTable, SeqInfo, discover_sequences, read_gt, write_gt, write_results, write_seqinfo
+from sctmot.io import MotTable, SeqInfo, discover_sequences, write_gt, write_results, write_seqinfo
 from sctmot.sim import load_preset, simulate_dataset
-from sctmot.sim.replay import replay_dataset
+from sctmot.sim.replay import ReplayConfig, prepare, render_replay_frame, replay_dataset
 
 
 def _digest(root: Path) -> dict[str, str]:
@@ -133,12 +133,21 @@ def test_replay_reproduces_a_small_gt_exactly(tmp_path: Path) -> None:
     s = discover_sequences(out)[0]
     assert (s.info.seq_length, s.info.im_width, s.info.im_height) == (9, 96, 64)
     assert len(list(s.img_dir.glob("*.jpg"))) == 9
-    # every box holds a drawn sprite: it differs from the frame around it
-    img = cv2.imread(str(s.image_path(4))).astype(int)
-    for x, y, w, h in read_gt(s.gt_path).at_frame(4).boxes.astype(int).tolist():
-        inside = img[y : y + h, x : x + w]
-        ring = np.concatenate([img[y - 3, x : x + w], img[y + h + 2, x : x + w]])
-        assert np.abs(inside.mean((0, 1)) - ring.mean(0)).max() > 8
+
+
+def test_replay_draws_each_sprite_inside_its_box(tmp_path: Path) -> None:
+    seq = discover_sequences(_write_small_gt(tmp_path / "in"))[0]
+    rs = prepare(seq, ReplayConfig(birds=(0, 0), specks=(0, 0)), np.random.default_rng(0))
+    img = render_replay_frame(rs, 4).astype(int)
+    bg = render_replay_frame(replace(rs, gt=rs.gt.select(rs.gt.frame != 4)), 4).astype(int)  # no UAV in frame 4
+    changed = np.abs(img - bg).max(2) > 0
+    inside = np.zeros_like(changed)
+    for x, y, w, h in rs.gt.at_frame(4).boxes.astype(int).tolist():
+        inside[y : y + h, x : x + w] = True
+        box = changed[y : y + h, x : x + w]
+        # the sprite reaches all four edges of its box
+        assert box[0].any() and box[-1].any() and box[:, 0].any() and box[:, -1].any()
+    assert not (changed & ~inside).any()
 
 
 def test_replay_reproduces_real_uavswarm_gt(uavswarm_root: Path, tmp_path: Path) -> None:
