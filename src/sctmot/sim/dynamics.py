@@ -41,6 +41,10 @@ FORMATIONS: tuple[str, ...] = ("line", "column", "vee", "echelon", "grid", "ring
 class DynamicsConfig:
     """Swarm dynamics parameters (defaults are the ``synthswarm`` values).
 
+    :func:`~sctmot.sim.scene.make_scene` passes its own ``range_m``, ``spacing`` and ``elevation`` (from the
+    wanted sprite sizes, ``spacing_spans`` and the ground/sky draw), so those three ranges only apply to
+    direct :func:`simulate_swarm` calls.
+
     Attributes:
         n_uav: inclusive range of the number of UAVs per sequence.
         n_frames: frames to simulate.
