@@ -110,8 +110,10 @@ def bench_backend(
             best, tried = tune(spec, factory, train, presets, progress=tqdm.write)
             tuned[spec.name] = {"params": best, "grid": [{"params": p, "mean_HOTA": h} for p, h in tried]}
     rows_specs: list[TrackerSpec] = list(specs)
-    for spec in specs:
-        if spec.name in tuned and tuned[spec.name]["params"]:
+    with_tuned_row: set[str] = set()
+    for spec in specs:  # one tuned row per tracker (sctmot: its first row; ablations keep the defaults)
+        if spec.name in tuned and tuned[spec.name]["params"] and spec.name not in with_tuned_row:
+            with_tuned_row.add(spec.name)
             rows_specs.append(replace(spec, label=f"{spec.label} (tuned)", params=tuned[spec.name]["params"]))
     rows = []
     for spec in tqdm(rows_specs, desc="bench", unit="tracker", leave=False):
