@@ -10,8 +10,10 @@ from sctmot.sim.render import render_frame
 from sctmot.sim.sprites import ALPHA_VISIBLE, UAV_TYPES, body_axes, make_model, render_sprite
 
 
-def _overlaps(a, b) -> bool:
-    return not (a[0] + a[2] <= b[0] or b[0] + b[2] <= a[0] or a[1] + a[3] <= b[1] or b[1] + b[3] <= a[1])
+def _overlaps(a, b, margin: int = 0) -> bool:
+    m = margin
+    apart_x = a[0] + a[2] + m <= b[0] or b[0] + b[2] + m <= a[0]
+    return not (apart_x or a[1] + a[3] + m <= b[1] or b[1] + b[3] + m <= a[1])
 
 
 @pytest.mark.parametrize("seed,index", [(0, 0), (1, 1), (2, 2), (3, 3)])
@@ -24,12 +26,12 @@ def test_gt_boxes_are_tight_boxes_of_sprite_pixels(seed: int, index: int) -> Non
         assert none == []
         alpha = 1.0 - img.astype(np.float64).min(2) / np.maximum(bg.astype(np.float64).min(2), 1.0)
         for a in anns:
-            if a.vis < 1.0 or any(_overlaps(a.box, b.box) for b in anns if b is not a):
+            m = 2  # look a little outside the box too
+            if a.vis < 1.0 or any(_overlaps(a.box, b.box, 2 * m) for b in anns if b is not a):
                 continue
             x, y, w, h = a.box
-            m = 2  # look a little outside the box too
             y0, x0 = max(0, y - m), max(0, x - m)
-            win = alpha[y0 : y + h + m, x0 : x + w + m] >= ALPHA_VISIBLE - 0.02
+            win = alpha[y0 : y + h + m, x0 : x + w + m] >= ALPHA_VISIBLE - 0.01  # uint8 rounding: < 0.005
             ys, xs = np.nonzero(win)
             assert len(xs), f"no sprite pixels in gt box {a.box}"
             got = (x0 + xs.min(), y0 + ys.min(), x0 + xs.max() + 1, y0 + ys.max() + 1)
@@ -61,9 +63,10 @@ def test_visibility_drops_when_a_nearer_uav_covers_another() -> None:
     target = max(vis0, key=lambda i: scene.px_per_span[f, i])
     other = next(i for i in vis0 if i != target)
     # put `other` right in front of `target`, a bit nearer and larger
-    scene.uv[f, other] = scene.uv[f, target] + 1.5
+    scene.uv[f, other] = scene.uv[f, target] + 0.5
     scene.range[f, other] = scene.range[f, target] * 0.8
-    scene.px_per_span[f, other] = scene.px_per_span[f, target] * 1.1
+    scene.px_per_span[f, other] = scene.px_per_span[f, target] * 1.3
+    scene.axes[f, other] = scene.axes[f, target]
     _, after = render_frame(scene, f, noise=False)
     vis1 = {a.uav: a.vis for a in after}
     assert vis0[target] == pytest.approx(1.0)

@@ -21,7 +21,7 @@ import numpy as np
 from sctmot.sim.background import SKY_STYLES, Background, BackgroundConfig, make_background
 from sctmot.sim.camera import CAMERA_MODES, CameraConfig, CameraPath, make_camera
 from sctmot.sim.dynamics import FORMATIONS, DynamicsConfig, Perturbation, Trajectories, simulate_swarm
-from sctmot.sim.sprites import UAV_TYPES, SpriteModel, body_axes, make_model
+from sctmot.sim.sprites import SpriteModel, body_axes, make_model
 
 
 @dataclass
@@ -34,7 +34,8 @@ class SceneConfig:
         fps: frame rate.
         sprite_px: inclusive range of a sequence's mean sprite span (px); log-uniform.
         sprite_clip: sprite spans are kept inside this range (px).
-        types: UAV types to draw from.
+        types: UAV types, cycled by sequence index for the main type and drawn from for mixed swarms
+            (repeat a type to weight it; real swarm datasets are mostly quadrotors).
         mixed_types_prob: probability that a swarm mixes types (otherwise one type per sequence).
         spacing_spans: inclusive range of formation spacing in UAV spans (shrinks mildly for large swarms).
         fixedwing_speedup: speed factor of all-fixed-wing swarms.
@@ -54,7 +55,7 @@ class SceneConfig:
     fps: float = 30.0
     sprite_px: tuple[float, float] = (9.0, 45.0)
     sprite_clip: tuple[float, float] = (4.0, 60.0)
-    types: tuple[str, ...] = UAV_TYPES
+    types: tuple[str, ...] = ("quadrotor", "hexarotor", "quadrotor", "fixedwing")
     mixed_types_prob: float = 0.25
     spacing_spans: tuple[float, float] = (4.0, 10.0)
     fixedwing_speedup: float = 2.0
@@ -159,10 +160,12 @@ def make_scene(
     modes = [m for m in CAMERA_MODES if m in cfg.camera.modes]
     mode = modes[index % len(modes)]
     styles = [s for s in SKY_STYLES if s in cfg.background.styles]
-    style = styles[(index // len(modes) + index) % len(styles)]
-    primary = cfg.types[index % len(cfg.types)]
+    # modes cycle fastest; type and style advance with different offsets per cycle so they do not lock together
+    cycle = index // len(modes)
+    style = styles[(index + 2 * cycle) % len(styles)]
+    primary = cfg.types[(index + cycle) % len(cfg.types)]
     ground = bool(rng.random() < cfg.background.ground_prob)
-    elevation = _draw(rng, (0.03, 0.11) if ground else (0.2, 0.4))
+    elevation = _draw(rng, (0.03, 0.11) if ground else (0.22, 0.55))
     lo, hi = cfg.dynamics.n_uav
     n = int(np.clip(np.floor(np.exp(rng.uniform(np.log(lo), np.log(hi + 1)))), lo, hi))  # log-uniform count
     mixed = rng.random() < cfg.mixed_types_prob

@@ -159,21 +159,22 @@ def make_model(kind: str, rng: np.random.Generator) -> SpriteModel:
         centre = np.zeros(3)
         for m in motors:
             parts.append(Part("seg", np.stack([centre, m]), body, width=0.045))
-            parts.append(Part("blob", m[None] + np.array([[0, 0.02, 0]]), accent if n_rot == 6 else body, width=0.04,
-                              detail=True))
+            motor = np.stack([m + [0, -0.03, 0], m + [0, 0.05, 0]])  # motor can: gives the arm tips height
+            parts.append(Part("seg", motor, accent if n_rot == 6 else body, width=0.05))
             parts.append(Part("disc", m[None] + np.array([[0, 0.045, 0]]), disc, width=r_rot, alpha=0.45))
         plate = 0.12 if n_rot == 4 else 0.14
         sq = np.array([[-1, 0, -1], [1, 0, -1], [1, 0, 1], [-1, 0, 1]], float) * plate
         parts.append(Part("poly", sq + np.array([0, 0.03, 0]), accent, detail=True))
-        parts.append(Part("blob", np.array([[0, 0.0, 0.02]]), body, width=0.09))
+        parts.append(Part("blob", np.array([[0, 0.0, 0.02]]), body, width=float(rng.uniform(0.1, 0.13))))
+        parts.append(Part("seg", np.array([[0, -0.08, 0.0], [0, 0.06, 0.0]]), body, width=0.15))  # body block
         parts.append(Part("blob", np.array([[0, -0.07, 0.06]]), _BODY_COLOURS[1], width=0.035, detail=True))  # gimbal
-        if rng.random() < 0.6 or n_rot == 6:  # landing gear
+        if rng.random() < 0.75 or n_rot == 6:  # landing gear
+            drop = rng.uniform(0.17, 0.26)
             for sx in (-1, 1):
-                foot = np.array([sx * 0.13, -0.17, 0.0])
+                foot = np.array([sx * 0.13, -drop, 0.0])
                 leg = np.stack([np.array([sx * 0.06, -0.03, 0]), foot])
-                parts.append(Part("seg", leg, body, width=0.02, detail=True))
-                parts.append(Part("seg", np.stack([foot + [0, 0, -0.12], foot + [0, 0, 0.12]]), body, width=0.02,
-                                  detail=True))
+                parts.append(Part("seg", leg, body, width=0.025))
+                parts.append(Part("seg", np.stack([foot + [0, 0, -0.12], foot + [0, 0, 0.12]]), body, width=0.025))
     else:
         chord_root, chord_tip = rng.uniform(0.16, 0.22), rng.uniform(0.09, 0.13)
         sweep = rng.uniform(0.0, 0.08)
