@@ -69,7 +69,7 @@ def test_uav_missed_for_5_frames_keeps_its_id():
     assert len(ids_of_truth(outputs, gt, 1, max_dist=2.0)) == 38 and set(ids_of_truth(outputs, gt, 1)) == {1}
 
 
-@pytest.mark.parametrize("predictor", ["cv", "kalman"])
+@pytest.mark.parametrize("predictor", ["cv", "kalman", "smtp"])
 def test_crossing_uavs_keep_their_ids(predictor):
     # two UAVs on an X: they meet (same centre) at frame 21 and part again
     gt = linear_scene([(100, 100), (100, 260)], [(6, 4), (6, -4)], 40, size=14)
