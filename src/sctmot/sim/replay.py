@@ -39,7 +39,6 @@ from sctmot.sim.render import composite_sprite
 from sctmot.sim.scene import Distractors, make_distractors, make_noise_bank
 from sctmot.sim.sprites import (
     ALPHA_VISIBLE,
-    UAV_TYPES,
     Sprite,
     SpriteModel,
     body_axes,
@@ -56,7 +55,10 @@ class ReplayConfig:
     Attributes:
         background: background drawing (foreground clouds are always off).
         smooth: frames of the centre smoothing window (real gt holds boxes for a few frames).
-        view_elevation: inclusive range of the angle (rad) the camera looks up at the UAVs.
+        types: UAV types drawn per track (repeat to weight; UAVSwarm's swarms are multirotors).
+        view_elevations: candidate angles (rad) at which the camera sees a track's rotor plane; each track
+            gets the one whose rendered aspect ratio is closest to its median box aspect, so the
+            per-frame resampling to the box stays a mild stretch.
         noise_sigma: inclusive range of sensor noise.
         jpeg_quality: inclusive range of JPEG quality.
         birds: inclusive range of bird distractors.
@@ -65,18 +67,12 @@ class ReplayConfig:
 
     background: BackgroundConfig = field(default_factory=lambda: BackgroundConfig(fg_cloud_prob=0.0))
     smooth: int = 7
-    view_elevation: tuple[float, float] = (0.05, 0.35)
+    view_elevations: tuple[float, ...] = (0.0, 0.15, 0.3, 0.45, 0.6, 0.8, 1.0, 1.25)
+    types: tuple[str, ...] = ("quadrotor", "quadrotor", "quadrotor", "hexarotor")
     noise_sigma: tuple[float, float] = (1.0, 4.0)
     jpeg_quality: tuple[int, int] = (80, 95)
     birds: tuple[int, int] = (0, 3)
     specks: tuple[int, int] = (0, 6)
-
-
-def _pick_type(rng: np.random.Generator, aspect: float) -> str:
-    """UAV type for a track of median box aspect ``w / h`` (wide flat boxes may be fixed-wing)."""
-    if aspect > 2.2 and rng.random() < 0.5:
-        return "fixedwing"
-    return str(rng.choice(list(UAV_TYPES[:2]), p=[0.75, 0.25]))
 
 
 def track_motion(table: MotTable, uid: int, n_frames: int, fps: float, smooth: int) -> tuple[np.ndarray, np.ndarray]:
@@ -101,6 +97,28 @@ def track_motion(table: MotTable, uid: int, n_frames: int, fps: float, smooth: i
     vel = np.gradient(xy, axis=0) * fps
     acc = np.gradient(vel, axis=0) * fps
     return vel, acc
+
+
+def _view_axes(elevation: float) -> tuple[np.ndarray, np.ndarray]:
+    """Line of sight and image-down direction for a camera looking up at ``elevation`` rad."""
+    view = np.array([0.0, np.sin(elevation), np.cos(elevation)])
+    return view, -np.array([0.0, np.cos(elevation), -np.sin(elevation)])
+
+
+def _best_view(model: SpriteModel, aspect: float, elevations: tuple[float, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """The view (one of ``elevations``) giving the level model the silhouette aspect closest to ``aspect``."""
+    axes = body_axes(model.kind, np.array([0.0, 0.0, 3.0]), np.zeros(3))
+    best, err = _view_axes(elevations[0]), np.inf
+    for e in elevations:
+        view, down = _view_axes(e)
+        spr = render_sprite(model, axes, np.array([1.0, 0.0, 0.0]), down, view, 40.0, 0.0)
+        ys, xs = np.nonzero(spr.alpha >= ALPHA_VISIBLE)
+        if len(xs) == 0:
+            continue
+        got = (np.ptp(xs) + 1) / (np.ptp(ys) + 1)
+        if abs(np.log(got / max(aspect, 1e-3))) < err:
+            best, err = (view, down), abs(np.log(got / max(aspect, 1e-3)))
+    return best
 
 
 def fit_sprite(spr: Sprite, box: np.ndarray) -> Sprite:
@@ -132,8 +150,8 @@ class ReplaySequence:
     models: dict[int, SpriteModel]
     vel: dict[int, np.ndarray]
     acc: dict[int, np.ndarray]
-    view: np.ndarray
-    down: np.ndarray
+    view: dict[int, np.ndarray]  # per track: line of sight (world)
+    down: dict[int, np.ndarray]  # per track: image +v direction (world)
     background: np.ndarray
     distractors: Distractors
     noise: np.ndarray | None
@@ -145,19 +163,18 @@ def prepare(seq: Sequence, cfg: ReplayConfig, rng: np.random.Generator) -> Repla
     info = seq.info
     gt = seq.load_gt()
     W, H = info.im_width, info.im_height
-    models, vel, acc = {}, {}, {}
+    models, vel, acc, views, downs = {}, {}, {}, {}, {}
     for uid in np.unique(gt.ids).tolist():
         b = gt.boxes[gt.ids == uid]
-        models[uid] = make_model(_pick_type(rng, float(np.median(b[:, 2] / b[:, 3]))), rng)
+        aspect = float(np.median(b[:, 2] / b[:, 3]))
+        models[uid] = make_model(str(rng.choice(list(cfg.types))), rng)
+        views[uid], downs[uid] = _best_view(models[uid], aspect, cfg.view_elevations)
         v, a = track_motion(gt, uid, info.seq_length, info.frame_rate, cfg.smooth)
         # image px -> metres in a plane facing the camera (y up), at the track's median scale
         m_per_px = models[uid].span_m / max(float(np.median(b[:, 2:].max(1))), 1.0)
         to_world = np.array([1.0, -1.0]) * m_per_px
         vel[uid] = np.concatenate([v * to_world, np.zeros((len(v), 1))], axis=1)
         acc[uid] = np.concatenate([a * to_world, np.zeros((len(a), 1))], axis=1)
-    e = rng.uniform(*cfg.view_elevation)
-    view = np.array([0.0, np.sin(e), np.cos(e)])
-    down = -np.array([0.0, np.cos(e), -np.sin(e)])
     f0 = W / np.deg2rad(50.0)
     horizon = H / 2 + f0 * rng.uniform(-0.05, 0.35)  # camera looks a little up: horizon low or below the frame
     bg = make_background(cfg.background, rng, W, H, cx=W / 2, cy=horizon, f0=f0)
@@ -165,7 +182,7 @@ def prepare(seq: Sequence, cfg: ReplayConfig, rng: np.random.Generator) -> Repla
     distractors = make_distractors(rng, W, H, cfg.birds, cfg.specks)
     noise = make_noise_bank(rng, W, H, rng.uniform(*cfg.noise_sigma))
     quality = int(rng.integers(cfg.jpeg_quality[0], cfg.jpeg_quality[1] + 1))
-    return ReplaySequence(info, gt, models, vel, acc, view, down, bg.under, distractors, noise, quality)
+    return ReplaySequence(info, gt, models, vel, acc, views, downs, bg.under, distractors, noise, quality)
 
 
 def render_replay_frame(rs: ReplaySequence, frame: int) -> np.ndarray:
@@ -179,7 +196,8 @@ def render_replay_frame(rs: ReplaySequence, frame: int) -> np.ndarray:
         box = rows.boxes[k]
         model = rs.models[uid]
         axes = body_axes(model.kind, rs.vel[uid][frame - 1], rs.acc[uid][frame - 1])
-        spr = render_sprite(model, axes, right, rs.down, rs.view, float(max(box[2], box[3], 4.0)) * 1.5, 0.0)
+        size = float(max(box[2], box[3], 4.0)) * 1.5
+        spr = render_sprite(model, axes, right, rs.down[uid], rs.view[uid], size, 0.0)
         composite_sprite(img, fit_sprite(spr, box))
     if rs.noise is not None:
         img = cv2.addWeighted(img, 1.0, rs.noise[frame % len(rs.noise)], 1.0, -128.0)
