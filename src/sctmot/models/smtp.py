@@ -3,13 +3,18 @@
 Coordinates are box centres normalised by image width/height (DESIGN §2). The network predicts
 **displacements from the last observed position**, in normalised units times ``disp_scale``
 (Eq. 10's output space, re-anchored: ``C^pred = c_{t-1} + out / disp_scale``), which trains far
-better than absolute positions and is the same output space. With ``anchor="cv"`` (default) the
-displacement is a residual on the mean-velocity extrapolation,
-``C^pred_k = c_{t-1} + k (c_{t-1} - c_{t-T}) / (T-1) + out_k / disp_scale``, and the decoder's last
-layer starts at zero, so training starts from the constant-velocity forecast and the network only
-learns corrections (a learned model that must rediscover the velocity scale of every sequence
-generalises poorly to slow sequences; see docs/sections/motion.md). ``anchor="last"`` is the plain
-displacement output.
+better than absolute positions and is the same output space. The decoder's output is read
+according to ``anchor`` (its last layer starts at zero, so training starts from constant velocity
+and the network learns corrections; a learned model that must rediscover the velocity scale of
+every sequence generalises poorly to slow sequences, see docs/sections/motion.md):
+
+- ``"cv-gain"`` (default): per step k a speed gain ``g_k`` and a residual ``r_k``,
+  ``C^pred_k = c_{t-1} + (Σ_{j<=k} (1 + g_j)) v̄ + r_k / disp_scale`` with ``v̄ = (c_{t-1} - c_{t-T}) / (T-1)``:
+  the gains let the model reproduce the frames where annotations hold a box (frame-rate
+  conversion in UAVSwarm: every 5th or 6th frame repeats) and speed changes, in proportion to the
+  speed; the residual bends the path;
+- ``"cv"``: ``C^pred_k = c_{t-1} + k v̄ + out_k / disp_scale``;
+- ``"last"``: ``C^pred_k = c_{t-1} + out_k / disp_scale``.
 
 Reading of the paper (DESIGN §2 reading notes), each a config field where it is a choice:
 
@@ -63,7 +68,7 @@ class SMTPConfig:
     pos_scale: float = 4.0
     vel_scale: float = 100.0
     disp_scale: float = 20.0
-    anchor: str = "cv"
+    anchor: str = "cv-gain"
 
 
 def swarm_mean(x: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
@@ -170,10 +175,11 @@ class SMTP(nn.Module):
         self.conv = CausalDilatedConv(2 * f, c.d_out, c.kernel, c.dilation)
         self.w_res = nn.Linear(2 * f, c.d_out)
         # Eq. 10
+        self.out_dim = 3 if c.anchor == "cv-gain" else 2
         self.decoder = nn.Sequential(
-            nn.Linear(c.d_out, c.decoder_hidden), nn.SiLU(), nn.Linear(c.decoder_hidden, c.horizon * 2)
+            nn.Linear(c.d_out, c.decoder_hidden), nn.SiLU(), nn.Linear(c.decoder_hidden, c.horizon * self.out_dim)
         )
-        if c.anchor == "cv":  # start from the constant-velocity forecast
+        if c.anchor in ("cv", "cv-gain"):  # start from the constant-velocity forecast
             nn.init.zeros_(self.decoder[-1].weight)
             nn.init.zeros_(self.decoder[-1].bias)
 
@@ -215,8 +221,12 @@ class SMTP(nn.Module):
         s = torch.cat([tm, g], -1).reshape(b * n, t, -1)  # (B*N, T, 2f)
         o = self.w_res(s) + self.conv(s)  # (B*N, T, d_out)
         # Eq. 10: decode from the last step to P displacements
-        disp = self.decoder(o[:, -1]).reshape(b, n, c.horizon, 2) / c.disp_scale
-        return anchor_forecast(pos, c.horizon, c.anchor) + disp  # (B, N, P, 2)
+        raw = self.decoder(o[:, -1]).reshape(b, n, c.horizon, self.out_dim)
+        if c.anchor == "cv-gain":
+            v = (pos[:, :, -1] - pos[:, :, 0]) / max(t - 1, 1)  # (B, N, 2)
+            steps = torch.cumsum(1 + raw[..., 2], -1)  # (B, N, P)
+            return pos[:, :, -1:] + steps[..., None] * v[:, :, None] + raw[..., :2] / c.disp_scale
+        return anchor_forecast(pos, c.horizon, c.anchor) + raw / c.disp_scale  # (B, N, P, 2)
 
     def _interactions(self, cc: torch.Tensor, vv: torch.Tensor, idx: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
         """Eq. 5 summed over neighbours: ``Σ_j A_ij`` with ``A_ij = W_ne_fuse([V_i; V_j; W_neighbor(C_i - C_j)])``."""
