@@ -15,7 +15,7 @@ import pytest
 from sctmot.cli import main
 from sctmot.io import MotTable, SeqInfo, discover_sequences, write_gt, write_results, write_seqinfo
 from sctmot.sim import load_preset, simulate_dataset
-from sctmot.sim.replay import ReplayConfig, prepare, render_replay_frame, replay_dataset
+from sctmot.sim.replay import ReplayConfig, prepare, render_replay_frame, replay_dataset, track_motion
 
 
 def _digest(root: Path) -> dict[str, str]:
@@ -169,3 +169,14 @@ def test_eval_scores_the_simulators_own_gt_as_100(mini: Path, tmp_path: Path) ->
     for key in ("HOTA", "DetA", "AssA", "MOTA", "IDF1"):
         assert scores[key] == pytest.approx(100.0), key
     assert scores["IDSW"] == 0 and scores["FP"] == 0 and scores["FN"] == 0
+
+
+def test_replay_posture_follows_track_acceleration() -> None:
+    # a box accelerating to the right, annotated in 3-frame steps (held boxes, as in real gt)
+    f = np.arange(1, 41)
+    x = 10 + 0.05 * ((f - 1) // 3 * 3) ** 2
+    table = MotTable.from_arrays(f, np.ones(40), np.stack([x, np.full(40, 20.0), np.full(40, 12.0),
+                                                           np.full(40, 10.0)], axis=1))
+    vel, acc = track_motion(table, 1, 40, 30.0, smooth=7)
+    assert (vel[8:-8, 0] > 0).all()  # smoothing removes the zero-velocity steps of held boxes
+    assert (acc[8:-8, 0] > 0).all() and np.abs(acc[8:-8, 1]).max() < 1e-6

@@ -29,6 +29,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+from scipy.ndimage import gaussian_filter1d
 from tqdm import tqdm
 
 from sctmot.io import MotTable, SeqInfo, Sequence, discover_sequences, write_seqinfo
@@ -78,22 +79,26 @@ class ReplayConfig:
 def track_motion(table: MotTable, uid: int, n_frames: int, fps: float, smooth: int) -> tuple[np.ndarray, np.ndarray]:
     """Per-frame image velocity and acceleration (px/s, px/s^2) of track ``uid``'s smoothed centre.
 
-    Frames without a row are interpolated; the centre is smoothed with a ``smooth``-frame box filter
-    so that annotation steps (boxes held for several frames) do not become posture jitter.
+    Real gt often holds a box for several frames (annotation steps). Each run of identical centres
+    becomes one keyframe at the run's middle frame; the keyframes are interpolated linearly over every
+    frame and smoothed with a Gaussian (sigma ``smooth / 3`` frames), so the steps do not turn into
+    posture jitter.
 
     Returns:
         ``vel``, ``acc``: ``(n_frames, 2)``.
     """
     rows = table.select(table.ids == uid)
-    f = rows.frame.astype(np.float64)
-    c = rows.centers
-    order = np.argsort(f)
+    order = np.argsort(rows.frame, kind="stable")
+    f = rows.frame[order].astype(np.float64)
+    c = rows.centers[order]
+    new_run = np.r_[True, np.any(np.diff(c, axis=0) != 0, axis=1) | (np.diff(f) > 1)]
+    run = np.cumsum(new_run) - 1  # run index of every row
+    counts = np.bincount(run)
+    key_f = np.bincount(run, weights=f) / counts
+    key_c = np.stack([np.bincount(run, weights=c[:, j]) / counts for j in range(2)], axis=1)
     grid = np.arange(1, n_frames + 1, dtype=np.float64)
-    xy = np.stack([np.interp(grid, f[order], c[order, k]) for k in range(2)], axis=1)
-    k = max(1, smooth)
-    pad = np.pad(xy, ((k, k), (0, 0)), mode="edge")
-    kern = np.ones(k) / k
-    xy = np.stack([np.convolve(pad[:, j], kern, mode="same")[k:-k] for j in range(2)], axis=1)
+    xy = np.stack([np.interp(grid, key_f, key_c[:, j]) for j in range(2)], axis=1)
+    xy = gaussian_filter1d(xy, sigma=max(smooth, 1) / 3.0, axis=0, mode="nearest")
     vel = np.gradient(xy, axis=0) * fps
     acc = np.gradient(vel, axis=0) * fps
     return vel, acc
