@@ -99,3 +99,19 @@ def test_camera_modes_move_the_image() -> None:
     uv_s, _ = still.project(traj.pos)
     uv_p, _ = pan.project(traj.pos)
     assert np.abs(uv_s - uv_p).max() > 5
+
+
+def test_background_warp_matches_the_projection_of_directions() -> None:
+    """Clouds (background canvas) and UAVs (projected directions) move together under pan/tilt/zoom/roll."""
+    cfg = _steady(n_frames=60)
+    traj = simulate_swarm(cfg, np.random.default_rng(8), n_uav=4, range_m=60.0)
+    cam = make_camera(CameraConfig(shake=(0.002, 0.003)), np.random.default_rng(1), 640, 384, traj.pos.mean(1), 30.0,
+                      "zoom")
+    az = np.array([-0.2, 0.0, 0.15])
+    el = np.array([0.05, 0.2, 0.3])
+    cx, cy = 700.0, 400.0  # canvas pixel of az = el = 0
+    canvas_xy = np.stack([cx + cam.f0 * az, cy - cam.f0 * el, np.ones(3)], axis=0)  # (3, K) homogeneous
+    for f in (0, 30, 59):
+        via_canvas = (cam.background_affine(f, cx, cy) @ canvas_xy).T  # (K, 2)
+        direct = cam.angles_to_pixels(np.tile(az, (cam.n_frames, 1)), np.tile(el, (cam.n_frames, 1)))[f]
+        assert np.allclose(via_canvas, direct, atol=1e-6)
