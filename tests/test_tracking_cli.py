@@ -70,7 +70,8 @@ def test_track_reads_seq_det_when_no_detections_given(dataset, tmp_path):
 def test_track_errors_are_one_line(dataset, tmp_path, capsys):
     gt_root, det_dir, _ = dataset
     (det_dir / "SYN-B.txt").unlink()
-    code = run_cli(["track", "--seqs", str(gt_root), "--detections", str(det_dir), "--out", str(tmp_path / "r")])
+    args = ["track", "--seqs", str(gt_root), "--detections", str(det_dir), "--out", str(tmp_path / "r")]
+    code = run_cli([*args, "--predictor", "cv"])
     assert code == 2 and "SYN-B.txt: no detection file for sequence SYN-B" in capsys.readouterr().err
     code = run_cli(["track", "--seqs", str(gt_root), "--out", str(tmp_path / "r"), "--predictor", "nope"])
     assert code == 2 and "unknown motion predictor 'nope'" in capsys.readouterr().err
