@@ -34,16 +34,30 @@ def _size(value: str) -> tuple[int, int]:
 @click.option(
     "--threads", type=click.IntRange(min=0), default=2, show_default=True, help="torch CPU threads (0: default)."
 )
+@click.option(
+    "--matmul-size",
+    type=click.IntRange(min=64),
+    default=2048,
+    show_default=True,
+    help="Side of the square fp32 matmul used as the reference.",
+)
 @click.option("--device", default="cpu", show_default=True, help="cpu or cuda.")
 @click.option(
     "--json", "json_out", type=click.Path(path_type=Path), default=None, help="Also write the results as JSON."
 )
 def bench_detector(
-    presets: str, weights: str | None, input_size: str, iters: int, threads: int, device: str, json_out: Path | None
+    presets: str,
+    weights: str | None,
+    input_size: str,
+    iters: int,
+    threads: int,
+    matmul_size: int,
+    device: str,
+    json_out: Path | None,
 ) -> None:
     """Median frames/s of forward + post-processing (BatchNorm folded, channels_last on CPU) at batch 1.
 
-    Achieved GFLOP/s = counted FLOPs / time, next to a 2048x2048 fp32 matmul measured in the same run.
+    Achieved GFLOP/s = counted FLOPs / time, next to a square fp32 matmul measured in the same run.
 
     Example: sctmot bench detector --preset nano,tiny --input 640x384 --json bench.json
     """
@@ -64,7 +78,7 @@ def bench_detector(
     rows = []
     click.echo(f"{'model':<28}{'input':>10}{'ms':>9}{'fps':>8}{'GFLOP':>8}{'GFLOP/s':>9}{'matmul':>9}{'frac':>7}")
     for name, model in models.items():
-        r = run(model, size, iters=iters, device=device)
+        r = run(model, size, iters=iters, device=device, matmul_size=matmul_size)
         rows.append(
             {
                 "model": name,

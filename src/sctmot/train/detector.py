@@ -117,7 +117,7 @@ def train_detector(
     info: dict[str, Any] | None = None,
     progress: bool = True,
 ) -> dict[str, float]:
-    """Train and write EMA weights to ``out``; returns the last logged losses (rank 0)."""
+    """Train and write EMA weights to ``out``; returns the last logged losses (empty on ranks other than 0)."""
     tc, mc = preset.train, preset.model
     out = Path(out)
     ckpt_path = out.with_suffix(".ckpt")
@@ -129,6 +129,8 @@ def train_detector(
         aug = TrainAugment(tc.augment, tuple(mc.input_size))
         torch.manual_seed(tc.seed)
         model: nn.Module = Detector(mc).to(ctx.device)
+        if ctx.device.type == "cpu":
+            model = model.to(memory_format=torch.channels_last)  # before DDP, so its gradient buckets match
         opt = build_optimizer(tc, model)
         ema = ModelEMA(model, tc.ema_decay, tc.ema_tau)
         start = 0
@@ -204,7 +206,7 @@ def train_detector(
         if ctx.is_main:
             save_detector(ema.ema, out, _provenance(preset, tc.iters, info))
         ctx.barrier()
-        return logs
+        return logs if ctx.is_main else {}
     finally:
         ctx.close()
 

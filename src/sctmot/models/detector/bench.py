@@ -77,6 +77,7 @@ def bench_detector(
     warmup: int = 5,
     device: str = "cpu",
     fuse: bool = True,
+    matmul_size: int = 2048,
 ) -> BenchResult:
     """Time the network forward pass plus post-processing on a random frame (batch 1)."""
     model = model.to(device).eval()
@@ -89,5 +90,5 @@ def bench_detector(
     sync = torch.cuda.synchronize if device.startswith("cuda") else (lambda: None)
     with torch.inference_mode():
         t = _timed(lambda: model.detect_batch(x), warmup, iters, sync)
-    ref = matmul_gflops(device=device)
+    ref = matmul_gflops(matmul_size, device=device)
     return BenchResult(1 / t, 1000 * t, flops / 1e9, flops / t / 1e9, ref, input_size, torch.get_num_threads(), device)

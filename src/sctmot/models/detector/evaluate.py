@@ -126,8 +126,9 @@ def coco_ap(results: list[FrameResult]) -> tuple[float, float]:
         ev.params.maxDets = [1, 10, 300]
         ev.evaluate()
         ev.accumulate()
-        ev.summarize()
-    return float(ev.stats[1]), float(ev.stats[0])
+    prec = ev.eval["precision"][:, :, 0, 0, -1]  # (T iou thresholds, R recall points), area all, maxDets 300
+    ap_per_iou = [float(p[p > -1].mean()) if (p > -1).any() else 0.0 for p in prec]
+    return ap_per_iou[0], float(np.mean(ap_per_iou))
 
 
 def summarize(results: list[FrameResult], thresholds: dict[str, float]) -> DetectorReport:
