@@ -48,6 +48,15 @@ def test_permutation_equivariance(model):
     torch.testing.assert_close(out_p, out[:, perm], atol=1e-5, rtol=1e-5)
 
 
+def test_translation_invariant_displacements(model):
+    pos = _swarm(1, 4, seed=7)
+    mask = torch.ones(1, 4, dtype=torch.bool)
+    shift = torch.tensor([0.13, -0.08])
+    with torch.no_grad():
+        a, b = model(pos, mask), model(pos + shift, mask)
+    torch.testing.assert_close(b, a + shift, atol=1e-5, rtol=1e-5)
+
+
 def test_single_agent_works(model):
     out = model(_swarm(1, 1), torch.ones(1, 1, dtype=torch.bool))
     assert out.shape == (1, 1, 12, 2) and torch.isfinite(out).all()

@@ -20,6 +20,10 @@ Reading of the paper (DESIGN §2 reading notes), each a config field where it is
 
 - the projections W_{c_i}, W_{v_i}, W_{e_i} are shared by all agents;
 - velocities are first differences, ``v_{t-T} = 0`` (its predecessor is not in the window);
+- Eq. 2's swarm term ``W_{c,sw} ℂ_sw`` sees the swarm-mean trajectory relative to its position at the
+  first history frame (``swarm_frame="first"``, default; causal), so the whole model is translation invariant
+  like EqMotion; ``swarm_frame="image"`` uses absolute image coordinates (centred at 0.5), which let
+  the model memorise where on the screen the few training swarms moved and generalised worse;
 - Eq. 4 attends over time within each agent, Eq. 7 over agents within each frame with padded
   agents masked; both k = 8 heads, d_k = f / k;
 - a learned per-step time embedding is added to the queries E (with E = 0, trajectory-only
@@ -69,6 +73,7 @@ class SMTPConfig:
     vel_scale: float = 100.0
     disp_scale: float = 20.0
     anchor: str = "cv-gain"
+    swarm_frame: str = "first"
 
 
 def swarm_mean(x: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
@@ -196,7 +201,8 @@ class SMTP(nn.Module):
         # Eq. 1: swarm mean position and velocity, (B, 1, T, 2)
         c_sw, v_sw = swarm_mean(pos, mask), swarm_mean(vel, mask)
         # Eq. 2: relative + swarm projections, (B, N, T, f)
-        cc = self.w_c((pos - c_sw) * c.pos_scale) + self.w_c_sw((c_sw - 0.5) * c.pos_scale)
+        ref = c_sw[:, :, :1] if c.swarm_frame == "first" else torch.full_like(c_sw[:, :, :1], 0.5)
+        cc = self.w_c((pos - c_sw) * c.pos_scale) + self.w_c_sw((c_sw - ref) * c.pos_scale)
         vv = self.w_v((vel - v_sw) * c.vel_scale) + self.w_v_sw(v_sw * c.vel_scale)
         if embeddings is None:
             embeddings = pos.new_zeros(b, n, t, c.embed_dim)
