@@ -35,6 +35,11 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 FORMATIONS: tuple[str, ...] = ("line", "column", "vee", "echelon", "grid", "ring", "cluster")
+MAX_CHAIN = 10
+"""Chain formations longer than this split into parallel chains."""
+# offset (in spacings; right, up, forward) between successive parallel chains
+_CHAIN_STEP = {"line": (0.5, -0.3, -1.6), "column": (1.6, -0.2, 0.5), "vee": (0.0, -0.4, -1.4),
+               "echelon": (-1.4, -0.2, 0.3)}
 
 
 @dataclass
@@ -163,10 +168,19 @@ class Trajectories:
 def formation_offsets(name: str, n: int, spacing: float, rng: np.random.Generator) -> np.ndarray:
     """Slot offsets ``(n, 3)`` in the leader frame (right, up, back-negative forward); slot 0 is the leader's.
 
+    Chain formations (line, column, V, echelon) longer than :data:`MAX_CHAIN` become several parallel
+    chains (ranks behind a line, files beside a column, ...), as large real swarms fly.
+
     Example:
         >>> (formation_offsets("line", 3, 2.0, np.random.default_rng(0))[:, 0] + 0.0).tolist()
         [0.0, 2.0, -2.0]
     """
+    if name in _CHAIN_STEP and n > MAX_CHAIN:
+        m = int(np.ceil(n / MAX_CHAIN))
+        step = np.asarray(_CHAIN_STEP[name]) * spacing
+        parts = [formation_offsets(name, len(c), spacing, rng) + step * j
+                 for j, c in enumerate(np.array_split(np.arange(n), m))]
+        return np.concatenate(parts)
     k = np.arange(n)
     side = np.where(k % 2 == 1, 1.0, -1.0)
     rank = (k + 1) // 2
@@ -328,6 +342,7 @@ def simulate_swarm(
     spacing = float(spacing if spacing is not None else spacing_draw)
     r_draw = np.exp(rng.uniform(np.log(cfg.range_m[0]), np.log(cfg.range_m[1])))
     r_mean = float(range_m if range_m is not None else r_draw)
+    spacing = min(spacing, 0.45 * r_mean / np.sqrt(n))  # the whole swarm fits a view at its range
     elev_draw = rng.uniform(*cfg.elevation)
     elev = float(elevation if elevation is not None else elev_draw)
     max_groups = n_groups + 2
