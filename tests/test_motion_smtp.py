@@ -110,13 +110,31 @@ def test_embeddings_are_used(model):
     assert not torch.allclose(zero, emb)
 
 
-def test_untrained_cv_anchor_is_constant_velocity():
+@pytest.mark.parametrize("anchor", ["cv-gain", "cv"])
+def test_untrained_cv_anchor_is_constant_velocity(anchor):
     torch.manual_seed(0)
     pos = _swarm(1, 3)
-    out = SMTP(tiny_smtp()).eval()(pos, torch.ones(1, 3, dtype=torch.bool))
+    cfg = tiny_smtp()
+    cfg.anchor = anchor
+    out = SMTP(cfg).eval()(pos, torch.ones(1, 3, dtype=torch.bool))
     v = (pos[:, :, -1] - pos[:, :, 0]) / 7
     expect = pos[:, :, -1:] + torch.arange(1, 13, dtype=torch.float32)[:, None] * v[:, :, None]
     torch.testing.assert_close(out, expect)
+
+
+def test_cv_gain_reproduces_a_held_frame():
+    """Gain -1 at step 1 and residual 0: the first future frame repeats the last position (a held box)."""
+    torch.manual_seed(0)
+    m = SMTP(tiny_smtp()).eval()
+    with torch.no_grad():
+        bias = torch.zeros(12, 3)
+        bias[0, 2] = -1.0
+        m.decoder[-1].bias.copy_(bias.reshape(-1))
+        pos = _swarm(1, 2)
+        out = m(pos, torch.ones(1, 2, dtype=torch.bool))
+    v = (pos[:, :, -1] - pos[:, :, 0]) / 7
+    torch.testing.assert_close(out[:, :, 0], pos[:, :, -1])
+    torch.testing.assert_close(out[:, :, 3], pos[:, :, -1] + 3 * v)
 
 
 def test_wrong_history_length_is_an_error(model):
