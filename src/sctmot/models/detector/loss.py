@@ -12,7 +12,7 @@ Example:
     >>> out = HeadOutput(torch.tensor([[[4., 4., 8., 8.]]]), torch.zeros(1, 1), torch.zeros(1, 1, 1),
     ...                  torch.tensor([[4., 4.]]), torch.tensor([8.]))
     >>> parts = DetectionLoss()(out, [torch.tensor([[4., 4., 8., 8.]])], [torch.tensor([0])])
-    >>> round(float(parts["reg"]), 4)
+    >>> abs(round(float(parts["reg"]), 4))
     0.0
 """
 
