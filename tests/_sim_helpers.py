@@ -18,6 +18,7 @@ def clean_config(**dyn) -> SceneConfig:
         birds=(0, 0),
         specks=(0, 0),
         noise_sigma=(0.0, 0.0),
+        mixed_types_prob=0.0,
         background=BackgroundConfig(fg_cloud_prob=0.0),
         dynamics=DynamicsConfig(n_uav=dyn.pop("n_uav", (4, 8)), **dyn),
     )

@@ -20,7 +20,7 @@ def _overlaps(a, b, margin: int = 0) -> bool:
 def test_gt_boxes_are_tight_boxes_of_sprite_pixels(seed: int, index: int) -> None:
     scene = black_scene(seed, index)
     checked = 0
-    for f in (0, 12, 29):
+    for f in (0, 6, 12, 18, 24, 29):
         img, anns = render_frame(scene, f, noise=False)
         bg, none = render_frame(scene, f, uavs=False, noise=False)
         assert none == []

@@ -37,7 +37,8 @@ class SceneConfig:
         types: UAV types, cycled by sequence index for the main type and drawn from for mixed swarms
             (repeat a type to weight it; real swarm datasets are mostly quadrotors).
         mixed_types_prob: probability that a swarm mixes types (otherwise one type per sequence).
-        spacing_spans: inclusive range of formation spacing in UAV spans (shrinks mildly for large swarms).
+        spacing_spans: inclusive range of formation spacing in spans of the largest UAV (shrinks mildly for
+            large swarms).
         fixedwing_speedup: speed factor of all-fixed-wing swarms.
         birds: inclusive range of bird distractors.
         specks: inclusive range of speck distractors.
@@ -177,7 +178,8 @@ def make_scene(
     dyn = DynamicsConfig(**{**cfg.dynamics.__dict__, "n_frames": frames, "fps": cfg.fps})
     if not mixed and primary == "fixedwing":  # fixed-wings cannot hover: they cruise faster
         dyn.speed = (dyn.speed[0] * cfg.fixedwing_speedup, dyn.speed[1] * cfg.fixedwing_speedup)
-    spacing = span_mean * _draw(rng, cfg.spacing_spans) * float(np.clip((6.0 / n) ** 0.25, 0.6, 1.0))
+    span_max = max(m.span_m for m in models)
+    spacing = span_max * _draw(rng, cfg.spacing_spans) * float(np.clip((6.0 / n) ** 0.25, 0.6, 1.0))
     traj = simulate_swarm(dyn, rng, perturb=perturb, n_uav=n, range_m=f0 * span_mean / size_mean, spacing=spacing,
                           elevation=elevation)
 
