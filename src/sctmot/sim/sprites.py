@@ -93,6 +93,7 @@ class SpriteModel:
     centroids: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     batches: list[_Batch] = field(default_factory=list)
     batch_centroids: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    batch_widths: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     def __post_init__(self) -> None:
         self.compile()
@@ -125,6 +126,7 @@ class SpriteModel:
             self.batches.append(_Batch(first.kind, np.array(idx), pts, (*first.colour.tolist(), 1.0), first.width,
                                        first.detail, first.alpha, first.colour))
         self.batch_centroids = np.array([self.centroids[b.parts].mean(0) for b in self.batches]).reshape(-1, 3)
+        self.batch_widths = np.array([b.width for b in self.batches])
 
 
 def _circle(centre: np.ndarray, radius: float, plane: tuple[int, int], k: int = 14) -> np.ndarray:
@@ -296,25 +298,25 @@ def render_sprite(
     disc_mask = np.zeros((h * ss, w * ss), np.float32)
     disc_col, disc_alpha, disc_depth = np.zeros(3, np.float32), 0.0, 0.0
     small_sprite = px_per_span < DETAIL_PX
-    unit = px_per_span * ss
     batches = model.batches
-    order = np.argsort(-depth, kind="stable").tolist()  # far first
-    for k in order:
+    widths = np.rint(model.batch_widths * (px_per_span * ss)).astype(np.int64).tolist()  # stroke widths (px)
+    half = max(1, ss // 2)
+    for k in np.argsort(-depth, kind="stable").tolist():  # far first
         b = batches[k]
         if small_sprite and b.detail:
             continue
-        wpx = max(1, int(round(b.width * unit)))
+        wpx = widths[k] if widths[k] > 1 else 1
         if b.kind == "disc":
             cv2.fillPoly(disc_mask, fixed[b.points], 1.0, cv2.LINE_8, shift=4)
             disc_col, disc_alpha, disc_depth = b.bgr, b.alpha, float(depth[k])
         elif b.kind == "seg":
             cv2.polylines(canvas, fixed[b.points], False, b.colour, max(ss, wpx), cv2.LINE_8, 4)
         elif b.kind == "blob":
-            cv2.polylines(canvas, fixed[b.points], False, b.colour, 2 * max(ss // 2, wpx), cv2.LINE_8, 4)
+            cv2.polylines(canvas, fixed[b.points], False, b.colour, 2 * max(half, wpx), cv2.LINE_8, 4)
         else:  # poly, with an outline so an edge-on wing still shows
             poly = fixed[b.points][None]
             cv2.fillPoly(canvas, poly, b.colour, cv2.LINE_8, shift=4)
-            cv2.polylines(canvas, poly, True, b.colour, max(max(1, ss // 2), wpx), cv2.LINE_8, 4)
+            cv2.polylines(canvas, poly, True, b.colour, max(half, wpx), cv2.LINE_8, 4)
     small = cv2.resize(canvas, (w, h), interpolation=cv2.INTER_AREA)
     if disc_alpha > 0:
         # semi-transparent rotor discs: behind the opaque parts when they are farther than the body centre
