@@ -73,6 +73,7 @@ def bench() -> None:
         "perturb": "sctmot.cli.perturb_cmd:perturb",
         "simulate": "sctmot.cli.simulate_cmd:simulate",
         "forecast": "sctmot.cli.forecast_cmd:forecast",
+        "detect": "sctmot.cli.detect_cmd:detect",
         "track": "sctmot.cli.track_cmd:track",
         "eval-detector": "sctmot.cli.eval_detector_cmd:eval_detector",
     },

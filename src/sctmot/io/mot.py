@@ -204,7 +204,7 @@ class MotTable:
         if self._index is None:
             order = np.argsort(self.frame, kind="stable")
             uniq, starts = np.unique(self.frame[order], return_index=True)
-            ends = np.append(starts[1:], len(order))
+            ends = np.append(starts[1:], len(order)) if len(order) else starts
             self._index = {int(f): order[s:e] for f, s, e in zip(uniq, starts, ends, strict=True)}
         return self._index
 
