@@ -285,7 +285,7 @@ def render_sprite(
     rot = np.array([[c, -s], [s, c]])
     proj = px_per_span * rot @ np.stack([right, down]) @ axes  # (2, 3) body (span units) -> pixels
     depth = model.batch_centroids @ (axes.T @ view)  # (B,) batch depth along the line of sight
-    ss = min(6, max(2, int(round(64.0 / max(px_per_span, 1.0)))))
+    ss = min(4, max(2, int(round(48.0 / max(px_per_span, 1.0)))))
     blur_len = float(np.hypot(*blur))
     pad = int(np.ceil(0.5 * blur_len)) + 2
     q_all = model.points @ proj.T + np.asarray(centre)  # (K, 2) image pixels
@@ -331,5 +331,5 @@ def render_sprite(
         cv2.line(kern, (int(round(m - d[0])), int(round(m - d[1]))), (int(round(m + d[0])), int(round(m + d[1]))),
                  1.0, 1, cv2.LINE_AA)
         small = cv2.filter2D(small, -1, kern / kern.sum(), borderType=cv2.BORDER_CONSTANT)
-    return Sprite(colour=np.ascontiguousarray(small[..., :3]), alpha=np.ascontiguousarray(small[..., 3]),
+    return Sprite(colour=small[..., :3], alpha=small[..., 3],
                   x0=int(lo[0]), y0=int(lo[1]))
