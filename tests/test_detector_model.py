@@ -148,3 +148,16 @@ def test_weights_errors(tmp_path) -> None:
     save_file({"w": torch.zeros(1)}, str(other))
     with pytest.raises(SctmotError, match="not an sctmot detector"):
         load_detector(other)
+
+
+def test_bundled_weights_load_and_detect() -> None:
+    import numpy as np
+
+    model = load_detector("detector-nano-synthswarm")
+    assert model.cfg.input_size == (640, 384) and model.cfg.depthwise and model.cfg.width == 0.25
+    frame = np.full((384, 640, 3), 200, np.uint8)
+    frame[100:106, 300:309] = 30  # one dark 9x6 "drone" on a flat sky
+    det = model.detect(frame)[0]
+    assert det.boxes.shape[1] == 4 and (det.scores >= model.cfg.conf_thresh).all()
+    best = det.boxes[det.scores.argmax()]
+    assert abs(float(best[0] + best[2]) / 2 - 304) < 6 and abs(float(best[1] + best[3]) / 2 - 103) < 6
