@@ -153,26 +153,27 @@ def _overlay_fg(scene: Scene, frame: np.ndarray, under: np.ndarray, sprites: lis
 def _visibility(scene: Scene, sprites: list[_Drawn], fg: list) -> list[Annotation]:
     """Annotations (tight boxes + visibility) from the sprites, processing near to far."""
     W, H = scene.width, scene.height
-    cover = np.zeros((H, W), np.float32)  # accumulated opacity of nearer UAVs
+    free_map = np.ones((H, W), np.float32)  # transparency left by the nearer UAVs drawn so far
     out = []
     for (i, spr, rng_m), fg_a in zip(reversed(sprites), reversed(fg), strict=True):
         vis_px = spr.alpha >= ALPHA_VISIBLE
-        total = int(vis_px.sum())
+        total = int(np.count_nonzero(vis_px))
         c = _clip(spr, W, H)
         if total == 0 or c is None:
             continue
         ry, rx, py, px = c
         inside = vis_px[py, px]
-        if not inside.any():
+        rows, cols = inside.any(1), inside.any(0)
+        if not rows.any():
             continue
-        free = 1.0 - cover[ry, rx]
+        free = free_map[ry, rx]
         if fg_a is not None:
             free = free * (1.0 - fg_a)
-        vis = float((free * inside).sum()) / total
-        cover[ry, rx] = 1.0 - (1.0 - cover[ry, rx]) * (1.0 - spr.alpha[py, px])
-        ys, xs = np.nonzero(inside)
-        x1, y1 = rx.start + int(xs.min()), ry.start + int(ys.min())
-        box = (x1, y1, rx.start + int(xs.max()) + 1 - x1, ry.start + int(ys.max()) + 1 - y1)
+        vis = float(free[inside].sum()) / total
+        free_map[ry, rx] *= 1.0 - spr.alpha[py, px]
+        y1, x1 = ry.start + int(rows.argmax()), rx.start + int(cols.argmax())
+        y2, x2 = ry.stop - int(rows[::-1].argmax()), rx.stop - int(cols[::-1].argmax())
+        box = (x1, y1, x2 - x1, y2 - y1)
         if vis >= scene.min_visibility:
             out.append(Annotation(i, box, round(vis, 3), rng_m))
     return out
