@@ -155,3 +155,28 @@ def test_tracker_presets_load(preset):
     assert (cfg.smoothing == 0.0) == (preset == "tracker-raw")
     if preset == "tracker":
         assert cfg == TrackerConfig()  # the written-out preset is the defaults
+
+
+def test_track_and_bench_take_learned_weights(dataset, tmp_path, capsys):
+    from sctmot.models.smtp import SMTPConfig
+    from sctmot.motion.learned import build_model, save_weights
+
+    gt_root, det_dir, _ = dataset
+    w = tmp_path / "tiny-smtp.safetensors"
+    cfg = SMTPConfig(f=16, heads=2, embed_dim=4, d_out=16, decoder_hidden=16)
+    save_weights(build_model("smtp", cfg), "smtp", w)
+    try:
+        main(["track", "--seqs", str(gt_root), "--detections", str(det_dir), "--out", str(tmp_path / "r"),
+              "--weights", str(w)])  # fmt: skip
+    except SystemExit as exc:
+        assert exc.code == 0
+    assert "predictor smtp" in capsys.readouterr().out and (tmp_path / "r" / "SYN-A.txt").is_file()
+    out = tmp_path / "b.json"
+    try:
+        main(["bench", "backend", "--gt", str(gt_root), "--detections", str(det_dir), "--trackers", "sctmot",
+              "--weights", f"smtp={w}", "--json", str(out)])  # fmt: skip
+    except SystemExit as exc:
+        assert exc.code == 0
+    assert json.loads(out.read_text())["rows"][0]["HOTA"] > 90.0
+    bad = ["bench", "backend", "--gt", str(gt_root), "--detections", str(det_dir), "--weights", "smtp=nope.st"]
+    assert run_cli(bad) == 2 and "nope.st: no such weights file" in capsys.readouterr().err

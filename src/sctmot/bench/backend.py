@@ -109,10 +109,13 @@ class TrackerFactory:
 
     Args:
         base_config: sctmot settings the specs' overrides apply to.
+        weights: weights file per learned predictor name (others use their bundled weights), e.g.
+            ``{"smtp": "runs/smtp.safetensors"}``; applies to ``sctmot+NAME`` rows too.
     """
 
-    def __init__(self, base_config: TrackerConfig | None = None) -> None:
+    def __init__(self, base_config: TrackerConfig | None = None, weights: dict[str, str] | None = None) -> None:
         self.base_config = base_config or TrackerConfig()
+        self.weights = dict(weights or {})
         self._predictors: dict[tuple[str, str | None], MotionPredictor] = {}
 
     def predictor(self, name: str, weights: str | None) -> MotionPredictor:
@@ -127,6 +130,7 @@ class TrackerFactory:
             cfg = sctmot_config(self.base_config, spec.params)
             if spec.predictor is not None:
                 cfg = replace(cfg, predictor=spec.predictor, weights=None)
+            cfg = replace(cfg, weights=self.weights.get(cfg.predictor, cfg.weights))
             return SCTTracker(cfg, size, predictor=self.predictor(cfg.predictor, cfg.weights))
         from sctmot.tracking.baselines import build_baseline
 

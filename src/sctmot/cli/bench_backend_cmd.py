@@ -41,7 +41,12 @@ NOTES = (
 @click.option("--trackers", default=DEFAULT_TRACKERS, show_default=True, help="Comma-separated tracker specs.")
 @click.option("--split", type=click.Choice(SPLITS), default="all", show_default=True, help="Gt split to score.")
 @click.option("--config", default=None, help="TrackerConfig YAML or preset name for the sctmot rows.")
-@click.option("--weights", default=None, help="SMTP weights for the sctmot rows (default: bundled).")
+@click.option(
+    "--weights",
+    multiple=True,
+    help="NAME=PATH: weights for learned predictor NAME (smtp, eqmotion) in every sctmot row; a bare PATH is "
+    "for smtp. Default: the bundled weights. Repeatable.",
+)
 @click.option(
     "--tune-on",
     type=click.Path(path_type=Path),
@@ -65,7 +70,7 @@ def bench_backend(
     trackers: str,
     split: str,
     config: str | None,
-    weights: str | None,
+    weights: tuple[str, ...],
     tune_on: Path | None,
     tune_presets: str,
     tune_seqs: int,
@@ -92,10 +97,15 @@ def bench_backend(
 
     specs = parse_trackers(trackers)
     base = load_config(TrackerConfig, config)
-    if weights is not None:
-        base = replace(base, weights=weights)
+    weight_files = {}
+    for item in weights:
+        name, sep, path = item.partition("=")
+        name, path = (name, path) if sep else ("smtp", name)
+        if not Path(path).is_file():
+            raise SctmotError(f"{path}: no such weights file")
+        weight_files[name] = path
     gts, frames = load_bench_inputs(gt_root, detections, split)
-    factory = TrackerFactory(base)
+    factory = TrackerFactory(base, weight_files)
     tuned: dict[str, dict] = {}
     for path in params_from:
         if not path.is_file():
