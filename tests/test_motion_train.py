@@ -1,0 +1,118 @@
+"""Training loop: a tiny synthetic swarm is learned far below cv; weights round-trip; resume; CLI."""
+
+import numpy as np
+import pytest
+import torch
+
+from _motion_helpers import TINY_EQ, TINY_SMTP, tiny_smtp, write_swarm_root
+from sctmot.errors import SctmotError
+from sctmot.io import discover_sequences
+from sctmot.motion import build_predictor
+from sctmot.motion.forecast import evaluate_forecast
+from sctmot.motion.learned import LearnedPredictor, build_model, load_weights, save_weights
+from sctmot.train.motion import TrainMotionConfig, WindowTensors, augment, load_windows, train_motion
+
+
+@pytest.fixture(scope="module")
+def swarm_root(tmp_path_factory):
+    return write_swarm_root(tmp_path_factory.mktemp("swarm"), n_seqs=4, n_frames=60)
+
+
+@pytest.mark.parametrize("kind,model", [("smtp", TINY_SMTP), ("eqmotion", TINY_EQ)])
+def test_training_beats_cv_on_curved_swarm(swarm_root, tmp_path, kind, model):
+    torch.set_num_threads(1)
+    seqs = discover_sequences(swarm_root)
+    cfg = TrainMotionConfig(
+        predictor=kind,
+        history=8,
+        horizon=6,
+        epochs=6,
+        batch_size=8,
+        lr=3e-3,
+        warmup_steps=10,
+        model=model,
+        zoom=(1, 1),
+        ema_decay=0.0,
+    )
+    out = tmp_path / f"{kind}.safetensors"
+    summary = train_motion(seqs[:3], out, cfg, val_seqs=seqs[3:], progress=False, log=lambda s: None)
+    hist = summary["history"]
+    assert hist[-1]["train_loss"] < hist[0]["train_loss"]
+    best = min(h["ade_px"] for h in hist)
+    assert best < 0.65 * hist[0]["cv_ade_px"]  # cv cannot follow the circle
+    res = evaluate_forecast(
+        seqs[3:], {"m": LearnedPredictor.from_weights(out), "cv": build_predictor("cv", horizon=6)}, 8, 6
+    )
+    assert res.overall["m"].ade_px == pytest.approx(best, rel=1e-3)  # the saved weights are the best epoch
+
+
+def test_weights_round_trip(tmp_path):
+    torch.manual_seed(0)
+    m = build_model("smtp", tiny_smtp(history=4, horizon=3))
+    save_weights(m, "smtp", tmp_path / "w.safetensors", {"note": "x"})
+    m2, kind, extra = load_weights(tmp_path / "w.safetensors")
+    assert kind == "smtp" and extra == {"note": "x"} and m2.config == m.config
+    for (k, v), (k2, v2) in zip(m.state_dict().items(), m2.state_dict().items(), strict=True):
+        assert k == k2 and torch.equal(v, v2)
+    p = build_predictor("smtp", weights=tmp_path / "w.safetensors")
+    assert (p.history, p.horizon) == (4, 3)
+    with pytest.raises(SctmotError, match="history=4"):
+        build_predictor("smtp", weights=tmp_path / "w.safetensors", history=8)
+    with pytest.raises(SctmotError, match="not 'eqmotion'"):
+        build_predictor("eqmotion", weights=tmp_path / "w.safetensors")
+    (tmp_path / "bad.safetensors").write_bytes(b"not a file")
+    with pytest.raises(SctmotError, match="not a readable"):
+        load_weights(tmp_path / "bad.safetensors")
+
+
+def test_bundled_weights_load_by_default():
+    for name in ("smtp", "eqmotion"):
+        p = build_predictor(name)
+        assert (p.history, p.horizon) == (8, 12)
+        out = p.predict(np.random.default_rng(0).random((1, 50, 8, 2)) * 300, np.ones((1, 50), bool), (640, 480))
+        assert out.shape == (1, 50, 12, 2) and np.isfinite(out).all()
+
+
+def test_augment_flip_and_zoom_preserve_geometry():
+    pos = torch.rand(16, 3, 8, 2)
+    tgt = torch.rand(16, 3, 4, 2)
+    cfg = TrainMotionConfig(flip=True, zoom=(0.5, 2.0))
+    p2, t2 = augment(pos, tgt, cfg, torch.Generator().manual_seed(0))
+    # an affine map per sample applied to history and target alike: residuals of a joint fit vanish
+    for i in range(16):
+        src = torch.cat([pos[i], tgt[i]], 1).reshape(-1, 2)
+        dst = torch.cat([p2[i], t2[i]], 1).reshape(-1, 2)
+        a = torch.cat([src, torch.ones(len(src), 1)], 1)
+        sol = torch.linalg.lstsq(a, dst).solution
+        torch.testing.assert_close(a @ sol, dst, atol=1e-5, rtol=1e-5)
+        assert abs(abs(float(sol[0, 0])) - float(sol[1, 1])) < 1e-4 and abs(float(sol[0, 1])) < 1e-5  # x flip only
+
+
+def test_resume_continues_from_checkpoint(swarm_root, tmp_path):
+    torch.set_num_threads(1)
+    seqs = discover_sequences(swarm_root)[:2]
+    out = tmp_path / "r.safetensors"
+    quiet = {"progress": False, "log": lambda s: None}
+    base = {"predictor": "smtp", "history": 8, "horizon": 6, "batch_size": 16, "model": TINY_SMTP}
+    train_motion(seqs[:1], out, TrainMotionConfig(epochs=1, **base), val_seqs=seqs[1:], **quiet)
+    s = train_motion(seqs[:1], out, TrainMotionConfig(epochs=2, **base), val_seqs=seqs[1:], resume=True, **quiet)
+    assert s["epochs"] == 2 and len(s["history"]) == 2  # epoch 1 from the checkpoint, epoch 2 new
+
+
+def test_window_tensors_buckets_by_swarm_size(swarm_root):
+    data = WindowTensors.from_groups(load_windows(discover_sequences(swarm_root), 8, 6))
+    batches = data.batches(7, np.random.default_rng(0))
+    assert sorted(np.concatenate(batches).tolist()) == list(range(len(data)))
+
+
+def test_train_cli(swarm_root, tmp_path):
+    from sctmot.cli import main
+
+    out = tmp_path / "cli.safetensors"
+    main(["train", "motion", "--data", str(swarm_root), "--predictor", "eqmotion", "--horizon", "6", "--epochs", "1",
+          "--out", str(out)])  # fmt: skip
+    _, kind, extra = load_weights(out)
+    assert kind == "eqmotion" and "train motion" in extra["command"] and extra["epoch"] == 1
+    with pytest.raises(SystemExit) as e:
+        main(["train", "motion", "--data", str(tmp_path / "none"), "--out", str(out)])
+    assert e.value.code == 2
