@@ -22,8 +22,8 @@ Reading of the paper (DESIGN §2 reading notes), each a config field where it is
 - velocities are first differences, ``v_{t-T} = 0`` (its predecessor is not in the window);
 - Eq. 2's swarm term ``W_{c,sw} ℂ_sw`` sees the swarm-mean trajectory relative to its position at the
   first history frame (``swarm_frame="first"``, default; causal), so the whole model is translation invariant
-  like EqMotion; ``swarm_frame="image"`` uses absolute image coordinates (centred at 0.5), which let
-  the model memorise where on the screen the few training swarms moved and generalised worse;
+  like EqMotion; ``swarm_frame="image"`` uses absolute image coordinates (centred at 0.5), with which the
+  model can memorise where on the screen the few training swarms moved (not measured separately);
 - Eq. 4 attends over time within each agent, Eq. 7 over agents within each frame with padded
   agents masked; both k = 8 heads, d_k = f / k;
 - a learned per-step time embedding is added to the queries E (with E = 0, trajectory-only
