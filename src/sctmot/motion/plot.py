@@ -48,14 +48,14 @@ def plot_forecast(
         ax.imshow(cv2.cvtColor(cv2.imread(str(img_path)), cv2.COLOR_BGR2RGB))
     ax.set_xlim(0, w)
     ax.set_ylim(h, 0)
-    colours = plt.get_cmap("tab10")
+    palette = [plt.get_cmap("tab10")(i) for i in (0, 1, 2, 4, 5, 6, 8, 9)]  # red (3) is the ground truth
     sel = g.target_mask
     last = g.positions[sel, -1]
     for p in g.positions[sel]:
         ax.plot(p[:, 0], p[:, 1], color="0.5", lw=1)
     series = [("ground truth", g.target[sel], "red")]
     for k, (name, pred) in enumerate(predictors.items()):
-        series.append((name, predict_groups(pred, [g])[0][sel], colours(k)))
+        series.append((name, predict_groups(pred, [g])[0][sel], palette[k % len(palette)]))
     for name, fut, col in series:
         for s, f in zip(last, fut, strict=True):
             ax.plot(f[:, 0], f[:, 1], color=col, lw=0.8, alpha=0.6)
