@@ -84,3 +84,12 @@ def test_tracklet_bank_history_virtual_frames_and_futures():
     assert pred[0, 1].tolist() == [7.0, 5.0] and valid[0].tolist() == [True, True, False]
     bank.keep(np.array([False, True]))
     assert len(bank) == 1 and bank.ids.tolist() == [1]
+
+
+def test_tracklet_bank_smooth_history_stores_the_smoothed_centre():
+    bank = TrackletBank(window=4, horizon=2)
+    bank.add(np.array([[0.0, 0, 10, 10]]), np.array([0.9]), frame=1, confirmed=True)
+    bank.push_futures(np.array([[[6.0, 5.0], [7.0, 5.0]]]))
+    bank.advance(np.array([[6.0, 5.0]]))
+    bank.observe(np.array([0]), np.array([[2.0, 0, 12, 10]]), np.array([0.7]), 2, smoothing=0.5, smooth_history=True)
+    assert bank.centers[0, -1].tolist() == [6.5, 5.0]  # halfway between detection 7 and prediction 6

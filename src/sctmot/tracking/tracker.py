@@ -73,6 +73,7 @@ class TrackerConfig:
         low_iou: minimum IoU in the low-confidence stage.
         min_hits: consecutive detections that confirm a tentative tracklet.
         smoothing: reported boxes are pulled towards the prediction by this weight (0: detection boxes).
+        smooth_history: the motion predictor sees the smoothed centres instead of the raw detections.
         report_lost: confirmed tracklets missed for at most this many frames are still reported, at
             their predicted position while it is inside the image (0: only tracklets detected in the frame).
         spatial: M_S parameters (:class:`~sctmot.tracking.similarity.SpatialParams`).
@@ -91,6 +92,7 @@ class TrackerConfig:
     min_hits: int = 2
     smoothing: float = 0.3
     report_lost: int = 3
+    smooth_history: bool = False
     spatial: SpatialParams = field(default_factory=SpatialParams)
 
 
@@ -219,7 +221,7 @@ class SCTTracker:
         hi_idx, lo_idx = np.flatnonzero(high), np.flatnonzero(~high)
 
         def observe(trk: np.ndarray, det: np.ndarray) -> None:
-            bank.observe(trk, boxes[det], scores[det], frame, _rows(embeds, det), c.smoothing)
+            bank.observe(trk, boxes[det], scores[det], frame, _rows(embeds, det), c.smoothing, c.smooth_history)
 
         # high-confidence stage: confirmed tracklets in the window vs high detections, on M_F
         conf = np.flatnonzero(bank.confirmed)

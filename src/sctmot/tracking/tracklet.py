@@ -151,12 +151,14 @@ class TrackletBank:
         frame: int,
         embeds: np.ndarray | None = None,
         smoothing: float = 0.0,
+        smooth_history: bool = False,
     ) -> None:
         """Write the matched detections ``boxes`` ``(M, 4)`` into tracklets ``idx`` for this frame.
 
         The reported box ``out_box`` is the detection with its centre pulled towards the predicted
         centre and its size towards the previous reported size by ``smoothing`` (0: the detection),
-        for tracklets also detected in the previous frame.
+        for tracklets also detected in the previous frame. With ``smooth_history`` the history (what
+        the motion predictor sees) holds that smoothed centre instead of the raw detection centre.
         """
         if len(idx) == 0:
             return
@@ -166,7 +168,7 @@ class TrackletBank:
         c = (1 - a) * det_c + a * self.centers[idx, -1]  # centers[:, -1] still holds the prediction
         wh = (1 - a) * det_wh + a * prev_wh
         self.out_box[idx] = np.concatenate([c - wh / 2, c + wh / 2], 1)
-        self.centers[idx, -1] = (boxes[:, :2] + boxes[:, 2:]) / 2
+        self.centers[idx, -1] = c if smooth_history else det_c
         self.sizes[idx, -1] = boxes[:, 2:] - boxes[:, :2]
         self.observed[idx, -1] = True
         consecutive = self.last_seen[idx] == frame - 1
