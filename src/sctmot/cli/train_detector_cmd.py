@@ -57,6 +57,11 @@ def load_preset(preset: str, overrides: dict):
 @click.option("--seed", type=int, default=None)
 @click.option("--device", default="auto", show_default=True, help="auto | cpu | cuda.")
 @click.option("--resume", is_flag=True, help="Continue from OUT.ckpt when it exists.")
+@click.option(
+    "--init",
+    default=None,
+    help="Start from these weights (a .safetensors path or a bundled name, same architecture) to fine-tune.",
+)
 def train_detector(
     data: str,
     split: str,
@@ -71,6 +76,7 @@ def train_detector(
     seed: int | None,
     device: str,
     resume: bool,
+    init: str | None,
 ) -> None:
     """Train the detector (L_det = 5 L_reg + L_obj + L_cls, SimOTA) and write EMA weights to OUT.
 
@@ -107,7 +113,8 @@ def train_detector(
         "data": data,
         "split": split,
         "sequences": len(seqs),
+        "init": init,
     }
-    logs = run(cfg, seqs, out, resume=resume, device=device, info=info)
+    logs = run(cfg, seqs, out, resume=resume, device=device, info=info, init=init)
     if logs:
         click.echo(f"wrote {out}  last losses: " + ", ".join(f"{k}={v:.4g}" for k, v in logs.items()))

@@ -116,8 +116,13 @@ def train_detector(
     device: str = "auto",
     info: dict[str, Any] | None = None,
     progress: bool = True,
+    init: str | Path | None = None,
 ) -> dict[str, float]:
-    """Train and write EMA weights to ``out``; returns the last logged losses (empty on ranks other than 0)."""
+    """Train and write EMA weights to ``out``; returns the last logged losses (empty on ranks other than 0).
+
+    ``init`` starts from the weights of an earlier run (a path or a bundled name) of the same architecture,
+    for fine-tuning on new data; ``resume`` (which wins when ``OUT.ckpt`` exists) continues an interrupted run.
+    """
     tc, mc = preset.train, preset.model
     out = Path(out)
     ckpt_path = out.with_suffix(".ckpt")
@@ -128,7 +133,10 @@ def train_detector(
         frames = FrameIndex(seqs)
         aug = TrainAugment(tc.augment, tuple(mc.input_size))
         torch.manual_seed(tc.seed)
-        model: nn.Module = Detector(mc).to(ctx.device)
+        model: nn.Module = Detector(mc)
+        if init is not None:
+            _load_init(model, init)
+        model = model.to(ctx.device)
         if ctx.device.type == "cpu":
             model = model.to(memory_format=torch.channels_last)  # before DDP, so its gradient buckets match
         opt = build_optimizer(tc, model)
@@ -209,6 +217,17 @@ def train_detector(
         return logs if ctx.is_main else {}
     finally:
         ctx.close()
+
+
+def _load_init(model: Detector, init: str | Path) -> None:
+    """Copy the weights of ``init`` into ``model``; a different architecture is a clear error."""
+    from sctmot.models.detector.weights import load_detector
+
+    src = load_detector(init)
+    if src.cfg != model.cfg:
+        diff = {k: (v, getattr(model.cfg, k)) for k, v in vars(src.cfg).items() if getattr(model.cfg, k) != v}
+        raise SctmotError(f"{init}: --init weights have another architecture (init, preset): {diff}")
+    model.load_state_dict(src.state_dict())
 
 
 def _provenance(preset: DetectorPreset, step: int, info: dict[str, Any] | None) -> dict[str, Any]:
