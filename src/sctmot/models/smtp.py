@@ -6,7 +6,7 @@ Coordinates are box centres normalised by image width/height (DESIGN §2). The n
 better than absolute positions and is the same output space. The decoder's output is read
 according to ``anchor`` (its last layer starts at zero, so training starts from constant velocity
 and the network learns corrections; a learned model that must rediscover the velocity scale of
-every sequence generalises poorly to slow sequences, see docs/sections/motion.md):
+every sequence generalises poorly to slow sequences, see BENCHMARKS.md):
 
 - ``"cv-gain"`` (default): per step k a speed gain ``g_k`` and a residual ``r_k``,
   ``C^pred_k = c_{t-1} + (Σ_{j<=k} (1 + g_j)) v̄ + r_k / disp_scale`` with ``v̄ = (c_{t-1} - c_{t-T}) / (T-1)``:
