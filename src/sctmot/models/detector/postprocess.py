@@ -6,7 +6,7 @@ Example:
     >>> import numpy as np
     >>> lb = Letterbox.fit((100, 50), (64, 64))
     >>> lb.scale, lb.pad
-    (0.64, (0.0, 16.0))
+    (0.64, (0, 16))
     >>> lb.to_original(np.array([[0., 16., 64., 48.]])).round(1).tolist()
     [[0.0, 0.0, 100.0, 50.0]]
 """
@@ -15,11 +15,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import cv2
 import numpy as np
 import torch
 import torchvision
 
+from sctmot.io.frames import letterbox, letterbox_boxes, unletterbox_boxes
 from sctmot.models.detector.boxes import cxcywh_to_xyxy
 from sctmot.models.detector.head import HeadOutput
 
@@ -28,10 +28,14 @@ PAD_VALUE = 114
 
 @dataclass
 class Letterbox:
-    """Aspect-preserving resize of a ``(W, H)`` image into a ``(W_in, H_in)`` canvas, centred."""
+    """Aspect-preserving resize of a ``(W, H)`` image into a ``(W_in, H_in)`` canvas, centred.
+
+    A fitted view of :func:`sctmot.io.frames.letterbox` and its box mappings, so the detector and
+    every other consumer of letterboxed frames agree to the pixel.
+    """
 
     scale: float
-    pad: tuple[float, float]
+    pad: tuple[int, int]
     size: tuple[int, int]
 
     @classmethod
@@ -39,32 +43,19 @@ class Letterbox:
         w, h = image_size
         wi, hi = input_size
         s = min(wi / w, hi / h)
-        return cls(s, ((wi - round(w * s)) / 2, (hi - round(h * s)) / 2), (wi, hi))
+        return cls(s, ((wi - max(1, round(w * s))) // 2, (hi - max(1, round(h * s))) // 2), (wi, hi))
 
     def apply(self, image: np.ndarray) -> np.ndarray:
         """``(H, W, 3)`` uint8 image -> ``(H_in, W_in, 3)`` letterboxed uint8."""
-        h, w = image.shape[:2]
-        nw, nh = round(w * self.scale), round(h * self.scale)
-        canvas = np.full((self.size[1], self.size[0], 3), PAD_VALUE, dtype=np.uint8)
-        interp = cv2.INTER_AREA if self.scale < 1 else cv2.INTER_LINEAR
-        resized = image if (nw, nh) == (w, h) else cv2.resize(image, (nw, nh), interpolation=interp)
-        x0, y0 = int(self.pad[0]), int(self.pad[1])
-        canvas[y0 : y0 + nh, x0 : x0 + nw] = resized
-        return canvas
+        return letterbox(image, self.size, PAD_VALUE)[0]
 
     def to_original(self, xyxy: np.ndarray) -> np.ndarray:
         """Map ``(N, 4)`` corner boxes from the input canvas back to the original image."""
-        out = xyxy.astype(np.float64).copy()
-        out[:, [0, 2]] = (out[:, [0, 2]] - int(self.pad[0])) / self.scale
-        out[:, [1, 3]] = (out[:, [1, 3]] - int(self.pad[1])) / self.scale
-        return out
+        return unletterbox_boxes(xyxy, self.scale, self.pad)
 
     def to_input(self, xyxy: np.ndarray) -> np.ndarray:
         """Map ``(N, 4)`` corner boxes from the original image onto the input canvas."""
-        out = xyxy.astype(np.float64) * self.scale
-        out[:, [0, 2]] += int(self.pad[0])
-        out[:, [1, 3]] += int(self.pad[1])
-        return out
+        return letterbox_boxes(xyxy, self.scale, self.pad)
 
 
 @dataclass
