@@ -18,7 +18,7 @@ from pathlib import Path
 import click
 from tqdm import tqdm
 
-from sctmot.io.splits import SPLITS
+from sctmot.cli.options import split_option
 
 DEFAULT_TRACKERS = "sctmot,sctmot+kalman,sctmot+cv,sctmot+eqmotion,bytetrack,ocsort,hybridsort,botsort,deepocsort"
 
@@ -39,7 +39,7 @@ NOTES = (
     help="Folder of detection files DET/<SEQ>.txt (e.g. from sctmot perturb).",
 )
 @click.option("--trackers", default=DEFAULT_TRACKERS, show_default=True, help="Comma-separated tracker specs.")
-@click.option("--split", type=click.Choice(SPLITS), default="all", show_default=True, help="Gt split to score.")
+@split_option("Gt split to score.")
 @click.option("--config", default=None, help="TrackerConfig YAML or preset name for the sctmot rows.")
 @click.option(
     "--weights",

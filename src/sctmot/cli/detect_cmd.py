@@ -16,9 +16,10 @@ import click
 import numpy as np
 from tqdm import tqdm
 
+from sctmot.cli.options import dataset_root_option, split_option
 from sctmot.io import MotTable, discover_sequences, write_det
 from sctmot.io.frames import MotSequenceSource
-from sctmot.io.splits import SPLITS, select_split
+from sctmot.io.splits import select_split
 
 DEFAULT_DETECTOR = "detector-nano-synthswarm"
 
@@ -53,12 +54,10 @@ def detect_sequence(
 
 
 @click.command("detect")
-@click.option(
+@dataset_root_option(
     "--seqs",
     "seqs_root",
-    required=True,
-    type=click.Path(path_type=Path),
-    help="Dataset root (a folder of MOTChallenge sequence folders with img1/), or one sequence folder.",
+    "Dataset root (a folder of MOTChallenge sequence folders with img1/), or one sequence folder.",
 )
 @click.option("--out", required=True, type=click.Path(path_type=Path), help="Output folder; writes OUT/<SEQ>.txt.")
 @click.option(
@@ -76,7 +75,7 @@ def detect_sequence(
 )
 @click.option("--batch", type=click.IntRange(1, 64), default=4, show_default=True, help="Frames per forward pass.")
 @click.option("--threads", type=click.IntRange(1, 256), default=None, help="torch CPU threads (default: torch's).")
-@click.option("--split", type=click.Choice(SPLITS), default="all", show_default=True, help="Named sequence split.")
+@split_option("Named sequence split.")
 def detect(
     seqs_root: Path, out: Path, weights: str, min_score: float, batch: int, threads: int | None, split: str
 ) -> None:

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import click
 
-from sctmot.io.splits import SPLITS
+from sctmot.cli.options import dataset_root_option, split_option
 
 
 def format_table(scores: dict[str, dict]) -> str:
@@ -34,13 +34,7 @@ def format_table(scores: dict[str, dict]) -> str:
 
 
 @click.command("eval")
-@click.option(
-    "--gt",
-    "gt_root",
-    required=True,
-    type=click.Path(path_type=Path),
-    help="Dataset root: a folder of MOTChallenge sequence folders (SEQ/seqinfo.ini, SEQ/gt/gt.txt), or one sequence.",
-)
+@dataset_root_option("--gt", "gt_root")
 @click.option(
     "--results",
     "results_dir",
@@ -49,13 +43,7 @@ def format_table(scores: dict[str, dict]) -> str:
     help="Folder of tracker results RES/<SEQ>.txt (frame,id,x,y,w,h,score,-1,-1,-1). A missing file scores as empty.",
 )
 @click.option("--json", "json_out", type=click.Path(path_type=Path), help="Also write the scores as JSON here.")
-@click.option(
-    "--split",
-    type=click.Choice(SPLITS),
-    default="all",
-    show_default=True,
-    help="Evaluate only this named split of the gt sequences.",
-)
+@split_option("Evaluate only this named split of the gt sequences.")
 def eval_cmd(gt_root: Path, results_dir: Path, json_out: Path | None, split: str) -> None:
     """Score tracker results with TrackEval: HOTA, DetA, AssA, MOTA, IDF1 (percent), IDSW, FP, FN.
 

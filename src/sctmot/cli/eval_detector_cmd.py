@@ -7,14 +7,14 @@ from pathlib import Path
 
 import click
 
-from sctmot.io.splits import SPLITS
+from sctmot.cli.options import split_option
 
 
 @click.command("eval-detector")
 @click.option(
     "--data", required=True, help="Comma-separated dataset roots of MOTChallenge sequences with img1/ and gt/."
 )
-@click.option("--split", type=click.Choice(SPLITS), default="all", show_default=True)
+@split_option()
 @click.option(
     "--weights", required=True, help="Detector .safetensors file or a bundled name (e.g. detector-nano-synthswarm)."
 )

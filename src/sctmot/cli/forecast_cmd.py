@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from sctmot.io.splits import SPLITS
+from sctmot.cli.options import dataset_root_option, split_option
 
 
 def parse_weights(items: tuple[str, ...]) -> dict[str, Path]:
@@ -50,14 +50,12 @@ def build_predictors(names: list[str], weights: dict[str, Path], history: int, h
 
 
 @click.command("forecast")
-@click.option(
+@dataset_root_option(
     "--gt",
     "gt_root",
-    required=True,
-    type=click.Path(path_type=Path),
-    help="Dataset root (folder of MOTChallenge sequences with gt/gt.txt) or one sequence folder.",
+    "Dataset root (folder of MOTChallenge sequences with gt/gt.txt) or one sequence folder.",
 )
-@click.option("--split", type=click.Choice(SPLITS), default="all", show_default=True, help="Named sequence split.")
+@split_option("Named sequence split.")
 @click.option(
     "--predictors",
     default="cv,cv-last,kalman,eqmotion,smtp",

@@ -6,17 +6,11 @@ from pathlib import Path
 
 import click
 
-from sctmot.io.splits import SPLITS
+from sctmot.cli.options import dataset_root_option, split_option
 
 
 @click.command("perturb")
-@click.option(
-    "--gt",
-    "gt_root",
-    required=True,
-    type=click.Path(path_type=Path),
-    help="Dataset root: a folder of MOTChallenge sequence folders (SEQ/seqinfo.ini, SEQ/gt/gt.txt), or one sequence.",
-)
+@dataset_root_option("--gt", "gt_root")
 @click.option(
     "--out",
     "out_dir",
@@ -31,13 +25,7 @@ from sctmot.io.splits import SPLITS
     show_default=True,
     help="Perturbation strength: easy, medium, hard, or a YAML file overriding medium's PerturbConfig fields.",
 )
-@click.option(
-    "--split",
-    type=click.Choice(SPLITS),
-    default="all",
-    show_default=True,
-    help="Perturb only this named split of the gt sequences.",
-)
+@split_option("Perturb only this named split of the gt sequences.")
 def perturb(gt_root: Path, out_dir: Path, seed: int, preset: str, split: str) -> None:
     """Write seeded perturbed-gt detections for every sequence: centre/size jitter, random, burst and
     tiny-box misses, false positives near and away from targets, and low scores on a share of true boxes.

@@ -6,8 +6,8 @@ from pathlib import Path
 
 import click
 
+from sctmot.cli.options import split_option
 from sctmot.errors import SctmotError
-from sctmot.io.splits import SPLITS
 
 
 @click.command("simulate")
@@ -26,8 +26,7 @@ from sctmot.io.splits import SPLITS
 @click.option("--replay", "replay", type=click.Path(path_type=Path), default=None,
               help="Render the trajectories of an existing MOT gt root (e.g. UAVSwarm/train) instead: same "
                    "frames, image sizes, boxes and ids; --preset/--sequences/--frames/--size are ignored.")
-@click.option("--split", type=click.Choice(SPLITS), default="all", show_default=True,
-              help="With --replay: the named split of the replayed gt root.")
+@split_option("With --replay: the named split of the replayed gt root.")
 def simulate(out: Path, preset: str, seed: int, sequences: int | None, frames: int | None, size: str | None,
              preview: bool, replay: Path | None, split: str) -> None:
     """Render swarm video with ground truth (MOTChallenge: img1/*.jpg, gt/gt.txt, seqinfo.ini).

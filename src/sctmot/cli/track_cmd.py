@@ -13,19 +13,18 @@ from pathlib import Path
 import click
 from tqdm import tqdm
 
+from sctmot.cli.options import dataset_root_option, split_option
 from sctmot.config import load_config
 from sctmot.errors import SctmotError
 from sctmot.io import discover_sequences, read_det, write_results
-from sctmot.io.splits import SPLITS, select_split
+from sctmot.io.splits import select_split
 
 
 @click.command("track")
-@click.option(
+@dataset_root_option(
     "--seqs",
     "seqs_root",
-    required=True,
-    type=click.Path(path_type=Path),
-    help="Dataset root: a folder of MOTChallenge sequence folders (SEQ/seqinfo.ini), or one sequence.",
+    "Dataset root: a folder of MOTChallenge sequence folders (SEQ/seqinfo.ini), or one sequence.",
 )
 @click.option(
     "--detections",
@@ -47,13 +46,7 @@ from sctmot.io.splits import SPLITS, select_split
     default=None,
     help="TrackerConfig YAML, or a bundled preset name (tracker, tracker-kalman). Default: built-in defaults.",
 )
-@click.option(
-    "--split",
-    type=click.Choice(SPLITS),
-    default="all",
-    show_default=True,
-    help="Track only this named split of the sequences.",
-)
+@split_option("Track only this named split of the sequences.")
 def track(
     seqs_root: Path,
     detections: Path | None,

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import click
 
-from sctmot.io.splits import SPLITS
+from sctmot.cli.options import split_option
 
 
 def load_preset(preset: str, overrides: dict):
@@ -28,13 +28,7 @@ def load_preset(preset: str, overrides: dict):
 @click.option(
     "--data", required=True, help="Comma-separated dataset roots of MOTChallenge sequences with img1/ and gt/."
 )
-@click.option(
-    "--split",
-    type=click.Choice(SPLITS),
-    default="all",
-    show_default=True,
-    help="Named split applied to every root (uavswarm-train keeps the validation sequences out).",
-)
+@split_option("Named split applied to every root (uavswarm-train keeps the validation sequences out).")
 @click.option(
     "--preset",
     default="nano",

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from sctmot.io.splits import SPLITS
+from sctmot.cli.options import split_option
 
 
 @click.command("motion")
@@ -18,13 +18,7 @@ from sctmot.io.splits import SPLITS
     help="Comma-separated dataset roots (folders of MOTChallenge sequences with gt/gt.txt), e.g. "
     "../shared/data/uavswarm/train,data/synthswarm/train.",
 )
-@click.option(
-    "--split",
-    type=click.Choice(SPLITS),
-    default="all",
-    show_default=True,
-    help="Named split applied to every root; use uavswarm-train to keep the uavswarm-val sequences out.",
-)
+@split_option("Named split applied to every root; use uavswarm-train to keep the uavswarm-val sequences out.")
 @click.option("--predictor", type=click.Choice(["smtp", "eqmotion"]), default="smtp", show_default=True)
 @click.option("--history", type=click.IntRange(min=2), default=8, show_default=True, help="T, history frames.")
 @click.option("--horizon", type=click.IntRange(min=1), default=12, show_default=True, help="P, predicted frames.")
