@@ -14,8 +14,8 @@ TINY_SMTP = {"f": 32, "heads": 4, "embed_dim": 8, "d_out": 32, "decoder_hidden":
 TINY_EQ = {"channels": 16, "hidden": 32, "layers": 2}
 
 
-def tiny_smtp(history: int = 8, horizon: int = 12) -> SMTPConfig:
-    return SMTPConfig(history=history, horizon=horizon, **TINY_SMTP)
+def tiny_smtp(history: int = 8, horizon: int = 12, **overrides: object) -> SMTPConfig:
+    return SMTPConfig(history=history, horizon=horizon, **{**TINY_SMTP, **overrides})
 
 
 def tiny_eqmotion(history: int = 8, horizon: int = 12) -> EqMotionConfig:

@@ -5,7 +5,14 @@ import pytest
 import torch
 
 from _motion_helpers import tiny_smtp
-from sctmot.models.smtp import SMTP, CausalDilatedConv, motion_loss, nearest_neighbours, swarm_mean
+from sctmot.models.smtp import (
+    SMTP,
+    CausalDilatedConv,
+    motion_loss,
+    nearest_neighbours,
+    swarm_mean,
+    swarm_velocity_frame,
+)
 
 
 @pytest.fixture(scope="module")
@@ -57,6 +64,44 @@ def test_translation_invariant_displacements(model):
     torch.testing.assert_close(b, a + shift, atol=1e-5, rtol=1e-5)
 
 
+@pytest.mark.parametrize("angle", [0.7, 2.5, -1.9])
+def test_swarm_velocity_frame_is_rotation_equivariant(model, angle):
+    """Rotating the whole swarm (about any point) rotates the forecast: the model works in the
+    swarm's own frame (x-axis along the swarm mean velocity)."""
+    pos = _swarm(1, 5, seed=11)
+    mask = torch.ones(1, 5, dtype=torch.bool)
+    c, s = np.cos(angle), np.sin(angle)
+    rot = torch.tensor([[c, -s], [s, c]], dtype=torch.float32)
+    centre = torch.tensor([0.5, 0.4])
+    with torch.no_grad():
+        out = model(pos, mask)
+        out_r = model((pos - centre) @ rot.T + centre, mask)
+    torch.testing.assert_close(out_r, (out - centre) @ rot.T + centre, atol=1e-5, rtol=1e-4)
+
+
+def test_swarm_velocity_frame_is_scale_equivariant(model):
+    """Zooming the swarm about a point (a faster, larger swarm) zooms the forecast: no absolute speed.
+    (Holds while the swarm speed stays above ``speed_floor`` and the neighbour sets within radius L stay.)"""
+    drift = torch.tensor([0.01, -0.004]) * torch.arange(8.0)[:, None]  # (T, 2) the swarm's common motion
+    pos = (_swarm(1, 5, seed=11) - 0.5) * 0.3 + 0.5 + drift
+    mask = torch.ones(1, 5, dtype=torch.bool)
+    centre = torch.tensor([0.3, 0.6])
+    with torch.no_grad():
+        out = model(pos, mask)
+        out_z = model((pos - centre) * 1.7 + centre, mask)
+    torch.testing.assert_close(out_z, (out - centre) * 1.7 + centre, atol=1e-5, rtol=1e-4)
+
+
+def test_swarm_velocity_frame_axes_and_floor():
+    pos = torch.zeros(2, 3, 8, 2)
+    pos[0, :, :, 1] = torch.arange(8.0) * 0.01  # moving down the image at 0.01 per frame
+    mask = torch.tensor([[True] * 3, [True, False, False]])
+    rot, speed = swarm_velocity_frame(pos, mask, floor=0.002)
+    torch.testing.assert_close(rot[0], torch.tensor([[0.0, 1.0], [-1.0, 0.0]]))
+    torch.testing.assert_close(speed, torch.tensor([0.01, 0.002]))  # a standing swarm: image axes, floor
+    torch.testing.assert_close(rot[1], torch.eye(2))
+
+
 def test_single_agent_works(model):
     out = model(_swarm(1, 1), torch.ones(1, 1, dtype=torch.bool))
     assert out.shape == (1, 1, 12, 2) and torch.isfinite(out).all()
@@ -81,10 +126,12 @@ def test_causal_conv_does_not_see_the_future():
     assert not torch.allclose(a[:, 5:], b[:, 5:])
 
 
-def test_encoder_is_causal_over_time(model):
-    """With the causal attention mask, steps < tau of O_st do not depend on inputs at steps >= tau;
-    so a model truncated to the first 5 steps gives the same first-5-step representation: checked by
-    hooking the conv input S."""
+def test_encoder_is_causal_over_time():
+    """With the causal attention mask, steps < tau of O_st do not depend on inputs at steps >= tau
+    (checked by hooking the conv output). Needs the image-axes frame: the swarm-velocity frame is
+    defined by the whole history (first to last frame), so there every step sees the last one."""
+    torch.manual_seed(0)
+    model = SMTP(tiny_smtp(swarm_frame="first")).eval()
     seen = []
     h = model.conv.register_forward_hook(lambda m, i, o: seen.append(o.detach()))
     pos = _swarm(1, 4)

@@ -10,7 +10,16 @@ from sctmot.io import discover_sequences
 from sctmot.motion import build_predictor
 from sctmot.motion.forecast import evaluate_forecast
 from sctmot.motion.learned import LearnedPredictor, build_model, load_weights, save_weights
-from sctmot.train.motion import TrainMotionConfig, WindowTensors, augment, load_windows, train_motion
+from sctmot.train.motion import (
+    TrainMotionConfig,
+    WindowTensors,
+    augment,
+    duplicate_frames,
+    jitter_history,
+    load_windows,
+    reverse_time,
+    train_motion,
+)
 
 
 @pytest.fixture(scope="module")
@@ -97,6 +106,48 @@ def test_resume_continues_from_checkpoint(swarm_root, tmp_path):
     train_motion(seqs[:1], out, TrainMotionConfig(epochs=1, **base), val_seqs=seqs[1:], **quiet)
     s = train_motion(seqs[:1], out, TrainMotionConfig(epochs=2, **base), val_seqs=seqs[1:], resume=True, **quiet)
     assert s["epochs"] == 2 and len(s["history"]) == 2  # epoch 1 from the checkpoint, epoch 2 new
+
+
+def test_time_reversal_windows_are_the_flights_played_backwards(swarm_root):
+    seq = discover_sequences(swarm_root)[0]
+    gt = seq.load_gt()
+    back = reverse_time(gt, seq.info.seq_length)
+    assert back.frame.min() == 1 and back.frame.max() == seq.info.seq_length
+    fwd, both = load_windows([seq], 8, 6), load_windows([seq], 8, 6, reverse=True)
+    assert len(both) == 2 * len(fwd)  # a fully observed sequence has as many windows backwards
+    last = both[len(fwd)]  # the first backward window: history = the last 8 frames, reversed
+    tracks = {int(i): gt.select(gt.ids == i) for i in np.unique(gt.ids)}
+    for k, oid in enumerate(last.ids):
+        rows = tracks[int(oid)]
+        tail = rows.centers[np.argsort(rows.frame)][-8:][::-1]
+        np.testing.assert_allclose(last.positions[k], tail)
+
+
+def test_duplicate_frames_repeats_every_fifth_or_sixth_frame():
+    run = torch.arange(20.0)[None, None, :, None].expand(64, 3, 20, 2).contiguous()  # position = frame index
+    gen = torch.Generator().manual_seed(0)
+    pos, tgt = duplicate_frames(run[:, :, :8], run[:, :, 8:], 1.0, gen)
+    out = torch.cat([pos, tgt], 2)[..., 0]  # (64, 3, 20)
+    assert torch.equal(out[:, 0], out[:, 1]) and torch.equal(out[:, 0], out[:, 2])  # the whole swarm
+    steps = out[:, 0, 1:] - out[:, 0, :-1]
+    assert set(steps.unique().tolist()) == {0.0, 1.0} and out[:, 0, 0].eq(0).all()
+    for row in steps:
+        gaps = torch.diff(torch.nonzero(row == 0).flatten())
+        assert len(gaps) >= 2 and ((gaps == 5) | (gaps == 6)).all() and len(gaps.unique()) == 1
+    same = duplicate_frames(run[:, :, :8], run[:, :, 8:], 0.0, gen)
+    assert torch.equal(same[0], run[:, :, :8])
+
+
+def test_jitter_history_scales_with_box_size():
+    pos = torch.zeros(4000, 2, 8, 2)
+    sizes = torch.ones(4000, 2, 8, 2) * torch.tensor([0.01, 0.1])[None, :, None, None]
+    gen = torch.Generator().manual_seed(0)
+    assert jitter_history(pos, sizes, 0.0, gen) is pos
+    out = jitter_history(pos, sizes, 0.2, gen)
+    moved = (out.abs().sum((1, 2, 3)) > 0).float().mean()
+    assert 0.4 < float(moved) < 0.6  # half the samples
+    ratio = out[:, 1].std() / out[:, 0].std()  # noise proportional to the box size
+    assert 8 < float(ratio) < 12
 
 
 def test_window_tensors_buckets_by_swarm_size(swarm_root):

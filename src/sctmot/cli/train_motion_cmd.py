@@ -36,6 +36,21 @@ from sctmot.cli.options import split_option
 @click.option("--resume", is_flag=True, help="Continue from OUT.ckpt when it exists (after an interruption).")
 @click.option("--no-flip", is_flag=True, help="Disable the horizontal-flip augmentation.")
 @click.option("--no-zoom", is_flag=True, help="Disable the zoom augmentation.")
+@click.option(
+    "--duplicate",
+    type=click.FloatRange(0.0, 1.0),
+    default=0.5,
+    show_default=True,
+    help="Fraction of training windows given the frame repeats of a 25->30 fps conversion (every 5th/6th frame).",
+)
+@click.option(
+    "--jitter",
+    type=click.FloatRange(min=0.0),
+    default=0.0,
+    show_default=True,
+    help="Detector-like noise on half the training histories: centre jitter up to this fraction of the box size.",
+)
+@click.option("--no-reverse", is_flag=True, help="Do not also train on every sequence played backwards.")
 def train_motion(
     data: str,
     split: str,
@@ -54,6 +69,9 @@ def train_motion(
     resume: bool,
     no_flip: bool,
     no_zoom: bool,
+    no_reverse: bool,
+    jitter: float,
+    duplicate: float,
 ) -> None:
     """Train a learned motion predictor on every T+P window of the given ground truth.
 
@@ -91,6 +109,9 @@ def train_motion(
         max_minutes=max_minutes,
         val_fraction=val_fraction,
         flip=not no_flip,
+        reverse=not no_reverse,
+        jitter=jitter,
+        duplicate=duplicate,
         zoom=(1.0, 1.0) if no_zoom else TrainMotionConfig().zoom,
         seed=seed,
     )

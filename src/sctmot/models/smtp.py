@@ -20,10 +20,20 @@ Reading of the paper (DESIGN §2 reading notes), each a config field where it is
 
 - the projections W_{c_i}, W_{v_i}, W_{e_i} are shared by all agents;
 - velocities are first differences, ``v_{t-T} = 0`` (its predecessor is not in the window);
-- Eq. 2's swarm term ``W_{c,sw} ℂ_sw`` sees the swarm-mean trajectory relative to its position at the
-  first history frame (``swarm_frame="first"``, default; causal), so the whole model is translation invariant
-  like EqMotion; ``swarm_frame="image"`` uses absolute image coordinates (centred at 0.5), with which the
-  model can memorise where on the screen the few training swarms moved (not measured separately);
+- the frame Eq. 2 works in (``swarm_frame``):
+
+  - ``"velocity"`` (default): the swarm's own frame. Origin the swarm mean at the first history
+    frame, x-axis along the swarm mean velocity ``v̄_sw`` (Eq. 1 averaged over the history),
+    velocities in units of the swarm speed ``s = |v̄_sw|`` (floored at ``speed_floor``), positions
+    in units of the swarm's travel over the history ``s (T - 1)``, and the decoder's residual read
+    in the frame, in units of ``s``. The model is then translation, rotation and (above the floor)
+    scale equivariant, like a Kalman filter: it cannot tie its forecast to how fast or where on the
+    screen the few training swarms flew (with 28 training sequences a model that can do so learns
+    "fast swarms slow down" and overshoots the other way on a held-out swarm that keeps going);
+  - ``"first"``: translation only (origin as above, image axes, velocities times ``vel_scale``,
+    residual divided by ``disp_scale``);
+  - ``"image"``: absolute image coordinates (centred at 0.5), with which the model can memorise where on
+    the screen the few training swarms moved;
 - Eq. 4 attends over time within each agent, Eq. 7 over agents within each frame with padded
   agents masked; both k = 8 heads, d_k = f / k;
 - a learned per-step time embedding is added to the queries E (with E = 0, trajectory-only
@@ -70,10 +80,11 @@ class SMTPConfig:
     decoder_hidden: int = 256
     causal_attention: bool = True
     pos_scale: float = 4.0
-    vel_scale: float = 100.0
-    disp_scale: float = 20.0
+    vel_scale: float = 100.0  # swarm_frame "first" / "image" only
+    disp_scale: float = 20.0  # swarm_frame "first" / "image" only
     anchor: str = "cv-gain"
-    swarm_frame: str = "first"
+    swarm_frame: str = "velocity"
+    speed_floor: float = 0.002
 
 
 def swarm_mean(x: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
@@ -101,6 +112,28 @@ def anchor_forecast(pos: torch.Tensor, horizon: int, anchor: str) -> torch.Tenso
         steps = torch.arange(1, horizon + 1, dtype=pos.dtype, device=pos.device)[:, None]
         return last + steps * v[:, :, None]
     raise ValueError(f"unknown anchor {anchor!r}; use 'cv' or 'last'")
+
+
+def swarm_velocity_frame(pos: torch.Tensor, mask: torch.Tensor, floor: float) -> tuple[torch.Tensor, torch.Tensor]:
+    """The swarm's frame of ``swarm_frame="velocity"``: rotation onto the swarm mean velocity and its speed.
+
+    Args:
+        pos: ``(B, N, T, 2)`` positions (padded agents zero).
+        mask: ``(B, N)`` real agents.
+        floor: smallest speed used as the unit (a hovering swarm).
+
+    Returns:
+        ``(rot, speed)``: ``(B, 2, 2)`` with rows ``[u; u_perp]`` (``u`` the unit mean velocity,
+        the image x-axis when the swarm stands still) and ``(B,)`` ``max(|v̄_sw|, floor)``.
+    """
+    t = pos.shape[2]
+    disp = (pos[:, :, -1] - pos[:, :, 0]) / max(t - 1, 1)  # (B, N, 2)
+    w = mask.to(pos.dtype)[..., None]
+    v = (disp * w).sum(1) / w.sum(1).clamp(min=1.0)  # (B, 2)
+    norm = torch.linalg.vector_norm(v, dim=-1)  # (B,)
+    u = torch.where(norm[:, None] > 1e-9, v / norm.clamp(min=1e-12)[:, None], torch.tensor([1.0, 0.0]).to(v))
+    rot = torch.stack([u, torch.stack([-u[:, 1], u[:, 0]], -1)], 1)  # (B, 2, 2)
+    return rot, norm.clamp(min=floor)
 
 
 def nearest_neighbours(
@@ -156,6 +189,8 @@ class SMTP(nn.Module):
     def __init__(self, config: SMTPConfig | None = None) -> None:
         super().__init__()
         c = self.config = config or SMTPConfig()
+        if c.swarm_frame not in ("velocity", "first", "image"):
+            raise ValueError(f"swarm_frame must be 'velocity', 'first' or 'image', got {c.swarm_frame!r}")
         f = c.f
         # Eq. 2
         self.w_c = nn.Linear(2, f)
@@ -197,13 +232,18 @@ class SMTP(nn.Module):
             raise ValueError(f"SMTP was built for T={c.history} history frames, got {t}")
         mask = mask.bool()
         pos = positions * mask[:, :, None, None]
-        vel = first_differences(pos)  # (B, N, T, 2)
+        p, v, v_mul = pos, first_differences(pos), c.vel_scale  # (B, N, T, 2) in the model's frame
+        if c.swarm_frame == "velocity":
+            rot, speed = swarm_velocity_frame(pos, mask, c.speed_floor)
+            p = torch.einsum("bij,bntj->bnti", rot, pos) * mask[:, :, None, None]
+            v, v_mul = first_differences(p) / speed[:, None, None, None], 1.0
+            p = p / (speed * max(t - 1, 1))[:, None, None, None]  # in units of the swarm's history travel
         # Eq. 1: swarm mean position and velocity, (B, 1, T, 2)
-        c_sw, v_sw = swarm_mean(pos, mask), swarm_mean(vel, mask)
+        c_sw, v_sw = swarm_mean(p, mask), swarm_mean(v, mask)
         # Eq. 2: relative + swarm projections, (B, N, T, f)
-        ref = c_sw[:, :, :1] if c.swarm_frame == "first" else torch.full_like(c_sw[:, :, :1], 0.5)
-        cc = self.w_c((pos - c_sw) * c.pos_scale) + self.w_c_sw((c_sw - ref) * c.pos_scale)
-        vv = self.w_v((vel - v_sw) * c.vel_scale) + self.w_v_sw(v_sw * c.vel_scale)
+        ref = c_sw[:, :, :1] if c.swarm_frame != "image" else torch.full_like(c_sw[:, :, :1], 0.5)
+        cc = self.w_c((p - c_sw) * c.pos_scale) + self.w_c_sw((c_sw - ref) * c.pos_scale)
+        vv = self.w_v((v - v_sw) * v_mul) + self.w_v_sw(v_sw * v_mul)
         if embeddings is None:
             embeddings = pos.new_zeros(b, n, t, c.embed_dim)
         ee = self.w_e(embeddings) + self.time_embed  # (B, N, T, f)
@@ -228,11 +268,14 @@ class SMTP(nn.Module):
         o = self.w_res(s) + self.conv(s)  # (B*N, T, d_out)
         # Eq. 10: decode from the last step to P displacements
         raw = self.decoder(o[:, -1]).reshape(b, n, c.horizon, self.out_dim)
+        res = raw[..., :2] / c.disp_scale  # (B, N, P, 2) residual in image coordinates
+        if c.swarm_frame == "velocity":  # residual in swarm-speed units along the swarm's axes
+            res = torch.einsum("bji,bnpj->bnpi", rot, raw[..., :2]) * speed[:, None, None, None]
         if c.anchor == "cv-gain":
-            v = (pos[:, :, -1] - pos[:, :, 0]) / max(t - 1, 1)  # (B, N, 2)
+            vbar = (pos[:, :, -1] - pos[:, :, 0]) / max(t - 1, 1)  # (B, N, 2)
             steps = torch.cumsum(1 + raw[..., 2], -1)  # (B, N, P)
-            return pos[:, :, -1:] + steps[..., None] * v[:, :, None] + raw[..., :2] / c.disp_scale
-        return anchor_forecast(pos, c.horizon, c.anchor) + raw / c.disp_scale  # (B, N, P, 2)
+            return pos[:, :, -1:] + steps[..., None] * vbar[:, :, None] + res
+        return anchor_forecast(pos, c.horizon, c.anchor) + res  # (B, N, P, 2)
 
     def _interactions(self, cc: torch.Tensor, vv: torch.Tensor, idx: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
         """Eq. 5 summed over neighbours: ``Σ_j A_ij`` with ``A_ij = W_ne_fuse([V_i; V_j; W_neighbor(C_i - C_j)])``."""

@@ -4,7 +4,11 @@ Every window group of the training sequences (the forecast protocol of
 :mod:`sctmot.motion.windows`, every start frame t, i.e. every time offset) is one sample: the whole
 swarm context with the scored agents' P-step futures. Augmentations respect image geometry, in
 normalised coordinates: horizontal flip ``x -> 1 - x`` and a zoom ``c + s (x - c)`` about a random
-centre (a camera zoom: it scales positions and velocities alike). A validation split by sequence
+centre (a camera zoom: it scales positions and velocities alike). With ``reverse`` (default) every
+training sequence is also used played backwards (time reversal: a path flown the other way is as
+plausible a flight), which doubles the windows; validation never is. ``duplicate`` is the fraction of
+samples given the frame repeats of a frame-rate conversion (:func:`duplicate_frames`); ``jitter`` > 0 adds
+detector-like noise to the training histories (:func:`jitter_history`). A validation split by sequence
 drives early stopping; a checkpoint after every epoch makes an interrupted run resumable
 (``resume=True`` continues from ``<out>.ckpt``); the best epoch's weights are written to ``out``.
 Validation and the written weights use an exponential moving average of the weights
@@ -20,6 +24,7 @@ Example:
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Sequence as SequenceABC
@@ -32,7 +37,7 @@ import torch
 
 from sctmot.config import from_dict
 from sctmot.errors import SctmotError
-from sctmot.io import Sequence
+from sctmot.io import MotTable, Sequence
 from sctmot.models.smtp import motion_loss
 from sctmot.motion.learned import MOTION_MODELS, save_weights
 from sctmot.motion.windows import WindowGroup, extract_windows, pad_groups
@@ -58,6 +63,9 @@ class TrainMotionConfig:
     max_minutes: float = 0.0
     val_fraction: float = 0.15
     flip: bool = True
+    reverse: bool = True
+    duplicate: float = 0.5
+    jitter: float = 0.0
     zoom: tuple[float, float] = (0.8, 1.25)
     seed: int = 0
     model: dict[str, Any] = field(default_factory=dict)
@@ -70,6 +78,7 @@ class WindowTensors:
     Attributes:
         positions: ``(G, N, T, 2)`` normalised history centres.
         target: ``(G, N, P, 2)`` normalised future centres.
+        sizes: ``(G, N, T, 2)`` normalised history box sizes (for the jitter augmentation).
         mask: ``(G, N)`` real agents; ``target_mask`` ``(G, N)`` scored agents.
         scale: ``(G, 2)`` image width/height (pixels per normalised unit).
         count: ``(G,)`` agents per group (for size-bucketed batches).
@@ -77,6 +86,7 @@ class WindowTensors:
 
     positions: torch.Tensor
     target: torch.Tensor
+    sizes: torch.Tensor
     mask: torch.Tensor
     target_mask: torch.Tensor
     scale: torch.Tensor
@@ -91,6 +101,7 @@ class WindowTensors:
         return cls(
             positions=torch.tensor(arr["positions"] / scale, dtype=torch.float32),
             target=torch.tensor(arr["target"] / scale, dtype=torch.float32),
+            sizes=torch.tensor(arr["sizes"] / scale, dtype=torch.float32),
             mask=torch.tensor(arr["mask"]),
             target_mask=torch.tensor(arr["target_mask"]),
             scale=torch.tensor(arr["image_size"], dtype=torch.float32),
@@ -110,23 +121,33 @@ class WindowTensors:
         return out
 
     def batch(self, idx: np.ndarray) -> tuple[torch.Tensor, ...]:
-        """Tensors of one batch, cropped to its largest swarm."""
+        """``(positions, target, sizes, mask, target_mask, scale)`` of one batch, cropped to its largest swarm."""
         n = int(self.count[idx].max())
         t = torch.as_tensor(idx)
         return (
             self.positions[t, :n],
             self.target[t, :n],
+            self.sizes[t, :n],
             self.mask[t, :n],
             self.target_mask[t, :n],
             self.scale[t],
         )
 
 
-def load_windows(seqs: SequenceABC[Sequence], history: int, horizon: int) -> list[WindowGroup]:
-    """All window groups of ``seqs``."""
+def reverse_time(gt: MotTable, seq_length: int) -> MotTable:
+    """The sequence played backwards: frame ``f`` becomes ``L + 1 - f`` (``L`` the last frame)."""
+    last = max(int(seq_length), int(gt.frame.max()) if len(gt) else 0)
+    return dataclasses.replace(gt, frame=last + 1 - gt.frame, _index=None)
+
+
+def load_windows(seqs: SequenceABC[Sequence], history: int, horizon: int, reverse: bool = False) -> list[WindowGroup]:
+    """All window groups of ``seqs``; with ``reverse`` also those of every sequence played backwards."""
     groups: list[WindowGroup] = []
     for s in seqs:
-        groups.extend(extract_windows(s.load_gt(), s.info, history, horizon))
+        gt = s.load_gt()
+        groups.extend(extract_windows(gt, s.info, history, horizon))
+        if reverse:
+            groups.extend(extract_windows(reverse_time(gt, s.info.seq_length), s.info, history, horizon))
     return groups
 
 
@@ -159,6 +180,46 @@ def augment(pos: torch.Tensor, tgt: torch.Tensor, cfg: TrainMotionConfig, gen: t
     return pos, tgt
 
 
+def duplicate_frames(
+    pos: torch.Tensor, tgt: torch.Tensor, prob: float, gen: torch.Generator
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Frame-rate-conversion augmentation: a fraction ``prob`` of the samples get every q-th frame
+    repeated (q = 5 or 6, random phase) for the whole swarm, as a 25/24 -> 30 fps conversion does.
+
+    Half the UAVSwarm sequences show this (all UAVs hold still for exactly one frame every 5 or 6
+    frames); a model trained without it mistakes such a frame at the end of the history for a
+    stopping swarm. The window ``[history; target]`` is resampled at the source indices
+    ``src(j) = j - floor((j + phase) / q)``, so it spans fewer source frames but keeps its length.
+
+    Args:
+        pos: ``(B, N, T, 2)`` histories; tgt: ``(B, N, P, 2)`` futures.
+        prob: fraction of samples converted.
+        gen: random generator.
+    """
+    if prob <= 0:
+        return pos, tgt
+    b, _, t, _ = pos.shape
+    run = torch.cat([pos, tgt], 2)  # (B, N, T+P, 2)
+    j = torch.arange(run.shape[2])
+    q = 5 + (torch.rand(b, generator=gen) < 0.5).long()  # (B,)
+    phase = (torch.rand(b, generator=gen) * q).long().clamp(max=q - 1)
+    src = j[None] - torch.div(j[None] + phase[:, None], q[:, None], rounding_mode="floor")  # (B, T+P)
+    src = torch.where((torch.rand(b, generator=gen) < prob)[:, None], src, j[None])
+    out = run.gather(2, src[:, None, :, None].expand(-1, run.shape[1], -1, 2))
+    return out[:, :, :t], out[:, :, t:]
+
+
+def jitter_history(pos: torch.Tensor, sizes: torch.Tensor, jitter: float, gen: torch.Generator) -> torch.Tensor:
+    """Detector-like noise on the history only: half the samples get ``c + N(0, σ) · (w, h)`` per frame
+    with ``σ ~ U(0, jitter)`` per sample (the target stays the clean future), so the model learns to
+    forecast from the jittery tracklets a tracker feeds it. ``pos``/``sizes``: ``(B, N, T, 2)``."""
+    if jitter <= 0:
+        return pos
+    b = pos.shape[0]
+    sigma = torch.rand(b, 1, 1, 1, generator=gen) * jitter * (torch.rand(b, 1, 1, 1, generator=gen) < 0.5)
+    return pos + torch.randn(pos.shape, generator=gen) * sigma * sizes
+
+
 @torch.no_grad()
 def evaluate_model(model: torch.nn.Module, data: WindowTensors, batch_size: int = 128) -> dict[str, float]:
     """Validation loss (Eq. 11, normalised units) and ADE/FDE in pixels of ``model`` and of mean-velocity cv."""
@@ -166,7 +227,7 @@ def evaluate_model(model: torch.nn.Module, data: WindowTensors, batch_size: int 
     tot = {"loss": 0.0, "ade_px": 0.0, "fde_px": 0.0, "cv_ade_px": 0.0, "cv_fde_px": 0.0}
     n_agents = 0
     for idx in data.batches(batch_size, None):
-        pos, tgt, mask, tmask, scale = data.batch(idx)
+        pos, tgt, _, mask, tmask, scale = data.batch(idx)
         pred = model(pos, mask)
         k = int(tmask.sum())
         tot["loss"] += float(motion_loss(pred, tgt, tmask)) * k
@@ -215,7 +276,7 @@ def train_motion(
     model = spec.model(model_cfg)
     if val_seqs is None:
         train_seqs, val_seqs = split_by_sequence(train_seqs, cfg.val_fraction, cfg.seed)
-    train = WindowTensors.from_groups(load_windows(train_seqs, cfg.history, cfg.horizon))
+    train = WindowTensors.from_groups(load_windows(train_seqs, cfg.history, cfg.horizon, cfg.reverse))
     val = WindowTensors.from_groups(load_windows(val_seqs, cfg.history, cfg.horizon)) if val_seqs else train
     log(
         f"train: {len(train_seqs)} sequences, {len(train)} window groups, {int(train.target_mask.sum())} windows; "
@@ -248,7 +309,9 @@ def train_motion(
         bar = tqdm(train.batches(cfg.batch_size, rng), desc=f"epoch {state['epoch'] + 1}", disable=not progress)
         run = 0.0
         for i, idx in enumerate(bar):
-            pos, tgt, mask, tmask, _ = train.batch(idx)
+            pos, tgt, sizes, mask, tmask, _ = train.batch(idx)
+            pos, tgt = duplicate_frames(pos, tgt, cfg.duplicate, gen)
+            pos = jitter_history(pos, sizes, cfg.jitter, gen)
             pos, tgt = augment(pos, tgt, cfg, gen)
             loss = motion_loss(model(pos, mask), tgt, tmask) * 100  # % of the image size
             opt.zero_grad(set_to_none=True)
