@@ -169,10 +169,23 @@ def test_untrained_cv_anchor_is_constant_velocity(anchor):
     torch.testing.assert_close(out, expect)
 
 
+def test_untrained_kalman_anchor_is_the_kalman_filter():
+    from sctmot.motion.kalman import KalmanPredictor
+
+    torch.manual_seed(0)
+    pos = _swarm(1, 3)
+    out = SMTP(tiny_smtp(anchor="kalman")).eval()(pos, torch.ones(1, 3, dtype=torch.bool))
+    sizes = np.full((1, 3, 8, 2), 20.0)  # the filter's gains do not depend on the box size
+    expect = KalmanPredictor(history=8, horizon=12).predict(
+        pos.numpy() * 640, np.ones((1, 3), bool), (640, 480), sizes=sizes
+    )
+    np.testing.assert_allclose(out.detach().numpy() * 640, expect, atol=1e-3)
+
+
 def test_cv_gain_reproduces_a_held_frame():
     """Gain -1 at step 1 and residual 0: the first future frame repeats the last position (a held box)."""
     torch.manual_seed(0)
-    m = SMTP(tiny_smtp()).eval()
+    m = SMTP(tiny_smtp(anchor="cv-gain", swarm_frame="first")).eval()
     with torch.no_grad():
         bias = torch.zeros(12, 3)
         bias[0, 2] = -1.0

@@ -50,6 +50,13 @@ from sctmot.cli.options import split_option
     show_default=True,
     help="Detector-like noise on half the training histories: centre jitter up to this fraction of the box size.",
 )
+@click.option(
+    "--model",
+    "model_set",
+    multiple=True,
+    metavar="KEY=VALUE",
+    help="Override a model config field (SMTPConfig / EqMotionConfig), e.g. --model anchor=kalman. Repeatable.",
+)
 @click.option("--no-reverse", is_flag=True, help="Do not also train on every sequence played backwards.")
 def train_motion(
     data: str,
@@ -72,6 +79,7 @@ def train_motion(
     no_reverse: bool,
     jitter: float,
     duplicate: float,
+    model_set: tuple[str, ...],
 ) -> None:
     """Train a learned motion predictor on every T+P window of the given ground truth.
 
@@ -112,6 +120,7 @@ def train_motion(
         reverse=not no_reverse,
         jitter=jitter,
         duplicate=duplicate,
+        model=_model_overrides(model_set),
         zoom=(1.0, 1.0) if no_zoom else TrainMotionConfig().zoom,
         seed=seed,
     )
@@ -125,6 +134,21 @@ def train_motion(
     )
 
 
+def _model_overrides(items: tuple[str, ...]) -> dict:
+    """``("anchor=kalman", "f=64")`` -> ``{"anchor": "kalman", "f": 64}`` (values read as YAML scalars)."""
+    import yaml
+
+    from sctmot.errors import SctmotError
+
+    out = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise SctmotError(f"--model {item!r}: expected KEY=VALUE")
+        out[key.strip()] = yaml.safe_load(value)
+    return out
+
+
 def _command_line(ctx: click.Context) -> str:
     """The full command with every option spelled out (stored with the weights, to reproduce them)."""
     parts = ["sctmot", "train", "motion"]
@@ -133,6 +157,9 @@ def _command_line(ctx: click.Context) -> str:
         flag = max(param.opts, key=len)
         if isinstance(value, bool):
             parts += [flag] if value else []
+        elif isinstance(value, tuple):
+            for v in value:
+                parts += [flag, shlex.quote(str(v))]
         else:
             parts += [flag, shlex.quote(str(value))]
     return " ".join(parts)

@@ -4,17 +4,23 @@ Coordinates are box centres normalised by image width/height (DESIGN §2). The n
 **displacements from the last observed position**, in normalised units times ``disp_scale``
 (Eq. 10's output space, re-anchored: ``C^pred = c_{t-1} + out / disp_scale``), which trains far
 better than absolute positions and is the same output space. The decoder's output is read
-according to ``anchor`` (its last layer starts at zero, so training starts from constant velocity
-and the network learns corrections; a learned model that must rediscover the velocity scale of
+according to ``anchor`` (its last layer starts at zero, so training starts from the anchor's
+forecast and the network learns corrections; a learned model that must rediscover the velocity scale of
 every sequence generalises poorly to slow sequences, see BENCHMARKS.md):
 
-- ``"cv-gain"`` (default): per step k a speed gain ``g_k`` and a residual ``r_k``,
+- ``"kalman"`` (default): ``C^pred_k = KF_k(c_{t-T} … c_{t-1}) + out_k / disp_scale``, the forecast of the
+  constant-velocity Kalman filter of :mod:`sctmot.motion.kalman` (a fixed linear map of the history,
+  see :func:`kalman_weights`): SMTP learns what the filter misses instead of re-learning it (on
+  held-out UAVSwarm this beats every cv-anchored variant, BENCHMARKS.md);
+- ``"cv-gain"``: per step k a speed gain ``g_k`` and a residual ``r_k``,
   ``C^pred_k = c_{t-1} + (Σ_{j<=k} (1 + g_j)) v̄ + r_k / disp_scale`` with ``v̄ = (c_{t-1} - c_{t-T}) / (T-1)``:
   the gains let the model reproduce the frames where annotations hold a box (frame-rate
   conversion in UAVSwarm: every 5th or 6th frame repeats) and speed changes, in proportion to the
   speed; the residual bends the path;
 - ``"cv"``: ``C^pred_k = c_{t-1} + k v̄ + out_k / disp_scale``;
 - ``"last"``: ``C^pred_k = c_{t-1} + out_k / disp_scale``.
+
+(With ``swarm_frame="velocity"`` the residual ``out_k`` is read in the swarm's frame instead, below.)
 
 Reading of the paper (DESIGN §2 reading notes), each a config field where it is a choice:
 
@@ -25,7 +31,8 @@ Reading of the paper (DESIGN §2 reading notes), each a config field where it is
   - ``"velocity"`` (default): the swarm's own frame. Origin the swarm mean at the first history
     frame, x-axis along the swarm mean velocity ``v̄_sw`` (Eq. 1 averaged over the history),
     velocities in units of the swarm speed ``s = |v̄_sw|`` (floored at ``speed_floor``), positions
-    in units of the swarm's travel over the history ``s (T - 1)``, and the decoder's residual read
+    in units of the swarm's travel over the history ``s (T - 1)`` (relative positions through
+    ``asinh``, which keeps a spread-out or hovering swarm's layout in range), and the decoder's residual read
     in the frame, in units of ``s``. The model is then translation, rotation and (above the floor)
     scale equivariant, like a Kalman filter: it cannot tie its forecast to how fast or where on the
     screen the few training swarms flew (with 28 training sequences a model that can do so learns
@@ -55,9 +62,11 @@ Example:
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
+import numpy as np
 import torch
 from torch import nn
 from torch.nn import functional as F
@@ -79,10 +88,10 @@ class SMTPConfig:
     d_out: int = 128
     decoder_hidden: int = 256
     causal_attention: bool = True
-    pos_scale: float = 4.0
+    pos_scale: float = 4.0  # swarm_frame "first" / "image" only
     vel_scale: float = 100.0  # swarm_frame "first" / "image" only
     disp_scale: float = 20.0  # swarm_frame "first" / "image" only
-    anchor: str = "cv-gain"
+    anchor: str = "kalman"
     swarm_frame: str = "velocity"
     speed_floor: float = 0.002
 
@@ -98,11 +107,30 @@ def first_differences(pos: torch.Tensor) -> torch.Tensor:
     return torch.cat([torch.zeros_like(pos[:, :, :1]), pos[:, :, 1:] - pos[:, :, :-1]], 2)
 
 
+@functools.lru_cache(maxsize=16)
+def kalman_weights(history: int, horizon: int) -> torch.Tensor:
+    """``(P, T)`` weights ``W`` with ``KF forecast_k = Σ_τ W[k, τ] c_τ`` for the default Kalman filter.
+
+    The filter of :class:`~sctmot.motion.kalman.KalmanPredictor` is linear in the observations and,
+    because all its covariances scale with the box size squared, its gains do not depend on the box
+    size: its forecast of one coordinate is a fixed linear map of the T history values, read here
+    from its response to unit impulses. Rows sum to 1 (a standing target stays put).
+    """
+    from sctmot.motion.kalman import KalmanPredictor
+
+    kf = KalmanPredictor(history=history, horizon=horizon)
+    impulses = np.zeros((1, history, history, 2))  # (1, N=T impulses, T, 2)
+    impulses[0, np.arange(history), np.arange(history), 0] = 1.0
+    out = kf.predict(impulses, np.ones((1, history), bool), (1000, 1000))  # (1, T, P, 2)
+    return torch.tensor(out[0, :, :, 0].T, dtype=torch.float32)  # (P, T)
+
+
 def anchor_forecast(pos: torch.Tensor, horizon: int, anchor: str) -> torch.Tensor:
     """The forecast a model's displacement output is added to: ``(B, N, T, 2)`` -> ``(B, N, P, 2)``.
 
     ``last``: the last observed position repeated; ``cv``: the mean-velocity extrapolation
-    ``c_{t-1} + k (c_{t-1} - c_{t-T}) / (T - 1)``.
+    ``c_{t-1} + k (c_{t-1} - c_{t-T}) / (T - 1)``; ``kalman``: the Kalman filter's forecast
+    (:func:`kalman_weights`).
     """
     last = pos[:, :, -1:, :]
     if anchor == "last":
@@ -111,7 +139,10 @@ def anchor_forecast(pos: torch.Tensor, horizon: int, anchor: str) -> torch.Tenso
         v = (pos[:, :, -1] - pos[:, :, 0]) / max(pos.shape[2] - 1, 1)  # (B, N, 2)
         steps = torch.arange(1, horizon + 1, dtype=pos.dtype, device=pos.device)[:, None]
         return last + steps * v[:, :, None]
-    raise ValueError(f"unknown anchor {anchor!r}; use 'cv' or 'last'")
+    if anchor == "kalman":
+        w = kalman_weights(pos.shape[2], horizon).to(pos)  # (P, T)
+        return torch.einsum("pt,bntc->bnpc", w, pos)
+    raise ValueError(f"unknown anchor {anchor!r}; use 'cv', 'kalman' or 'last'")
 
 
 def swarm_velocity_frame(pos: torch.Tensor, mask: torch.Tensor, floor: float) -> tuple[torch.Tensor, torch.Tensor]:
@@ -219,7 +250,7 @@ class SMTP(nn.Module):
         self.decoder = nn.Sequential(
             nn.Linear(c.d_out, c.decoder_hidden), nn.SiLU(), nn.Linear(c.decoder_hidden, c.horizon * self.out_dim)
         )
-        if c.anchor in ("cv", "cv-gain"):  # start from the constant-velocity forecast
+        if c.anchor in ("cv", "cv-gain", "kalman"):  # start from the constant-velocity / Kalman forecast
             nn.init.zeros_(self.decoder[-1].weight)
             nn.init.zeros_(self.decoder[-1].bias)
 
@@ -232,17 +263,21 @@ class SMTP(nn.Module):
             raise ValueError(f"SMTP was built for T={c.history} history frames, got {t}")
         mask = mask.bool()
         pos = positions * mask[:, :, None, None]
-        p, v, v_mul = pos, first_differences(pos), c.vel_scale  # (B, N, T, 2) in the model's frame
+        p, v = pos, first_differences(pos)  # (B, N, T, 2) in the model's frame
         if c.swarm_frame == "velocity":
             rot, speed = swarm_velocity_frame(pos, mask, c.speed_floor)
             p = torch.einsum("bij,bntj->bnti", rot, pos) * mask[:, :, None, None]
-            v, v_mul = first_differences(p) / speed[:, None, None, None], 1.0
+            v = first_differences(p) / speed[:, None, None, None]
             p = p / (speed * max(t - 1, 1))[:, None, None, None]  # in units of the swarm's history travel
         # Eq. 1: swarm mean position and velocity, (B, 1, T, 2)
         c_sw, v_sw = swarm_mean(p, mask), swarm_mean(v, mask)
         # Eq. 2: relative + swarm projections, (B, N, T, f)
         ref = c_sw[:, :, :1] if c.swarm_frame != "image" else torch.full_like(c_sw[:, :, :1], 0.5)
-        cc = self.w_c((p - c_sw) * c.pos_scale) + self.w_c_sw((c_sw - ref) * c.pos_scale)
+        if c.swarm_frame == "velocity":  # already unit-free; asinh bounds the layout of a spread-out swarm
+            rel, sw, v_mul = torch.asinh(p - c_sw), c_sw - ref, 1.0
+        else:
+            rel, sw, v_mul = (p - c_sw) * c.pos_scale, (c_sw - ref) * c.pos_scale, c.vel_scale
+        cc = self.w_c(rel) + self.w_c_sw(sw)
         vv = self.w_v((v - v_sw) * v_mul) + self.w_v_sw(v_sw * v_mul)
         if embeddings is None:
             embeddings = pos.new_zeros(b, n, t, c.embed_dim)
