@@ -107,6 +107,11 @@ def first_differences(pos: torch.Tensor) -> torch.Tensor:
     return torch.cat([torch.zeros_like(pos[:, :, :1]), pos[:, :, 1:] - pos[:, :, :-1]], 2)
 
 
+def mean_velocity(pos: torch.Tensor) -> torch.Tensor:
+    """``v̄ = (c_{t-1} - c_{t-T}) / (T - 1)`` per agent: ``(B, N, T, 2)`` -> ``(B, N, 2)``."""
+    return (pos[:, :, -1] - pos[:, :, 0]) / max(pos.shape[2] - 1, 1)
+
+
 @functools.lru_cache(maxsize=16)
 def kalman_weights(history: int, horizon: int) -> torch.Tensor:
     """``(P, T)`` weights ``W`` with ``KF forecast_k = Σ_τ W[k, τ] c_τ`` for the default Kalman filter.
@@ -136,7 +141,7 @@ def anchor_forecast(pos: torch.Tensor, horizon: int, anchor: str) -> torch.Tenso
     if anchor == "last":
         return last.expand(-1, -1, horizon, -1)
     if anchor == "cv":
-        v = (pos[:, :, -1] - pos[:, :, 0]) / max(pos.shape[2] - 1, 1)  # (B, N, 2)
+        v = mean_velocity(pos)  # (B, N, 2)
         steps = torch.arange(1, horizon + 1, dtype=pos.dtype, device=pos.device)[:, None]
         return last + steps * v[:, :, None]
     if anchor == "kalman":
@@ -157,10 +162,7 @@ def swarm_velocity_frame(pos: torch.Tensor, mask: torch.Tensor, floor: float) ->
         ``(rot, speed)``: ``(B, 2, 2)`` with rows ``[u; u_perp]`` (``u`` the unit mean velocity,
         the image x-axis when the swarm stands still) and ``(B,)`` ``max(|v̄_sw|, floor)``.
     """
-    t = pos.shape[2]
-    disp = (pos[:, :, -1] - pos[:, :, 0]) / max(t - 1, 1)  # (B, N, 2)
-    w = mask.to(pos.dtype)[..., None]
-    v = (disp * w).sum(1) / w.sum(1).clamp(min=1.0)  # (B, 2)
+    v = swarm_mean(mean_velocity(pos)[:, :, None], mask)[:, 0, 0]  # (B, 2)
     norm = torch.linalg.vector_norm(v, dim=-1)  # (B,)
     u = torch.where(norm[:, None] > 1e-9, v / norm.clamp(min=1e-12)[:, None], torch.tensor([1.0, 0.0]).to(v))
     rot = torch.stack([u, torch.stack([-u[:, 1], u[:, 0]], -1)], 1)  # (B, 2, 2)
@@ -307,7 +309,7 @@ class SMTP(nn.Module):
         if c.swarm_frame == "velocity":  # residual in swarm-speed units along the swarm's axes
             res = torch.einsum("bji,bnpj->bnpi", rot, raw[..., :2]) * speed[:, None, None, None]
         if c.anchor == "cv-gain":
-            vbar = (pos[:, :, -1] - pos[:, :, 0]) / max(t - 1, 1)  # (B, N, 2)
+            vbar = mean_velocity(pos)  # (B, N, 2)
             steps = torch.cumsum(1 + raw[..., 2], -1)  # (B, N, P)
             return pos[:, :, -1:] + steps[..., None] * vbar[:, :, None] + res
         return anchor_forecast(pos, c.horizon, c.anchor) + res  # (B, N, P, 2)

@@ -38,7 +38,7 @@ import torch
 from sctmot.config import from_dict
 from sctmot.errors import SctmotError
 from sctmot.io import MotTable, Sequence
-from sctmot.models.smtp import motion_loss
+from sctmot.models.smtp import anchor_forecast, motion_loss
 from sctmot.motion.learned import MOTION_MODELS, save_weights
 from sctmot.motion.windows import WindowGroup, extract_windows, pad_groups
 from sctmot.train.engine import ModelEMA, load_checkpoint, save_checkpoint, warmup_cosine
@@ -231,8 +231,7 @@ def evaluate_model(model: torch.nn.Module, data: WindowTensors, batch_size: int 
         pred = model(pos, mask)
         k = int(tmask.sum())
         tot["loss"] += float(motion_loss(pred, tgt, tmask)) * k
-        steps = torch.arange(1, tgt.shape[2] + 1, dtype=pos.dtype)[:, None]
-        cv = pos[:, :, -1:] + steps * ((pos[:, :, -1] - pos[:, :, 0]) / (pos.shape[2] - 1))[:, :, None]
+        cv = anchor_forecast(pos, tgt.shape[2], "cv")
         for name, p in (("", pred), ("cv_", cv)):
             err = torch.linalg.vector_norm((p - tgt) * scale[:, None, None, :], dim=-1)[tmask]  # (k, P)
             tot[name + "ade_px"] += float(err.mean(1).sum())
