@@ -90,3 +90,20 @@ def test_loss_weights_and_minus_log_iou() -> None:
     assert math.isclose(float(parts["obj"]), bce_obj, rel_tol=1e-4)
     assert math.isclose(float(parts["cls"]), bce_cls, rel_tol=1e-4)
     assert math.isclose(float(parts["total"]), 5 * -math.log(1 / 3) + bce_obj + bce_cls, rel_tol=1e-4)
+
+
+def test_l1_term_is_off_by_default_and_adds_weighted_regression_units() -> None:
+    # one positive at stride 8: centre 4 px off (0.5 strides), width 8 vs 4 (log 2), height exact
+    out = HeadOutput(
+        torch.tensor([[[6.0, 4.0, 8.0, 4.0]]]),
+        torch.zeros(1, 1),
+        torch.zeros(1, 1, 1),
+        torch.tensor([[4.0, 4.0]]),
+        torch.tensor([8.0]),
+    )
+    gt, cls = [torch.tensor([[2.0, 4.0, 4.0, 4.0]])], [torch.zeros(1, dtype=torch.long)]
+    plain = DetectionLoss()(out, gt, cls)
+    with_l1 = DetectionLoss(l1_weight=2.0)(out, gt, cls)
+    assert float(plain["l1"]) == 0.0
+    assert math.isclose(float(with_l1["l1"]), 0.5 + math.log(2.0), rel_tol=1e-5)
+    assert math.isclose(float(with_l1["total"]), float(plain["total"]) + 2.0 * float(with_l1["l1"]), rel_tol=1e-5)

@@ -41,6 +41,12 @@ def load_preset(preset: str, overrides: dict):
 @click.option("--lr", type=float, default=None, help="Override the preset's learning rate.")
 @click.option("--optimizer", type=click.Choice(["sgd", "adamw"]), default=None, help="Override the optimiser.")
 @click.option(
+    "--l1-weight",
+    type=click.FloatRange(min=0.0),
+    default=None,
+    help="Add YOLOX's L1 box term with this weight (default 0: the paper's loss); for a last fine-tuning stage.",
+)
+@click.option(
     "--threads",
     type=click.IntRange(min=0),
     default=1,
@@ -65,6 +71,7 @@ def train_detector(
     batch_size: int | None,
     lr: float | None,
     optimizer: str | None,
+    l1_weight: float | None,
     threads: int,
     ckpt_every: float | None,
     seed: int | None,
@@ -93,6 +100,7 @@ def train_detector(
             "batch_size": batch_size,
             "lr": lr,
             "optimizer": optimizer,
+            "l1_weight": l1_weight,
             "threads": threads,
             "ckpt_every_s": ckpt_every,
             "seed": seed,

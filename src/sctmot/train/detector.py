@@ -48,6 +48,8 @@ class TrainConfig:
         warmup: linear warm-up steps, then cosine decay to ``min_lr_ratio * lr``.
         ema_decay, ema_tau: weight EMA (the shipped weights are the EMA).
         reg_weight: lambda in ``L_det = lambda L_reg + L_obj + L_cls``.
+        l1_weight: weight of YOLOX's optional L1 box term (0 = the paper's loss; see ``DetectionLoss``), for a
+            final fine-tuning stage that sharpens the localisation of few-pixel boxes.
         center_radius, min_box: SimOTA candidate radius (strides) and minimum box size (px).
         augment: crop and augmentation settings.
         ckpt_every_s: seconds between checkpoints.
@@ -66,6 +68,7 @@ class TrainConfig:
     ema_decay: float = 0.9998
     ema_tau: float = 500.0
     reg_weight: float = 5.0
+    l1_weight: float = 0.0
     center_radius: float = 2.5
     min_box: float = 8.0
     augment: AugmentConfig = field(default_factory=AugmentConfig)
@@ -153,7 +156,9 @@ def train_detector(
             model = nn.parallel.DistributedDataParallel(
                 model, device_ids=[ctx.local_rank] if ctx.device.type == "cuda" else None
             )
-        loss_fn = DetectionLoss(tc.reg_weight, SimOTAAssigner(center_radius=tc.center_radius, min_box=tc.min_box))
+        loss_fn = DetectionLoss(
+            tc.reg_weight, SimOTAAssigner(center_radius=tc.center_radius, min_box=tc.min_box), tc.l1_weight
+        )
         use_amp = ctx.device.type == "cuda"
         scaler = torch.amp.GradScaler("cuda", enabled=use_amp)
         rng = np.random.default_rng(tc.seed + 1000 * ctx.rank + start)
@@ -196,6 +201,7 @@ def train_detector(
                 reg=f"{logs['reg']:.3f}",
                 obj=f"{logs['obj']:.3f}",
                 cls=f"{logs['cls']:.3f}",
+                **({"l1": f"{logs['l1']:.3f}"} if tc.l1_weight > 0 else {}),
                 lr=f"{tc.lr * mult:.4g}",
             )
             if ctx.is_main and (time.monotonic() - last_ckpt > tc.ckpt_every_s or step + 1 == tc.iters):
