@@ -58,6 +58,23 @@ from sctmot.cli.options import split_option
     help="Override a model config field (SMTPConfig / EqMotionConfig), e.g. --model anchor=kalman. Repeatable.",
 )
 @click.option("--no-reverse", is_flag=True, help="Do not also train on every sequence played backwards.")
+@click.option(
+    "--balance",
+    type=click.FloatRange(min=0.0),
+    default=0.0,
+    show_default=True,
+    help="Weight each training sequence's windows by (its cv ADE)^-P, so a few hard recordings do not set the "
+    "model's habits (0: plain Eq. 11 over all windows; 1: every recording counts relative to its difficulty).",
+)
+@click.option(
+    "--select",
+    type=click.Choice(["ade", "sequence"]),
+    default="ade",
+    show_default=True,
+    help="Epoch written to OUT: lowest validation ADE over all windows, or lowest mean per-sequence ADE ratio "
+    "to cv.",
+)
+@click.option("--keep-epochs", is_flag=True, help="Also write every epoch's weights to OUT-stem.epochN.safetensors.")
 def train_motion(
     data: str,
     split: str,
@@ -77,6 +94,9 @@ def train_motion(
     no_flip: bool,
     no_zoom: bool,
     no_reverse: bool,
+    balance: float,
+    select: str,
+    keep_epochs: bool,
     jitter: float,
     duplicate: float,
     model_set: tuple[str, ...],
@@ -120,6 +140,9 @@ def train_motion(
         reverse=not no_reverse,
         jitter=jitter,
         duplicate=duplicate,
+        balance=balance,
+        select=select,
+        keep_epochs=keep_epochs,
         model=_model_overrides(model_set),
         zoom=(1.0, 1.0) if no_zoom else TrainMotionConfig().zoom,
         seed=seed,

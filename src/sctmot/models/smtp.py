@@ -328,13 +328,18 @@ class SMTP(nn.Module):
         return (a_ij * valid[..., None, None].to(a_ij.dtype)).sum(2)
 
 
-def motion_loss(pred: torch.Tensor, target: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+def motion_loss(
+    pred: torch.Tensor, target: torch.Tensor, mask: torch.Tensor, weight: torch.Tensor | None = None
+) -> torch.Tensor:
     """Eq. 11: mean Euclidean error over the scored agents and the P steps.
 
     Args:
         pred, target: ``(B, N, P, 2)``.
         mask: ``(B, N)`` agents with a ground-truth future.
+        weight: optional ``(B,)`` sample weights (training's per-sequence balance); the sum is still divided
+            by the number of scored agent-steps, so weights with mean 1 keep the loss's scale.
     """
     err = torch.linalg.vector_norm(pred - target, dim=-1)  # (B, N, P)
     w = mask.to(err.dtype)[..., None].expand_as(err)
-    return (err * w).sum() / w.sum().clamp(min=1.0)
+    sample = w if weight is None else w * weight.to(err.dtype)[:, None, None]
+    return (err * sample).sum() / w.sum().clamp(min=1.0)

@@ -9,12 +9,20 @@ training sequence is also used played backwards (time reversal: a path flown the
 plausible a flight), which doubles the windows; validation never is. ``duplicate`` is the fraction of
 samples given the frame repeats of a frame-rate conversion (:func:`duplicate_frames`); ``jitter`` > 0 adds
 detector-like noise to the training histories (:func:`jitter_history`). A validation split by sequence
-drives early stopping; a checkpoint after every epoch makes an interrupted run resumable
-(``resume=True`` continues from ``<out>.ckpt``); the best epoch's weights are written to ``out``.
+drives early stopping and the choice of the written epoch (``select``); a checkpoint after every epoch
+makes an interrupted run resumable (``resume=True`` continues from ``<out>.ckpt``); the best epoch's
+weights are written to ``out``.
 Validation and the written weights use an exponential moving average of the weights
 (``ema_decay`` ramped in over ``ema_tau`` steps; ``ema_decay=0`` disables it).
 
 Batches group windows of similar swarm size (less padding); the batch order is shuffled.
+
+Recordings differ by an order of magnitude in how hard they are (UAVSwarm-59's swarm stops, and cv misses it by
+50 px; UAVSwarm-05's by 1 px), and with Eq. 11 over all windows the few hardest ones set the model's habits.
+``balance`` = p > 0 weights every window of a sequence by ``(cv ADE of that sequence)^-p`` (mean weight 1),
+p = 1 giving every recording the same say relative to its difficulty. ``select="sequence"`` picks the
+epoch by the mean over validation sequences of ``ADE(model) / ADE(cv)`` instead of the ADE over all windows,
+for the same reason: with ``"ade"``, the one validation sequence where the swarm stops decides.
 
 Example:
     >>> cfg = TrainMotionConfig(predictor="eqmotion", epochs=2)
@@ -67,6 +75,9 @@ class TrainMotionConfig:
     duplicate: float = 0.5
     jitter: float = 0.0
     zoom: tuple[float, float] = (0.8, 1.25)
+    balance: float = 0.0
+    select: str = "ade"
+    keep_epochs: bool = False
     seed: int = 0
     model: dict[str, Any] = field(default_factory=dict)
 
@@ -82,6 +93,8 @@ class WindowTensors:
         mask: ``(G, N)`` real agents; ``target_mask`` ``(G, N)`` scored agents.
         scale: ``(G, 2)`` image width/height (pixels per normalised unit).
         count: ``(G,)`` agents per group (for size-bucketed batches).
+        seq: ``(G,)`` index of the sequence each group comes from.
+        weight: ``(G,)`` loss weight of each group (ones unless :func:`balance_weights` set them).
     """
 
     positions: torch.Tensor
@@ -91,9 +104,12 @@ class WindowTensors:
     target_mask: torch.Tensor
     scale: torch.Tensor
     count: np.ndarray
+    seq: np.ndarray
+    weight: torch.Tensor
 
     @classmethod
-    def from_groups(cls, groups: list[WindowGroup]) -> WindowTensors:
+    def from_groups(cls, groups: list[WindowGroup], seq: np.ndarray | None = None) -> WindowTensors:
+        """Pad ``groups``; ``seq`` (``(G,)``) names their sequences (all 0 when omitted)."""
         if not groups:
             raise SctmotError("no forecast window in the training data (need T+P consecutive observed frames)")
         arr = pad_groups(groups)
@@ -106,7 +122,21 @@ class WindowTensors:
             target_mask=torch.tensor(arr["target_mask"]),
             scale=torch.tensor(arr["image_size"], dtype=torch.float32),
             count=np.array([len(g.ids) for g in groups]),
+            seq=np.zeros(len(groups), int) if seq is None else np.asarray(seq),
+            weight=torch.ones(len(groups)),
         )
+
+    @classmethod
+    def from_sequences(
+        cls, seqs: SequenceABC[Sequence], history: int, horizon: int, reverse: bool = False
+    ) -> WindowTensors:
+        """Every window group of ``seqs`` (:func:`load_windows`) with its sequence index."""
+        groups, seq = [], []
+        for i, s in enumerate(seqs):
+            g = load_windows([s], history, horizon, reverse)
+            groups += g
+            seq += [i] * len(g)
+        return cls.from_groups(groups, np.array(seq, int))
 
     def __len__(self) -> int:
         return len(self.count)
@@ -149,6 +179,35 @@ def load_windows(seqs: SequenceABC[Sequence], history: int, horizon: int, revers
         if reverse:
             groups.extend(extract_windows(reverse_time(gt, s.info.seq_length), s.info, history, horizon))
     return groups
+
+
+def sequence_cv_ade(data: WindowTensors) -> np.ndarray:
+    """``(S,)`` mean-velocity cv's ADE per sequence index, in normalised units (NaN: no scored window)."""
+    cv = anchor_forecast(data.positions, data.target.shape[2], "cv")
+    err = torch.linalg.vector_norm(cv - data.target, dim=-1).mean(-1)  # (G, N)
+    tm = data.target_mask.float()
+    per_group = (err * tm).sum(1).numpy(), tm.sum(1).numpy()
+    n_seq = int(data.seq.max()) + 1
+    tot, cnt = np.bincount(data.seq, per_group[0], n_seq), np.bincount(data.seq, per_group[1], n_seq)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return tot / cnt
+
+
+def balance_weights(data: WindowTensors, power: float) -> torch.Tensor:
+    """``(G,)`` loss weights ``(cv ADE of the group's sequence)^-power``, scaled to mean 1 over scored windows.
+
+    Example:
+        >>> import torch
+        >>> w = torch.tensor([1.0, 1.0, 4.0]) ** -1.0  # the weights of three groups with cv ADE 1, 1, 4
+        >>> [round(float(x), 3) for x in w / w.mean()]
+        [1.333, 1.333, 0.333]
+    """
+    ade = sequence_cv_ade(data)
+    floor = np.nanmedian(ade) * 0.1  # a recording where nothing moves must not take all the weight
+    w = np.maximum(np.nan_to_num(ade, nan=1.0), floor)[data.seq] ** -power
+    scored = data.target_mask.sum(1).numpy()
+    w = w * scored.sum() / max((w * scored).sum(), 1e-12)
+    return torch.tensor(w, dtype=torch.float32)
 
 
 def split_by_sequence(seqs: SequenceABC[Sequence], val_fraction: float, seed: int) -> tuple[list, list]:
@@ -222,9 +281,12 @@ def jitter_history(pos: torch.Tensor, sizes: torch.Tensor, jitter: float, gen: t
 
 @torch.no_grad()
 def evaluate_model(model: torch.nn.Module, data: WindowTensors, batch_size: int = 128) -> dict[str, float]:
-    """Validation loss (Eq. 11, normalised units) and ADE/FDE in pixels of ``model`` and of mean-velocity cv."""
+    """Validation loss (Eq. 11, normalised units), ADE/FDE in pixels of ``model`` and of mean-velocity cv, and
+    ``seq_ratio``: the mean over sequences of the model's ADE divided by cv's."""
     model.eval()
     tot = {"loss": 0.0, "ade_px": 0.0, "fde_px": 0.0, "cv_ade_px": 0.0, "cv_fde_px": 0.0}
+    n_seq = int(data.seq.max()) + 1
+    seq_ade = {"": np.zeros(n_seq), "cv_": np.zeros(n_seq)}
     n_agents = 0
     for idx in data.batches(batch_size, None):
         pos, tgt, _, mask, tmask, scale = data.batch(idx)
@@ -232,12 +294,17 @@ def evaluate_model(model: torch.nn.Module, data: WindowTensors, batch_size: int 
         k = int(tmask.sum())
         tot["loss"] += float(motion_loss(pred, tgt, tmask)) * k
         cv = anchor_forecast(pos, tgt.shape[2], "cv")
+        seq = np.repeat(data.seq[idx], tmask.sum(1).numpy())  # (k,) sequence of each scored agent
         for name, p in (("", pred), ("cv_", cv)):
             err = torch.linalg.vector_norm((p - tgt) * scale[:, None, None, :], dim=-1)[tmask]  # (k, P)
             tot[name + "ade_px"] += float(err.mean(1).sum())
             tot[name + "fde_px"] += float(err[:, -1].sum())
+            seq_ade[name] += np.bincount(seq, err.mean(1).numpy(), n_seq)
         n_agents += k
-    return {k: v / max(n_agents, 1) for k, v in tot.items()}
+    out = {k: v / max(n_agents, 1) for k, v in tot.items()}
+    seen = seq_ade["cv_"] > 0
+    out["seq_ratio"] = float(np.mean(seq_ade[""][seen] / seq_ade["cv_"][seen])) if seen.any() else math.nan
+    return out
 
 
 def train_motion(
@@ -275,8 +342,12 @@ def train_motion(
     model = spec.model(model_cfg)
     if val_seqs is None:
         train_seqs, val_seqs = split_by_sequence(train_seqs, cfg.val_fraction, cfg.seed)
-    train = WindowTensors.from_groups(load_windows(train_seqs, cfg.history, cfg.horizon, cfg.reverse))
-    val = WindowTensors.from_groups(load_windows(val_seqs, cfg.history, cfg.horizon)) if val_seqs else train
+    if cfg.select not in ("ade", "sequence"):
+        raise SctmotError(f"select={cfg.select!r}: use 'ade' or 'sequence'")
+    train = WindowTensors.from_sequences(train_seqs, cfg.history, cfg.horizon, cfg.reverse)
+    if cfg.balance > 0:
+        train.weight = balance_weights(train, cfg.balance)
+    val = WindowTensors.from_sequences(val_seqs, cfg.history, cfg.horizon) if val_seqs else train
     log(
         f"train: {len(train_seqs)} sequences, {len(train)} window groups, {int(train.target_mask.sum())} windows; "
         f"val: {len(val_seqs)} sequences, {int(val.target_mask.sum())} windows"
@@ -309,10 +380,11 @@ def train_motion(
         run = 0.0
         for i, idx in enumerate(bar):
             pos, tgt, sizes, mask, tmask, _ = train.batch(idx)
+            weight = train.weight[torch.as_tensor(idx)]  # (B,)
             pos, tgt = duplicate_frames(pos, tgt, cfg.duplicate, gen)
             pos = jitter_history(pos, sizes, cfg.jitter, gen)
             pos, tgt = augment(pos, tgt, cfg, gen)
-            loss = motion_loss(model(pos, mask), tgt, tmask) * 100  # % of the image size
+            loss = motion_loss(model(pos, mask), tgt, tmask, weight) * 100  # % of the image size
             opt.zero_grad(set_to_none=True)
             loss.backward()
             torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip)
@@ -326,16 +398,20 @@ def train_motion(
         metrics = evaluate_model(final, val)
         state["epoch"] += 1
         state["history"].append({"epoch": state["epoch"], "train_loss": run, **metrics})
-        improved = metrics["ade_px"] < state["best"]
+        score = metrics["ade_px"] if cfg.select == "ade" else metrics["seq_ratio"]
+        improved = score < state["best"]
+        info = {**(extra or {}), "epoch": state["epoch"], "val": metrics, "train_config": _plain(cfg)}
+        if cfg.keep_epochs:
+            save_weights(final, cfg.predictor, out.with_name(f"{out.stem}.epoch{state['epoch']}{out.suffix}"), info)
         if improved:
-            state.update(best=metrics["ade_px"], best_epoch=state["epoch"], bad=0)
-            info = {**(extra or {}), "epoch": state["epoch"], "val": metrics, "train_config": _plain(cfg)}
+            state.update(best=score, best_epoch=state["epoch"], bad=0)
             save_weights(final, cfg.predictor, out, info)
         else:
             state["bad"] += 1
         log(
             f"epoch {state['epoch']}: train {run:.4f}  val ADE {metrics['ade_px']:.3f}px FDE {metrics['fde_px']:.3f}px"
-            f"  (cv {metrics['cv_ade_px']:.3f}/{metrics['cv_fde_px']:.3f}){'  *' if improved else ''}"
+            f"  (cv {metrics['cv_ade_px']:.3f}/{metrics['cv_fde_px']:.3f})  per-sequence ratio to cv "
+            f"{metrics['seq_ratio']:.4f}{'  *' if improved else ''}"
         )
         if ema is not None:
             state["ema_updates"] = ema.updates
@@ -347,7 +423,9 @@ def train_motion(
     return {
         "epochs": state["epoch"],
         "best_epoch": state["best_epoch"],
-        "best_val_ade_px": state["best"],
+        "best_val_ade_px": next(
+            (h["ade_px"] for h in state["history"] if h["epoch"] == state["best_epoch"]), math.inf
+        ),
         "history": state["history"],
     }
 
