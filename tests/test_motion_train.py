@@ -14,10 +14,13 @@ from sctmot.train.motion import (
     TrainMotionConfig,
     WindowTensors,
     augment,
+    balance_weights,
     duplicate_frames,
+    evaluate_model,
     jitter_history,
     load_windows,
     reverse_time,
+    sequence_cv_ade,
     train_motion,
 )
 
@@ -167,3 +170,48 @@ def test_train_cli(swarm_root, tmp_path):
     with pytest.raises(SystemExit) as e:
         main(["train", "motion", "--data", str(tmp_path / "none"), "--out", str(out)])
     assert e.value.code == 2
+
+
+def test_balance_weights_equalise_sequences_relative_to_their_cv_error(swarm_root):
+    data = WindowTensors.from_sequences(discover_sequences(swarm_root), 8, 6)
+    assert sorted(set(data.seq.tolist())) == [0, 1, 2, 3]
+    ade = sequence_cv_ade(data)  # (4,) the swarms circle at different rates: cv errs differently
+    assert ade.max() > 1.3 * ade.min()
+    w = balance_weights(data, 1.0).numpy()
+    scored = data.target_mask.sum(1).numpy()
+    assert (w * scored).sum() / scored.sum() == pytest.approx(1.0, rel=1e-5)
+    per_seq = np.array([w[data.seq == i][0] for i in range(4)])
+    assert np.allclose(per_seq * ade, (per_seq * ade)[0], rtol=1e-5)  # weight proportional to 1 / cv ADE
+    assert np.allclose(balance_weights(data, 0.0).numpy(), 1.0)
+
+
+class _CV(torch.nn.Module):
+    def forward(self, pos, mask):
+        from sctmot.models.smtp import anchor_forecast
+
+        return anchor_forecast(pos, 6, "cv")
+
+
+def test_evaluate_model_per_sequence_ratio_of_cv_is_one(swarm_root):
+    data = WindowTensors.from_sequences(discover_sequences(swarm_root), 8, 6)
+    m = evaluate_model(_CV(), data)
+    assert m["seq_ratio"] == pytest.approx(1.0) and m["ade_px"] == pytest.approx(m["cv_ade_px"])
+
+
+def test_select_by_sequence_ratio_and_keep_epochs(swarm_root, tmp_path):
+    torch.set_num_threads(1)
+    seqs = discover_sequences(swarm_root)
+    cfg = TrainMotionConfig(
+        predictor="smtp", history=8, horizon=6, epochs=2, batch_size=8, lr=3e-3, warmup_steps=5, model=TINY_SMTP,
+        ema_decay=0.0, balance=1.0, select="sequence", keep_epochs=True,
+    )  # fmt: skip
+    out = tmp_path / "m.safetensors"
+    summary = train_motion(seqs[:2], out, cfg, val_seqs=seqs[2:], progress=False, log=lambda s: None)
+    hist = summary["history"]
+    best = min(hist, key=lambda h: h["seq_ratio"])
+    assert summary["best_epoch"] == best["epoch"] and summary["best_val_ade_px"] == best["ade_px"]
+    for e in (1, 2):
+        assert load_weights(tmp_path / f"m.epoch{e}.safetensors")[2]["epoch"] == e
+    assert load_weights(out)[2]["epoch"] == best["epoch"]
+    with pytest.raises(SctmotError, match="select"):
+        train_motion(seqs[:2], tmp_path / "x.safetensors", TrainMotionConfig(select="median"), val_seqs=seqs[2:])
