@@ -63,3 +63,19 @@ def test_padding_and_single_agent(model):
         single = model(pos[:, :1], torch.ones(1, 1, dtype=torch.bool))
     torch.testing.assert_close(padded[:, :3], base)
     assert single.shape == (1, 1, 12, 2) and torch.isfinite(single).all()
+
+
+def test_kalman_anchor_starts_at_the_kalman_forecast_and_stays_equivariant():
+    from dataclasses import replace
+
+    from sctmot.models.smtp import anchor_forecast
+
+    torch.manual_seed(0)
+    m = EqMotion(replace(tiny_eqmotion(), anchor="kalman")).eval().double()
+    pos, mask = _swarm(), torch.ones(1, 5, dtype=torch.bool)
+    with torch.no_grad():
+        torch.testing.assert_close(m(pos, mask), anchor_forecast(pos, 12, "kalman"))  # W_out starts at zero
+        torch.nn.init.normal_(m.w_out.weight, std=0.5)
+        rot = torch.tensor([[0.6, -0.8], [0.8, 0.6]], dtype=torch.float64)
+        shift = torch.tensor([0.1, 0.4], dtype=torch.float64)
+        torch.testing.assert_close(m(pos @ rot.T + shift, mask), m(pos, mask) @ rot.T + shift, atol=1e-9, rtol=1e-9)

@@ -16,8 +16,9 @@ that rotate and translate with the input) and an **invariant** pattern feature `
   the equivariant non-linearity ``G_i ← G_i ⊙ (1 + tanh φ_n(h_i, ‖G_i‖_c))`` and
   ``h_i ← LN(h_i + φ_u(h_i, Σ_j m_ij))``;
 - output: ``Y_i = anchor_i + W_out G_i / disp_scale`` (a linear map C → P per coordinate), with the
-  same anchor as SMTP (``cv``: the mean-velocity extrapolation, W_out starting at zero; ``last``:
-  the last position). Both anchors are linear in the positions, so equivariance is kept.
+  same anchors as SMTP (``cv``: the mean-velocity extrapolation, ``kalman``: the Kalman filter's forecast,
+  W_out starting at zero for both; ``last``: the last position). All three are linear in the positions with
+  weights summing to one, so equivariance is kept.
 
 Deterministic single prediction, same normalised coordinates, displacement output and training
 loop (Eq. 11 loss) as SMTP, so the comparison is fair. Padded agents are masked out of every mean
@@ -118,7 +119,7 @@ class EqMotion(nn.Module):
         self.edge = _mlp(2 * c.hidden + c.channels, c.hidden, c.edge_types)
         self.layers = nn.ModuleList(EqLayer(c.channels, c.hidden, c.edge_types) for _ in range(c.layers))
         self.w_out = nn.Linear(c.channels, c.horizon, bias=False)
-        if c.anchor == "cv":  # start from the constant-velocity forecast
+        if c.anchor in ("cv", "kalman"):  # start from the anchor's forecast
             nn.init.zeros_(self.w_out.weight)
 
     def forward(self, positions: torch.Tensor, mask: torch.Tensor, embeddings: torch.Tensor | None = None):

@@ -127,7 +127,7 @@ def kalman_weights(history: int, horizon: int) -> torch.Tensor:
     impulses = np.zeros((1, history, history, 2))  # (1, N=T impulses, T, 2)
     impulses[0, np.arange(history), np.arange(history), 0] = 1.0
     out = kf.predict(impulses, np.ones((1, history), bool), (1000, 1000))  # (1, T, P, 2)
-    return torch.tensor(out[0, :, :, 0].T, dtype=torch.float32)  # (P, T)
+    return torch.tensor(out[0, :, :, 0].T, dtype=torch.float64)  # (P, T); callers cast to their dtype
 
 
 def anchor_forecast(pos: torch.Tensor, horizon: int, anchor: str) -> torch.Tensor:
