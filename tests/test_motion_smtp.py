@@ -15,10 +15,10 @@ from sctmot.models.smtp import (
 )
 
 
-@pytest.fixture(scope="module")
-def model() -> SMTP:
+@pytest.fixture(scope="module", params=[False, True], ids=["paper-queries", "motion-queries"])
+def model(request) -> SMTP:
     torch.manual_seed(0)
-    m = SMTP(tiny_smtp()).eval()
+    m = SMTP(tiny_smtp(motion_queries=request.param)).eval()
     torch.nn.init.normal_(m.decoder[-1].weight, std=0.5)  # the cv-anchored decoder starts at zero
     return m
 
@@ -126,12 +126,13 @@ def test_causal_conv_does_not_see_the_future():
     assert not torch.allclose(a[:, 5:], b[:, 5:])
 
 
-def test_encoder_is_causal_over_time():
+@pytest.mark.parametrize("motion_queries", [False, True])
+def test_encoder_is_causal_over_time(motion_queries):
     """With the causal attention mask, steps < tau of O_st do not depend on inputs at steps >= tau
     (checked by hooking the conv output). Needs the image-axes frame: the swarm-velocity frame is
     defined by the whole history (first to last frame), so there every step sees the last one."""
     torch.manual_seed(0)
-    model = SMTP(tiny_smtp(swarm_frame="first")).eval()
+    model = SMTP(tiny_smtp(swarm_frame="first", motion_queries=motion_queries)).eval()
     seen = []
     h = model.conv.register_forward_hook(lambda m, i, o: seen.append(o.detach()))
     pos = _swarm(1, 4)
@@ -235,3 +236,19 @@ def test_predictor_wrapper_pixels_round_trip(tmp_path):
     with torch.no_grad():
         ref = m.eval()(torch.tensor(pos / np.array([640.0, 480.0]), dtype=torch.float32), torch.ones(1, 3, dtype=bool))
     np.testing.assert_allclose(out, ref.numpy() * np.array([640.0, 480.0]), rtol=1e-5, atol=1e-3)
+
+
+@pytest.mark.parametrize("motion_queries", [False, True])
+def test_spatial_attention_is_per_agent_only_with_motion_queries(motion_queries):
+    """With E = 0 the paper's Eq. 7 queries are equal for all agents, so its output is one vector per frame;
+    ``motion_queries`` makes it differ per agent."""
+    torch.manual_seed(0)
+    model = SMTP(tiny_smtp(motion_queries=motion_queries)).eval()
+    seen = []
+    h = model.spatial_att.register_forward_hook(lambda m, i, o: seen.append(o[0].detach()))
+    with torch.no_grad():
+        model(_swarm(1, 4, seed=2), torch.ones(1, 4, dtype=torch.bool))
+    h.remove()
+    out = seen[0]  # (B*T, N, f)
+    same = torch.allclose(out, out[:, :1].expand_as(out), atol=1e-6)
+    assert same != motion_queries

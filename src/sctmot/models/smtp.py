@@ -44,7 +44,11 @@ Reading of the paper (DESIGN §2 reading notes), each a config field where it is
 - Eq. 4 attends over time within each agent, Eq. 7 over agents within each frame with padded
   agents masked; both k = 8 heads, d_k = f / k;
 - a learned per-step time embedding is added to the queries E (with E = 0, trajectory-only
-  data, every step would otherwise ask the same query); ``causal_attention`` masks Eq. 4 so that
+  data, every step would otherwise ask the same query); with ``motion_queries`` the queries are
+  ``E + M`` (Eq. 4) and ``E + A`` (Eq. 7): with E = 0 the paper's queries are the same for every agent, so
+  Eq. 7's output is one vector per frame shared by the whole swarm and Eq. 4's a fixed pooling of an
+  agent's steps; adding the motion features lets each agent ask its own question (self-attention when
+  E = 0, appearance-led once embeddings exist); ``causal_attention`` masks Eq. 4 so that
   step τ only sees steps <= τ, making the whole encoder causal like Eq. 8's convolution;
 - Eq. 5 neighbours: the ``ne`` nearest agents at the last history frame within radius
   ``radius`` × image diagonal (normalised coordinates); missing neighbours contribute zero;
@@ -88,6 +92,7 @@ class SMTPConfig:
     d_out: int = 128
     decoder_hidden: int = 256
     causal_attention: bool = True
+    motion_queries: bool = False
     pos_scale: float = 4.0  # swarm_frame "first" / "image" only
     vel_scale: float = 100.0  # swarm_frame "first" / "image" only
     disp_scale: float = 20.0  # swarm_frame "first" / "image" only
@@ -288,14 +293,15 @@ class SMTP(nn.Module):
         m = self.w_fuse(torch.cat([cc, vv], -1))
         # Eq. 4: temporal-posture attention within each agent (queries E, keys/values M)
         causal = torch.ones(t, t, dtype=torch.bool, device=pos.device).triu(1) if c.causal_attention else None
-        q, kv = ee.reshape(b * n, t, -1), m.reshape(b * n, t, -1)
+        q = (ee + m if c.motion_queries else ee).reshape(b * n, t, -1)
+        kv = m.reshape(b * n, t, -1)
         tm, _ = self.temporal_att(q, kv, kv, attn_mask=causal, need_weights=False)
         tm = self.mlp_t(tm).reshape(b, n, t, -1)  # (B, N, T, f)
         # Eq. 5-6: neighbour interactions (ne nearest within radius L at the last history frame)
         idx, valid = nearest_neighbours(pos[:, :, -1], mask, c.neighbours, c.radius * math.sqrt(2.0))
         a = self.w_a(torch.cat([vv, self._interactions(cc, vv, idx, valid)], -1)) + cc  # (B, N, T, f)
         # Eq. 7: global-local spatial-posture attention across agents per frame (queries E, keys/values A)
-        qs = ee.transpose(1, 2).reshape(b * t, n, -1)
+        qs = (ee + a if c.motion_queries else ee).transpose(1, 2).reshape(b * t, n, -1)
         ks = a.transpose(1, 2).reshape(b * t, n, -1)
         pad = (~mask)[:, None, :].expand(b, t, n).reshape(b * t, n)
         g, _ = self.spatial_att(qs, ks, ks, key_padding_mask=pad, need_weights=False)
