@@ -19,6 +19,13 @@ def _untrained_outputs(w: int = 320, h: int = 192) -> HeadOutput:
         return Detector(DetectorConfig.preset("nano")).eval()(torch.rand(1, 3, h, w) * 255)
 
 
+def _one_anchor(box: list[float]) -> HeadOutput:
+    """Head output of a single stride-8 anchor at (4, 4) predicting ``box`` (cx, cy, w, h) with zero logits."""
+    return HeadOutput(
+        torch.tensor([[box]]), torch.zeros(1, 1), torch.zeros(1, 1, 1), torch.tensor([[4.0, 4.0]]), torch.tensor([8.0])
+    )
+
+
 def test_every_tiny_gt_gets_a_positive() -> None:
     out = _untrained_outputs()
     rng = np.random.default_rng(0)
@@ -75,13 +82,7 @@ def test_no_gt_gives_no_positive_and_pure_objectness_loss() -> None:
 
 def test_loss_weights_and_minus_log_iou() -> None:
     # one anchor, prediction = half-overlapping box: IoU 1/3, L_reg = -log(1/3)
-    out = HeadOutput(
-        torch.tensor([[[6.0, 4.0, 8.0, 8.0]]]),
-        torch.zeros(1, 1),
-        torch.zeros(1, 1, 1),
-        torch.tensor([[4.0, 4.0]]),
-        torch.tensor([8.0]),
-    )
+    out = _one_anchor([6.0, 4.0, 8.0, 8.0])
     gt = torch.tensor([[2.0, 4.0, 8.0, 8.0]])
     parts = DetectionLoss(reg_weight=5.0)(out, [gt], [torch.zeros(1, dtype=torch.long)])
     assert math.isclose(float(parts["reg"]), -math.log(1 / 3), rel_tol=1e-4)
@@ -94,13 +95,7 @@ def test_loss_weights_and_minus_log_iou() -> None:
 
 def test_l1_term_is_off_by_default_and_adds_weighted_regression_units() -> None:
     # one positive at stride 8: centre 4 px off (0.5 strides), width 8 vs 4 (log 2), height exact
-    out = HeadOutput(
-        torch.tensor([[[6.0, 4.0, 8.0, 4.0]]]),
-        torch.zeros(1, 1),
-        torch.zeros(1, 1, 1),
-        torch.tensor([[4.0, 4.0]]),
-        torch.tensor([8.0]),
-    )
+    out = _one_anchor([6.0, 4.0, 8.0, 4.0])
     gt, cls = [torch.tensor([[2.0, 4.0, 4.0, 4.0]])], [torch.zeros(1, dtype=torch.long)]
     plain = DetectionLoss()(out, gt, cls)
     with_l1 = DetectionLoss(l1_weight=2.0)(out, gt, cls)
