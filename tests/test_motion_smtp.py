@@ -15,10 +15,14 @@ from sctmot.models.smtp import (
 )
 
 
-@pytest.fixture(scope="module", params=[False, True], ids=["paper-queries", "motion-queries"])
+@pytest.fixture(
+    scope="module",
+    params=[{}, {"motion_queries": True}, {"decode": "flatten"}],
+    ids=["paper-queries", "motion-queries", "flatten-decoder"],
+)
 def model(request) -> SMTP:
     torch.manual_seed(0)
-    m = SMTP(tiny_smtp(motion_queries=request.param)).eval()
+    m = SMTP(tiny_smtp(**request.param)).eval()
     torch.nn.init.normal_(m.decoder[-1].weight, std=0.5)  # the cv-anchored decoder starts at zero
     return m
 
@@ -196,6 +200,11 @@ def test_cv_gain_reproduces_a_held_frame():
     v = (pos[:, :, -1] - pos[:, :, 0]) / 7
     torch.testing.assert_close(out[:, :, 0], pos[:, :, -1])
     torch.testing.assert_close(out[:, :, 3], pos[:, :, -1] + 3 * v)
+
+
+def test_unknown_decode_is_an_error():
+    with pytest.raises(ValueError, match="decode"):
+        SMTP(tiny_smtp(decode="mean"))
 
 
 def test_wrong_history_length_is_an_error(model):

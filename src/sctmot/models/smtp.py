@@ -53,7 +53,10 @@ Reading of the paper (DESIGN §2 reading notes), each a config field where it is
 - Eq. 5 neighbours: the ``ne`` nearest agents at the last history frame within radius
   ``radius`` × image diagonal (normalised coordinates); missing neighbours contribute zero;
 - Eq. 8–9: two dilated causal conv layers (left padding, K = 3, r = 2) with SiLU between them;
-- Eq. 10 decodes from the last history step.
+- Eq. 10 "extends O_st along the temporal axis" before the two-layer MLP (``decode``): ``"last"`` decodes
+  from the last history step's ``d_out`` features (the causal convolution has summarised the window
+  into it), ``"flatten"`` from all T steps concatenated, ``(T · d_out)`` features, so W_0 sees each
+  step's features directly.
 
 Example:
     >>> import torch
@@ -97,6 +100,7 @@ class SMTPConfig:
     vel_scale: float = 100.0  # swarm_frame "first" / "image" only
     disp_scale: float = 20.0  # swarm_frame "first" / "image" only
     anchor: str = "kalman"
+    decode: str = "last"
     swarm_frame: str = "velocity"
     speed_floor: float = 0.002
 
@@ -229,6 +233,8 @@ class SMTP(nn.Module):
         c = self.config = config or SMTPConfig()
         if c.swarm_frame not in ("velocity", "first", "image"):
             raise ValueError(f"swarm_frame must be 'velocity', 'first' or 'image', got {c.swarm_frame!r}")
+        if c.decode not in ("last", "flatten"):
+            raise ValueError(f"decode must be 'last' or 'flatten', got {c.decode!r}")
         f = c.f
         # Eq. 2
         self.w_c = nn.Linear(2, f)
@@ -255,7 +261,8 @@ class SMTP(nn.Module):
         # Eq. 10
         self.out_dim = 3 if c.anchor == "cv-gain" else 2
         self.decoder = nn.Sequential(
-            nn.Linear(c.d_out, c.decoder_hidden), nn.SiLU(), nn.Linear(c.decoder_hidden, c.horizon * self.out_dim)
+            nn.Linear(c.d_out * (c.history if c.decode == "flatten" else 1), c.decoder_hidden),
+            nn.SiLU(), nn.Linear(c.decoder_hidden, c.horizon * self.out_dim)
         )
         if c.anchor in ("cv", "cv-gain", "kalman"):  # start from the constant-velocity / Kalman forecast
             nn.init.zeros_(self.decoder[-1].weight)
@@ -309,8 +316,9 @@ class SMTP(nn.Module):
         # Eq. 8-9: S = [T(M,E); G(A,E)^T], O_st = W'S + U(S)
         s = torch.cat([tm, g], -1).reshape(b * n, t, -1)  # (B*N, T, 2f)
         o = self.w_res(s) + self.conv(s)  # (B*N, T, d_out)
-        # Eq. 10: decode from the last step to P displacements
-        raw = self.decoder(o[:, -1]).reshape(b, n, c.horizon, self.out_dim)
+        # Eq. 10: decode (the last step or all T steps flattened) to P displacements
+        z = o[:, -1] if c.decode == "last" else o.reshape(b * n, -1)  # (B*N, d_out) | (B*N, T*d_out)
+        raw = self.decoder(z).reshape(b, n, c.horizon, self.out_dim)
         res = raw[..., :2] / c.disp_scale  # (B, N, P, 2) residual in image coordinates
         if c.swarm_frame == "velocity":  # residual in swarm-speed units along the swarm's axes
             res = torch.einsum("bji,bnpj->bnpi", rot, raw[..., :2]) * speed[:, None, None, None]
