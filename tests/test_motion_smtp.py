@@ -17,8 +17,8 @@ from sctmot.models.smtp import (
 
 @pytest.fixture(
     scope="module",
-    params=[{}, {"motion_queries": True}, {"decode": "flatten"}],
-    ids=["paper-queries", "motion-queries", "flatten-decoder"],
+    params=[{}, {"motion_queries": True}, {"decode": "last"}],
+    ids=["paper-queries", "motion-queries", "last-step-decoder"],
 )
 def model(request) -> SMTP:
     torch.manual_seed(0)
@@ -245,6 +245,31 @@ def test_predictor_wrapper_pixels_round_trip(tmp_path):
     with torch.no_grad():
         ref = m.eval()(torch.tensor(pos / np.array([640.0, 480.0]), dtype=torch.float32), torch.ones(1, 3, dtype=bool))
     np.testing.assert_allclose(out, ref.numpy() * np.array([640.0, 480.0]), rtol=1e-5, atol=1e-3)
+
+
+def test_weights_without_decode_field_load_as_last_step_decoder(tmp_path):
+    """Files written before ``decode`` existed hold no such key: they load as the decoder they were trained with."""
+    import json
+
+    from safetensors import safe_open
+    from safetensors.torch import load_file, save_file
+
+    from sctmot.motion.learned import load_weights, save_weights
+
+    torch.manual_seed(2)
+    old = SMTP(tiny_smtp(decode="last"))
+    save_weights(old, "smtp", tmp_path / "new.safetensors")
+    with safe_open(str(tmp_path / "new.safetensors"), framework="pt") as fh:
+        meta = fh.metadata()
+    config = json.loads(meta["config"])
+    del config["decode"]
+    meta["config"] = json.dumps(config)
+    save_file(load_file(str(tmp_path / "new.safetensors")), str(tmp_path / "old.safetensors"), metadata=meta)
+    loaded, kind, _ = load_weights(tmp_path / "old.safetensors")
+    assert kind == "smtp" and loaded.config.decode == "last"
+    x, mask = _swarm(1, 3), torch.ones(1, 3, dtype=torch.bool)
+    with torch.no_grad():
+        torch.testing.assert_close(loaded(x, mask), old.eval()(x, mask))
 
 
 @pytest.mark.parametrize("motion_queries", [False, True])

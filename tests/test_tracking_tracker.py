@@ -194,3 +194,23 @@ def test_appearance_separates_uavs_that_swap_places():
     outs = [trk.update(d, e) for d, e in zip(frames, embs, strict=True)]
     assert outs[5][:, 4].tolist() == [1.0, 2.0] and outs[5][0, 0] == 94
     assert outs[15][0, 0] == 124  # id 1 (embedding [1, 0]) is now the right-hand UAV
+
+
+def test_tracker_prefers_the_bundled_tracking_weights(tmp_path, monkeypatch):
+    """``weights=None`` loads ``weights/<kind>-tracker.safetensors`` where shipped, else ``<kind>.safetensors``."""
+    import sctmot.motion.learned as learned
+    from _motion_helpers import tiny_smtp
+    from sctmot.models.smtp import SMTP
+    from sctmot.tracking import build_track_predictor
+
+    save = learned.save_weights
+    save(SMTP(tiny_smtp(decoder_hidden=16)), "smtp", tmp_path / "smtp.safetensors")
+    monkeypatch.setattr(learned, "WEIGHTS_DIR", tmp_path)
+    assert learned.tracking_weights("smtp") is None
+    assert build_track_predictor("smtp").model.config.decoder_hidden == 16  # falls back to smtp.safetensors
+    save(SMTP(tiny_smtp(decoder_hidden=24)), "smtp", tmp_path / "smtp-tracker.safetensors")
+    assert learned.tracking_weights("smtp") == tmp_path / "smtp-tracker.safetensors"
+    assert SCTTracker(TrackerConfig()).motion.predictor.model.config.decoder_hidden == 24
+    explicit = build_track_predictor("smtp", str(tmp_path / "smtp.safetensors"))
+    assert explicit.model.config.decoder_hidden == 16
+    assert learned.tracking_weights("kalman") is None  # analytic predictors have no weights

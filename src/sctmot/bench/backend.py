@@ -34,8 +34,8 @@ from sctmot.errors import SctmotError
 from sctmot.eval import METRIC_KEYS, evaluate_tables, perturb_detections
 from sctmot.io.mot import MotTable, SeqInfo, discover_sequences, read_det
 from sctmot.io.splits import select_split
-from sctmot.motion import MotionPredictor, build_predictor
-from sctmot.tracking import SCTTracker, TrackerConfig
+from sctmot.motion import MotionPredictor
+from sctmot.tracking import SCTTracker, TrackerConfig, build_track_predictor
 from sctmot.tracking.sequence import frame_arrays, track_frames
 
 #: Small grids of each tracker's main thresholds for ``--tune-on`` (the product is searched).
@@ -121,7 +121,12 @@ class TrackerFactory:
     def predictor(self, name: str, weights: str | None) -> MotionPredictor:
         key = (name, weights)
         if key not in self._predictors:
-            self._predictors[key] = build_predictor(name, **({} if weights is None else {"weights": weights}))
+            p = build_track_predictor(name, weights)
+            # one untimed call, so one-off library start-up (torch thread pool, oneDNN kernels: about
+            # 0.5 s for SMTP) is not charged to the first row's per-frame time
+            pos = np.linspace(100.0, 200.0, 2 * p.history * 2).reshape(1, 2, p.history, 2)
+            p.predict(pos, np.ones((1, 2), bool), (640, 384), sizes=np.full_like(pos, 10.0))
+            self._predictors[key] = p
         return self._predictors[key]
 
     def __call__(self, spec: TrackerSpec, info: SeqInfo) -> Any:

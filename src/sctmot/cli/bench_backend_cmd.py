@@ -45,7 +45,7 @@ NOTES = (
     "--weights",
     multiple=True,
     help="NAME=PATH: weights for learned predictor NAME (smtp, eqmotion) in every sctmot row; a bare PATH is "
-    "for smtp. Default: the bundled weights. Repeatable.",
+    "for smtp. Default: the bundled tracking weights (smtp-tracker.safetensors for smtp). Repeatable.",
 )
 @click.option(
     "--tune-on",

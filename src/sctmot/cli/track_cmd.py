@@ -39,7 +39,12 @@ from sctmot.io.splits import select_split
     default=None,
     help="Motion predictor: smtp (default, bundled weights), eqmotion, kalman, cv. Overrides --config.",
 )
-@click.option("--weights", default=None, help="Weights file for a learned predictor (default: the bundled ones).")
+@click.option(
+    "--weights",
+    default=None,
+    help="Weights file for a learned predictor (default: the bundled tracking weights, "
+    "weights/smtp-tracker.safetensors for smtp).",
+)
 @click.option(
     "--config",
     "config",
@@ -60,9 +65,9 @@ def track(
 
     Writes OUT/<SEQ>.txt as frame,id,x,y,w,h,score,-1,-1,-1 (score it with ``sctmot eval``).
     """
-    from sctmot.motion import build_predictor
     from sctmot.tracking import SCTTracker, TrackerConfig
     from sctmot.tracking.sequence import frame_arrays, track_frames
+    from sctmot.tracking.tracker import build_track_predictor
 
     cfg = load_config(TrackerConfig, config)
     if predictor is not None:
@@ -71,7 +76,7 @@ def track(
         if not Path(weights).is_file():
             raise SctmotError(f"{weights}: no such weights file")
         cfg = replace(cfg, weights=weights)
-    model = build_predictor(cfg.predictor, **({} if cfg.weights is None else {"weights": cfg.weights}))
+    model = build_track_predictor(cfg.predictor, cfg.weights)
     seqs = select_split(discover_sequences(seqs_root), split)
     dets = {}
     for seq in seqs:  # read and validate everything before the long part starts

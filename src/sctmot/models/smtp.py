@@ -53,10 +53,11 @@ Reading of the paper (DESIGN §2 reading notes), each a config field where it is
 - Eq. 5 neighbours: the ``ne`` nearest agents at the last history frame within radius
   ``radius`` × image diagonal (normalised coordinates); missing neighbours contribute zero;
 - Eq. 8–9: two dilated causal conv layers (left padding, K = 3, r = 2) with SiLU between them;
-- Eq. 10 "extends O_st along the temporal axis" before the two-layer MLP (``decode``): ``"last"`` decodes
-  from the last history step's ``d_out`` features (the causal convolution has summarised the window
-  into it), ``"flatten"`` from all T steps concatenated, ``(T · d_out)`` features, so W_0 sees each
-  step's features directly.
+- Eq. 10 "extends O_st along the temporal axis" before the two-layer MLP (``decode``): ``"flatten"`` (the
+  default) decodes from all T steps concatenated, ``(T · d_out)`` features, so W_0 sees each step's
+  features directly; ``"last"`` from the last history step's ``d_out`` features only (the causal
+  convolution has summarised the window into it; weights files written before this option existed
+  load with it).
 
 Example:
     >>> import torch
@@ -100,7 +101,7 @@ class SMTPConfig:
     vel_scale: float = 100.0  # swarm_frame "first" / "image" only
     disp_scale: float = 20.0  # swarm_frame "first" / "image" only
     anchor: str = "kalman"
-    decode: str = "last"
+    decode: str = "flatten"
     swarm_frame: str = "velocity"
     speed_floor: float = 0.002
 
@@ -293,9 +294,10 @@ class SMTP(nn.Module):
             rel, sw, v_mul = (p - c_sw) * c.pos_scale, (c_sw - ref) * c.pos_scale, c.vel_scale
         cc = self.w_c(rel) + self.w_c_sw(sw)
         vv = self.w_v((v - v_sw) * v_mul) + self.w_v_sw(v_sw * v_mul)
-        if embeddings is None:
-            embeddings = pos.new_zeros(b, n, t, c.embed_dim)
-        ee = self.w_e(embeddings) + self.time_embed  # (B, N, T, f)
+        if embeddings is None:  # E = 0: W_e·0 is its bias, no need to run the projection
+            ee = (self.w_e.bias + self.time_embed).expand(b, n, t, -1)  # (B, N, T, f)
+        else:
+            ee = self.w_e(embeddings) + self.time_embed  # (B, N, T, f)
         # Eq. 3
         m = self.w_fuse(torch.cat([cc, vv], -1))
         # Eq. 4: temporal-posture attention within each agent (queries E, keys/values M)

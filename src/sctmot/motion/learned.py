@@ -17,7 +17,7 @@ Example:
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -35,10 +35,16 @@ WEIGHTS_DIR = Path(__file__).resolve().parent.parent / "weights"
 
 @dataclass
 class ModelSpec:
-    """How to build one kind of learned motion model."""
+    """How to build one kind of learned motion model.
+
+    ``legacy`` holds config values for weights files written before a field existed: the field's
+    value then (its old default), applied under the file's own config, so a later default change
+    does not alter what an old file loads as.
+    """
 
     model: type[nn.Module]
     config: type
+    legacy: dict[str, Any] = field(default_factory=dict)
 
 
 MOTION_MODELS: Registry[ModelSpec] = Registry("learned motion model")
@@ -48,7 +54,7 @@ def _register_models() -> None:
     from sctmot.models.eqmotion import EqMotion, EqMotionConfig
     from sctmot.models.smtp import SMTP, SMTPConfig
 
-    MOTION_MODELS.register("smtp")(ModelSpec(SMTP, SMTPConfig))
+    MOTION_MODELS.register("smtp")(ModelSpec(SMTP, SMTPConfig, legacy={"decode": "last"}))
     MOTION_MODELS.register("eqmotion")(ModelSpec(EqMotion, EqMotionConfig))
 
 
@@ -90,7 +96,8 @@ def load_weights(path: str | Path) -> tuple[nn.Module, str, dict[str, Any]]:
         raise SctmotError(f"{path}: no sctmot motion-model metadata (kind/config)")
     kind = meta["kind"]
     spec = MOTION_MODELS.get(kind)
-    model = spec.model(from_dict(spec.config, json.loads(meta["config"]), str(path)))
+    config = {**spec.legacy, **json.loads(meta["config"])}
+    model = spec.model(from_dict(spec.config, config, str(path)))
     try:
         model.load_state_dict(state)
     except RuntimeError as exc:
@@ -135,6 +142,17 @@ class LearnedPredictor(MotionPredictor):
             e = None if embeddings is None else torch.as_tensor(np.asarray(embeddings, np.float32))
             out = self.model(x, m, e).numpy() * scale  # (B, N, P, 2) px
         return np.where(np.asarray(mask, bool)[..., None, None], out, 0.0).astype(np.float64)
+
+
+def tracking_weights(kind: str) -> Path | None:
+    """The bundled weights the tracker uses for learned predictor ``kind``, or ``None`` for its default file.
+
+    The tracker feeds its predictor detector-noisy tracklets, so where a ``weights/{kind}-tracker.safetensors``
+    (trained with history jitter) is shipped it is the tracker's default; ``forecast`` and
+    ``build_predictor`` keep ``weights/{kind}.safetensors``, the better forecaster of clean trajectories.
+    """
+    path = WEIGHTS_DIR / f"{kind}-tracker.safetensors"
+    return path if kind in MOTION_MODELS and path.is_file() else None
 
 
 def _factory(kind: str):

@@ -8,6 +8,6 @@ Example:
     [1.0]
 """
 
-from sctmot.tracking.tracker import TRACKERS, SCTTracker, TrackerConfig, TrackMotion
+from sctmot.tracking.tracker import TRACKERS, SCTTracker, TrackerConfig, TrackMotion, build_track_predictor
 
-__all__ = ["TRACKERS", "SCTTracker", "TrackMotion", "TrackerConfig"]
+__all__ = ["TRACKERS", "SCTTracker", "TrackMotion", "TrackerConfig", "build_track_predictor"]

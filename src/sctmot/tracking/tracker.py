@@ -42,6 +42,7 @@ import numpy as np
 
 from sctmot.errors import SctmotError
 from sctmot.motion import MotionPredictor, build_predictor
+from sctmot.motion.learned import tracking_weights
 from sctmot.registry import Registry
 from sctmot.tracking.association import assign
 from sctmot.tracking.similarity import (
@@ -62,7 +63,8 @@ class TrackerConfig:
 
     Attributes:
         predictor: motion predictor for tracklets with T frames of history (registry name).
-        weights: weights file for a learned predictor (``None``: its bundled weights).
+        weights: weights file for a learned predictor (``None``: its bundled tracking weights,
+            :func:`build_track_predictor`).
         fallback: predictor for shorter tracklets (analytic, any history length).
         window: T', the sliding window in frames (history kept per tracklet, M_S and M_A banks).
         max_lost: the lost-track buffer: a tracklet missed for this many frames is dropped.
@@ -94,6 +96,19 @@ class TrackerConfig:
     report_lost: int = 3
     smooth_history: bool = False
     spatial: SpatialParams = field(default_factory=SpatialParams)
+
+
+def build_track_predictor(name: str, weights: str | None = None) -> MotionPredictor:
+    """The tracker's main predictor ``name``: from ``weights`` if given, else for a learned predictor its
+    bundled tracking weights (``weights/{name}-tracker.safetensors``, trained on jittered histories like
+    the tracker's noisy tracklets) where shipped, else its default weights.
+
+    Example:
+        >>> build_track_predictor("kalman").history
+        8
+    """
+    path = weights if weights is not None else tracking_weights(name)
+    return build_predictor(name, **({} if path is None else {"weights": path}))
 
 
 class TrackMotion:
@@ -154,8 +169,7 @@ class SCTTracker:
         if c.window < 2 or c.min_hits < 1 or c.max_lost < 1:
             raise SctmotError(f"tracker config: need window >= 2, min_hits >= 1, max_lost >= 1; got {c}")
         if predictor is None:
-            kwargs = {} if c.weights is None else {"weights": c.weights}
-            predictor = build_predictor(c.predictor, **kwargs)
+            predictor = build_track_predictor(c.predictor, c.weights)
         self.motion = TrackMotion(predictor, build_predictor(c.fallback, horizon=predictor.horizon))
         self.reset(image_size)
 
