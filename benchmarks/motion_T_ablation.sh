@@ -6,26 +6,31 @@
 # Usage:
 #   benchmarks/motion_T_ablation.sh train T [T ...]   # trains the given T values in parallel (1 thread each)
 #   benchmarks/motion_T_ablation.sh eval               # forecast table + JSON of the four models
-# Environment: DATA (default ../shared/data/uavswarm/train), OUT (runs/motion/ablation),
-#              EPOCHS (4), MINUTES (25: wall-clock cap per run).
+# Environment: DATA (training roots, default ../shared/data/uavswarm/train,data/synthswarm/train),
+#              GT (scored root, default ../shared/data/uavswarm/train), OUT (runs/motion/ablation),
+#              EPOCHS (4), MINUTES (25: wall-clock cap per run),
+#              RECIPE (the shipped smtp.safetensors recipe's other flags, default below).
 set -euo pipefail
-DATA=${DATA:-../shared/data/uavswarm/train}
+DATA=${DATA:-../shared/data/uavswarm/train,data/synthswarm/train}
+GT=${GT:-../shared/data/uavswarm/train}
 OUT=${OUT:-runs/motion/ablation}
 EPOCHS=${EPOCHS:-4}
 MINUTES=${MINUTES:-25}
+RECIPE=${RECIPE:---batch-size 32 --lr 0.0005 --patience 4 --duplicate 0.5 --balance 1 --select sequence}
 mkdir -p "$OUT"
 case "${1:-}" in
   train)
     shift
     for T in "$@"; do
+      # shellcheck disable=SC2086
       OMP_NUM_THREADS=1 sctmot train motion --data "$DATA" --split uavswarm-train --predictor smtp --history "$T" \
-        --epochs "$EPOCHS" --lr 5e-4 --max-minutes "$MINUTES" --out "$OUT/smtp_T$T.safetensors" \
+        --epochs "$EPOCHS" --max-minutes "$MINUTES" --threads 1 $RECIPE --out "$OUT/smtp_T$T.safetensors" \
         > "$OUT/train_T$T.log" 2>&1 &
     done
     wait
     ;;
   eval)
-    OMP_NUM_THREADS=1 sctmot forecast --gt "$DATA" --split uavswarm-val --history 16 --horizon 12 --predictors cv,kalman \
+    OMP_NUM_THREADS=1 sctmot forecast --gt "$GT" --split uavswarm-val --history 16 --horizon 12 --predictors cv,kalman \
       --weights "smtp-T4=$OUT/smtp_T4.safetensors" --weights "smtp-T8=$OUT/smtp_T8.safetensors" \
       --weights "smtp-T12=$OUT/smtp_T12.safetensors" --weights "smtp-T16=$OUT/smtp_T16.safetensors" \
       --json "$OUT/forecast_T16windows.json" 2>/dev/null | tee "$OUT/forecast_T16windows.txt"
