@@ -203,12 +203,11 @@ def test_tracker_prefers_the_bundled_tracking_weights(tmp_path, monkeypatch):
     from sctmot.models.smtp import SMTP
     from sctmot.tracking import build_track_predictor
 
-    save = learned.save_weights
-    save(SMTP(tiny_smtp(decoder_hidden=16)), "smtp", tmp_path / "smtp.safetensors")
+    learned.save_weights(SMTP(tiny_smtp(decoder_hidden=16)), "smtp", tmp_path / "smtp.safetensors")
     monkeypatch.setattr(learned, "WEIGHTS_DIR", tmp_path)
     assert learned.tracking_weights("smtp") is None
     assert build_track_predictor("smtp").model.config.decoder_hidden == 16  # falls back to smtp.safetensors
-    save(SMTP(tiny_smtp(decoder_hidden=24)), "smtp", tmp_path / "smtp-tracker.safetensors")
+    learned.save_weights(SMTP(tiny_smtp(decoder_hidden=24)), "smtp", tmp_path / "smtp-tracker.safetensors")
     assert learned.tracking_weights("smtp") == tmp_path / "smtp-tracker.safetensors"
     assert SCTTracker(TrackerConfig()).motion.predictor.model.config.decoder_hidden == 24
     explicit = build_track_predictor("smtp", str(tmp_path / "smtp.safetensors"))

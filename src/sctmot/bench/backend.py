@@ -122,8 +122,8 @@ class TrackerFactory:
         key = (name, weights)
         if key not in self._predictors:
             p = build_track_predictor(name, weights)
-            # one untimed call, so one-off library start-up (torch thread pool, oneDNN kernels: about
-            # 0.5 s for SMTP) is not charged to the first row's per-frame time
+            # one untimed call, so one-off library start-up (torch thread pool, oneDNN kernels) is not
+            # charged to the first row's per-frame time
             pos = np.linspace(100.0, 200.0, 2 * p.history * 2).reshape(1, 2, p.history, 2)
             p.predict(pos, np.ones((1, 2), bool), (640, 384), sizes=np.full_like(pos, 10.0))
             self._predictors[key] = p

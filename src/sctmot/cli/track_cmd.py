@@ -65,9 +65,8 @@ def track(
 
     Writes OUT/<SEQ>.txt as frame,id,x,y,w,h,score,-1,-1,-1 (score it with ``sctmot eval``).
     """
-    from sctmot.tracking import SCTTracker, TrackerConfig
+    from sctmot.tracking import SCTTracker, TrackerConfig, build_track_predictor
     from sctmot.tracking.sequence import frame_arrays, track_frames
-    from sctmot.tracking.tracker import build_track_predictor
 
     cfg = load_config(TrackerConfig, config)
     if predictor is not None:
