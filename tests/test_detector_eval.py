@@ -15,7 +15,7 @@ from _detector_helpers import render_dataset
 from sctmot.cli import main
 from sctmot.io.mot import discover_sequences
 from sctmot.models.detector.data import AugmentConfig, FrameIndex, TrainAugment
-from sctmot.models.detector.evaluate import FrameResult, coco_ap, matched_gt, size_bin, summarize
+from sctmot.models.detector.evaluate import FrameResult, coco_ap, matched_gt, nms_survivors, size_bin, summarize
 from sctmot.models.detector.postprocess import Letterbox
 
 
@@ -41,6 +41,17 @@ def test_recall_per_bin_at_thresholds() -> None:
     assert rep.recall["low@0.1"]["<8"] == 1.0 and rep.recall["low@0.1"][">=8"] == 0.5
     assert rep.recall["high@0.65"]["8-16"] == 0.0 and math.isnan(rep.recall["high@0.65"]["16-32"])
     assert size_bin(np.array([7.99, 8.0, 16.0, 32.0, 32.1])).tolist() == [0, 1, 2, 3, 3]
+
+
+def test_nms_ceiling_counts_gt_that_nms_would_remove() -> None:
+    # two 10 px UAVs side by side, 2 px overlap (IoU 0.11 > 0.1) and one alone: a perfect detector keeps 2 of 3
+    gt = np.array([[0, 0, 10, 10.0], [8, 0, 18, 10], [40, 40, 50, 50]])
+    res = FrameResult(gt, gt.copy(), np.array([0.9, 0.8, 0.7]))
+    rep = summarize([res], {"low": 0.1}, nms_iou=0.1)
+    assert rep.nms_ceiling[">=8"] == pytest.approx(2 / 3) and rep.recall["low@0.1"][">=8"] == 1.0
+    assert summarize([res], {"low": 0.1}, nms_iou=0.2).nms_ceiling["all"] == 1.0  # IoU 0.11 < 0.2: all kept
+    assert summarize([res], {"low": 0.1}).nms_ceiling == {} and "nms_ceiling" not in summarize([res], {}).to_dict()
+    assert nms_survivors(np.zeros((0, 4)), 0.1, np.random.default_rng(0)).shape == (0,)
 
 
 def test_letterbox_round_trip() -> None:

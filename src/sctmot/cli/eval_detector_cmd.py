@@ -48,7 +48,9 @@ def eval_detector(
     """Score detections (confidence >= 0.01, NMS IoU 0.1) against the ground truth.
 
     AP50 and AP50:95 come from pycocotools over all frames; recall is reported at the tracker's
-    low and high thresholds per UAV size bin (sqrt(w*h): <8, 8-16, 16-32, >32 px, and >=8).
+    low and high thresholds per UAV size bin (sqrt(w*h): <8, 8-16, 16-32, >32 px, and >=8). The
+    last row, "nms ceil", is the recall a perfect detector would keep after the model's NMS: in
+    dense swarms, overlapping UAVs that no detector with that NMS can all find.
 
     Example: sctmot eval-detector --data data/synthswarm/test --weights detector-nano-synthswarm --json det.json
     """
@@ -68,7 +70,9 @@ def eval_detector(
     seqs = check_sequences(seqs)
     model = load_detector(weights)
     report = summarize(
-        run_detector(model, seqs, batch_size, max_frames=max_frames), {"low": low_thresh, "high": high_thresh}
+        run_detector(model, seqs, batch_size, max_frames=max_frames),
+        {"low": low_thresh, "high": high_thresh},
+        nms_iou=model.cfg.nms_iou,
     )
     click.echo(f"{len(seqs)} sequences, {report.frames} frames, {report.num_gt} UAVs")
     click.echo(f"AP50 {report.ap50:.4f}   AP50:95 {report.ap50_95:.4f}")
@@ -77,6 +81,8 @@ def eval_detector(
     click.echo("gt count      " + "".join(f"{report.counts[g]:>8d}" for g in groups))
     for name, row in report.recall.items():
         click.echo(f"{name:<14}" + "".join(f"{row[g]:>8.3f}" for g in groups))
+    ceiling_name = f"nms ceil@{model.cfg.nms_iou:g}"
+    click.echo(f"{ceiling_name:<14}" + "".join(f"{report.nms_ceiling[g]:>8.3f}" for g in groups))
     if json_out:
         json_out.parent.mkdir(parents=True, exist_ok=True)
         d = report.to_dict() | {"weights": str(weights), "data": data, "split": split, "sequences": len(seqs)}

@@ -4,6 +4,11 @@ Recall is measured at the tracker's confidence thresholds (a gt counts as found 
 with score >= threshold overlaps it with IoU >= 0.5, one-to-one greedy by score, per frame);
 the size of a UAV is ``sqrt(w h)`` in original pixels, binned ``<8, 8-16, 16-32, >32``.
 
+With the detector's NMS IoU given, :func:`summarize` also reports the **NMS ceiling**: the recall a
+perfect detector (every gt box found exactly, scores in a seeded random order) keeps after that
+NMS. In dense swarms touching UAVs overlap by more than the paper's NMS IoU of 0.1, so no detector
+with that NMS can find them all; the ceiling says how much of a recall gap is the data's, not the model's.
+
 Example:
     >>> import numpy as np
     >>> size_bin(np.array([4., 8., 20., 40.])).tolist()
@@ -18,6 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import torch
+import torchvision
 from tqdm import tqdm
 
 from sctmot.io.mot import Sequence
@@ -44,7 +50,10 @@ class FrameResult:
 
 @dataclass
 class DetectorReport:
-    """Aggregate figures; ``recall[thr][bin]`` with bins of :data:`SIZE_BINS` plus ``">=8"`` and ``"all"``."""
+    """Aggregate figures; ``recall[thr][bin]`` with bins of :data:`SIZE_BINS` plus ``">=8"`` and ``"all"``.
+
+    ``nms_ceiling[bin]`` (empty unless :func:`summarize` got ``nms_iou``) is the recall of perfect boxes after NMS.
+    """
 
     ap50: float
     ap50_95: float
@@ -52,6 +61,8 @@ class DetectorReport:
     counts: dict[str, int] = field(default_factory=dict)
     frames: int = 0
     num_gt: int = 0
+    nms_iou: float | None = None
+    nms_ceiling: dict[str, float] = field(default_factory=dict)
 
     def to_dict(self) -> dict:
         return {
@@ -61,6 +72,7 @@ class DetectorReport:
             "gt_per_bin": self.counts,
             "frames": self.frames,
             "num_gt": self.num_gt,
+            **({"nms_iou": self.nms_iou, "nms_ceiling": self.nms_ceiling} if self.nms_iou is not None else {}),
         }
 
 
@@ -87,6 +99,23 @@ def matched_gt(res: FrameResult, thresh: float, iou: float = 0.5) -> np.ndarray:
         if row[j] >= iou:
             found[j] = True
     return found
+
+
+def nms_survivors(gt: np.ndarray, iou: float, rng: np.random.Generator) -> np.ndarray:
+    """``(G,)`` bool: gt boxes kept when class-agnostic NMS at ``iou`` runs on the gt itself, random score order.
+
+    Example:
+        >>> gt = np.array([[0, 0, 10, 10.0], [2, 0, 12, 10], [40, 40, 50, 50]])  # the first two: IoU 0.67
+        >>> int(nms_survivors(gt, 0.1, np.random.default_rng(0)).sum())
+        2
+    """
+    if not len(gt):
+        return np.zeros(0, dtype=bool)
+    scores = torch.from_numpy(rng.random(len(gt)))
+    kept = torchvision.ops.nms(torch.from_numpy(gt.astype(np.float64)), scores, iou).numpy()
+    out = np.zeros(len(gt), dtype=bool)
+    out[kept] = True
+    return out
 
 
 def coco_ap(results: list[FrameResult]) -> tuple[float, float]:
@@ -131,8 +160,17 @@ def coco_ap(results: list[FrameResult]) -> tuple[float, float]:
     return ap_per_iou[0], float(np.mean(ap_per_iou))
 
 
-def summarize(results: list[FrameResult], thresholds: dict[str, float]) -> DetectorReport:
-    """AP and per-bin recall at each named threshold (e.g. ``{"low": 0.1, "high": 0.5}``)."""
+def summarize(
+    results: list[FrameResult], thresholds: dict[str, float], nms_iou: float | None = None, seed: int = 0
+) -> DetectorReport:
+    """AP and per-bin recall at each named threshold (e.g. ``{"low": 0.1, "high": 0.5}``).
+
+    Args:
+        results: per-frame gt and detections.
+        thresholds: name -> confidence threshold for the recall rows.
+        nms_iou: the detector's NMS IoU; when given, also the NMS ceiling per bin (module docstring).
+        seed: seed of the ceiling's random score order.
+    """
     ap50, ap = coco_ap(results)
     gts = [r.gt for r in results if len(r.gt)]
     all_gt = np.concatenate(gts) if gts else np.zeros((0, 4))
@@ -144,7 +182,13 @@ def summarize(results: list[FrameResult], thresholds: dict[str, float]) -> Detec
     for tname, thr in thresholds.items():
         found = np.concatenate([matched_gt(r, thr) for r in results]) if results else np.zeros(0, bool)
         recall[f"{tname}@{thr:g}"] = {g: float(found[m].mean()) if m.any() else float("nan") for g, m in groups.items()}
-    return DetectorReport(ap50, ap, recall, {g: int(m.sum()) for g, m in groups.items()}, len(results), len(all_gt))
+    ceiling: dict[str, float] = {}
+    if nms_iou is not None:
+        rng = np.random.default_rng(seed)
+        kept = np.concatenate([nms_survivors(r.gt, nms_iou, rng) for r in results]) if results else np.zeros(0, bool)
+        ceiling = {g: float(kept[m].mean()) if m.any() else float("nan") for g, m in groups.items()}
+    counts = {g: int(m.sum()) for g, m in groups.items()}
+    return DetectorReport(ap50, ap, recall, counts, len(results), len(all_gt), nms_iou, ceiling)
 
 
 def run_detector(
