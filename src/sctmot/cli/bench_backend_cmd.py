@@ -45,7 +45,8 @@ NOTES = (
     "--weights",
     multiple=True,
     help="NAME=PATH: weights for learned predictor NAME (smtp, eqmotion) in every sctmot row; a bare PATH is "
-    "for smtp. Default: the bundled tracking weights (smtp-tracker.safetensors for smtp). Repeatable.",
+    "for smtp. Default: the bundled weights (weights/<name>-tracker.safetensors where shipped, else "
+    "weights/<name>.safetensors). Repeatable.",
 )
 @click.option(
     "--tune-on",

@@ -42,8 +42,8 @@ from sctmot.io.splits import select_split
 @click.option(
     "--weights",
     default=None,
-    help="Weights file for a learned predictor (default: the bundled tracking weights, "
-    "weights/smtp-tracker.safetensors for smtp).",
+    help="Weights file for a learned predictor (default: the bundled weights, "
+    "weights/<predictor>-tracker.safetensors where shipped, else weights/<predictor>.safetensors).",
 )
 @click.option(
     "--config",

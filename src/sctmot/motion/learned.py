@@ -147,9 +147,10 @@ class LearnedPredictor(MotionPredictor):
 def tracking_weights(kind: str) -> Path | None:
     """The bundled weights the tracker uses for learned predictor ``kind``, or ``None`` for its default file.
 
-    The tracker feeds its predictor detector-noisy tracklets, so where a ``weights/{kind}-tracker.safetensors``
-    (trained with history jitter) is shipped it is the tracker's default; ``forecast`` and
-    ``build_predictor`` keep ``weights/{kind}.safetensors``, the better forecaster of clean trajectories.
+    The tracker feeds its predictor detector-noisy tracklets, so a ``weights/{kind}-tracker.safetensors`` trained for
+    that (e.g. with history jitter), where shipped, is the tracker's default; ``forecast`` and ``build_predictor``
+    keep ``weights/{kind}.safetensors``. None is shipped at present: on the current detector's output the bundled
+    ``smtp.safetensors`` tracks better than the jitter-trained file that was (BENCHMARKS.md).
     """
     path = WEIGHTS_DIR / f"{kind}-tracker.safetensors"
     return path if kind in MOTION_MODELS and path.is_file() else None
