@@ -26,24 +26,23 @@ import torch
 
 from sctmot.io.mot import discover_sequences
 from sctmot.models.detector.data import gt_xyxy
-from sctmot.models.detector.evaluate import _iou_matrix, matched_gt, nms_survivors, run_detector
+from sctmot.models.detector.evaluate import FrameResult, matched_gt, run_detector, size_bin, summarize
 from sctmot.models.detector.weights import load_detector
+from sctmot.tracking.similarity import iou_matrix
 
 CLASSES = ("found", "nms-suppressed", "low-score", "mislocalised", "no-box")
 
 
-def ceiling(root: str, nms_iou: float, seed: int = 0) -> dict[str, float | int]:
-    """NMS ceiling of every annotated frame's gt (UAVs >= 8 px and all), as ``eval-detector`` computes it."""
-    rng = np.random.default_rng(seed)
-    kept, big = [], []
+def ceiling(root: str, nms_iou: float) -> dict[str, float | int]:
+    """NMS ceiling of every annotated frame's gt (UAVs >= 8 px and all): ``summarize``'s, without detections."""
+    none = np.zeros((0, 4))
+    frames = []
     for seq in discover_sequences(root):
         table = seq.load_gt()
-        for f in np.unique(table.frame):
-            gt = gt_xyxy(table.select(table.frame == f))
-            kept.append(nms_survivors(gt, nms_iou, rng))
-            big.append(np.sqrt((gt[:, 2] - gt[:, 0]) * (gt[:, 3] - gt[:, 1])) >= 8)
-    k, b = np.concatenate(kept), np.concatenate(big)
-    return {"gt_ge8": int(b.sum()), "ceiling_ge8": float(k[b].mean()), "ceiling_all": float(k.mean())}
+        gts = [gt_xyxy(table.select(table.frame == f)) for f in np.unique(table.frame)]
+        frames += [FrameResult(gt, none, none[:, 0]) for gt in gts]
+    rep = summarize(frames, {}, nms_iou=nms_iou)
+    return {"gt_ge8": rep.counts[">=8"], "ceiling_ge8": rep.nms_ceiling[">=8"], "ceiling_all": rep.nms_ceiling["all"]}
 
 
 def classify_misses(root: str, weights: str, max_frames: int, low: float = 0.1) -> dict[str, float | int]:
@@ -60,11 +59,11 @@ def classify_misses(root: str, weights: str, max_frames: int, low: float = 0.1) 
             continue
         size = np.sqrt((gt[:, 2] - gt[:, 0]) * (gt[:, 3] - gt[:, 1]))
         found = matched_gt(a, low)
-        iou = _iou_matrix(b.boxes, gt) if len(b.boxes) else np.zeros((0, len(gt)))  # (D, G)
+        iou = iou_matrix(b.boxes, gt) if len(b.boxes) else np.zeros((0, len(gt)))  # (D, G)
         centre = (gt[:, :2] + gt[:, 2:]) / 2
         dist = np.linalg.norm(centre[:, None] - centre[None], axis=-1) + np.eye(len(gt)) * 1e9  # (G, G)
         hi = b.scores >= low
-        for j in np.flatnonzero(size >= 8):
+        for j in np.flatnonzero(size_bin(size) >= 1):  # UAVs >= 8 px
             col = iou[:, j]
             if found[j]:
                 k = "found"

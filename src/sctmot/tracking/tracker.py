@@ -100,8 +100,8 @@ class TrackerConfig:
 
 def build_track_predictor(name: str, weights: str | None = None) -> MotionPredictor:
     """The tracker's main predictor ``name``: from ``weights`` if given, else for a learned predictor its
-    bundled tracking weights (``weights/{name}-tracker.safetensors``, trained on jittered histories like
-    the tracker's noisy tracklets) where shipped, else its default weights.
+    bundled tracking weights (``weights/{name}-tracker.safetensors``, trained for the tracker's noisy
+    tracklets, e.g. on jittered histories) where shipped (none is at present), else its default weights.
 
     Example:
         >>> build_track_predictor("kalman").history
