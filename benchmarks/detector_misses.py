@@ -24,11 +24,11 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from sctmot.boxes import iou_matrix
 from sctmot.io.mot import discover_sequences
 from sctmot.models.detector.data import gt_xyxy
 from sctmot.models.detector.evaluate import FrameResult, matched_gt, run_detector, size_bin, summarize
 from sctmot.models.detector.weights import load_detector
-from sctmot.tracking.similarity import iou_matrix
 
 CLASSES = ("found", "nms-suppressed", "low-score", "mislocalised", "no-box")
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from sctmot.tracking.association import assign
-from sctmot.tracking.similarity import SpatialParams, appearance_similarity, fuse, iou_matrix, spatial_similarity
+from sctmot.tracking.similarity import SpatialParams, appearance_similarity, fuse, spatial_similarity
 from sctmot.tracking.tracklet import TrackletBank
 
 
@@ -57,12 +57,6 @@ def test_appearance_similarity_and_fusion():
     assert appearance_similarity(det, bank, np.zeros((1, 3), bool)).tolist() == [[1.0, 1.0]]  # no bank: 1
     np.testing.assert_allclose(fuse(ma, np.array([[0.5, 0.5]])), [[0.5, 0.25]])
     assert fuse(None, np.array([[0.3]])).tolist() == [[0.3]]
-
-
-def test_iou_matrix():
-    a = np.array([[0.0, 0, 10, 10]])
-    b = np.array([[0.0, 0, 10, 10], [5.0, 0, 15, 10], [20.0, 20, 30, 30]])
-    np.testing.assert_allclose(iou_matrix(a, b), [[1.0, 1 / 3, 0.0]])
 
 
 def test_tracklet_bank_history_virtual_frames_and_futures():

@@ -40,6 +40,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from sctmot.boxes import iou_matrix
 from sctmot.errors import SctmotError
 from sctmot.motion import MotionPredictor, build_predictor
 from sctmot.motion.learned import tracking_weights
@@ -49,7 +50,6 @@ from sctmot.tracking.similarity import (
     SpatialParams,
     appearance_similarity,
     fuse,
-    iou_matrix,
     spatial_similarity,
 )
 from sctmot.tracking.tracklet import TrackletBank

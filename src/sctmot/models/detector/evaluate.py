@@ -26,6 +26,7 @@ import torch
 import torchvision
 from tqdm import tqdm
 
+from sctmot.boxes import iou_matrix
 from sctmot.io.mot import Sequence
 from sctmot.models.detector.data import FrameIndex
 from sctmot.models.detector.model import Detector
@@ -76,15 +77,6 @@ class DetectorReport:
         }
 
 
-def _iou_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    lt = np.maximum(a[:, None, :2], b[None, :, :2])
-    rb = np.minimum(a[:, None, 2:], b[None, :, 2:])
-    inter = (rb - lt).clip(min=0).prod(-1)
-    area_a = (a[:, 2:] - a[:, :2]).prod(-1)
-    area_b = (b[:, 2:] - b[:, :2]).prod(-1)
-    return inter / (area_a[:, None] + area_b[None] - inter + 1e-9)
-
-
 def matched_gt(res: FrameResult, thresh: float, iou: float = 0.5) -> np.ndarray:
     """``(G,)`` bool: gts found by a detection with score >= ``thresh`` (greedy one-to-one by score)."""
     found = np.zeros(len(res.gt), dtype=bool)
@@ -92,7 +84,7 @@ def matched_gt(res: FrameResult, thresh: float, iou: float = 0.5) -> np.ndarray:
     boxes, scores = res.boxes[keep], res.scores[keep]
     if not len(boxes) or not len(res.gt):
         return found
-    ious = _iou_matrix(boxes[np.argsort(-scores)], res.gt)
+    ious = iou_matrix(boxes[np.argsort(-scores)], res.gt)
     for row in ious:
         row = np.where(found, -1.0, row)
         j = int(row.argmax())
