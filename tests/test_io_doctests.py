@@ -10,6 +10,8 @@ import pytest
 MODULES = [
     "sctmot.io.mot",
     "sctmot.io.frames",
+    "sctmot.io.weights",
+    "sctmot.boxes",
     "sctmot.eval.mot_metrics",
     "sctmot.eval.perturb",
     "sctmot.cli.eval_cmd",

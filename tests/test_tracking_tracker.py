@@ -198,13 +198,14 @@ def test_appearance_separates_uavs_that_swap_places():
 
 def test_tracker_prefers_the_bundled_tracking_weights(tmp_path, monkeypatch):
     """``weights=None`` loads ``weights/<kind>-tracker.safetensors`` where shipped, else ``<kind>.safetensors``."""
+    import sctmot.io.weights
     import sctmot.motion.learned as learned
     from _motion_helpers import tiny_smtp
     from sctmot.models.smtp import SMTP
     from sctmot.tracking import build_track_predictor
 
     learned.save_weights(SMTP(tiny_smtp(decoder_hidden=16)), "smtp", tmp_path / "smtp.safetensors")
-    monkeypatch.setattr(learned, "WEIGHTS_DIR", tmp_path)
+    monkeypatch.setattr(sctmot.io.weights, "BUNDLED_DIR", tmp_path)
     assert learned.tracking_weights("smtp") is None
     assert build_track_predictor("smtp").model.config.decoder_hidden == 16  # falls back to smtp.safetensors
     learned.save_weights(SMTP(tiny_smtp(decoder_hidden=24)), "smtp", tmp_path / "smtp-tracker.safetensors")

@@ -44,9 +44,9 @@ NOTES = (
 @click.option(
     "--weights",
     multiple=True,
-    help="NAME=PATH: weights for learned predictor NAME (smtp, eqmotion) in every sctmot row; a bare PATH is "
-    "for smtp. Default: the bundled weights (weights/<name>-tracker.safetensors where shipped, else "
-    "weights/<name>.safetensors). Repeatable.",
+    help="NAME=PATH: weights for learned predictor NAME (smtp, eqmotion) in every sctmot row (PATH may name a "
+    "bundled file, e.g. smtp-T12); a bare PATH is for smtp. Default: the bundled weights "
+    "(weights/<name>-tracker.safetensors where shipped, else weights/<name>.safetensors). Repeatable.",
 )
 @click.option(
     "--tune-on",
@@ -94,6 +94,7 @@ def bench_backend(
     )
     from sctmot.config import load_config
     from sctmot.errors import SctmotError
+    from sctmot.io.weights import resolve_weights
     from sctmot.tracking import TrackerConfig
 
     specs = parse_trackers(trackers)
@@ -102,9 +103,7 @@ def bench_backend(
     for item in weights:
         name, sep, path = item.partition("=")
         name, path = (name, path) if sep else ("smtp", name)
-        if not Path(path).is_file():
-            raise SctmotError(f"{path}: no such weights file")
-        weight_files[name] = path
+        weight_files[name] = str(resolve_weights(path))
     gts, frames = load_bench_inputs(gt_root, detections, split)
     factory = TrackerFactory(base, weight_files)
     tuned: dict[str, dict] = {}

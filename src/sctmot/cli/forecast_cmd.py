@@ -65,8 +65,8 @@ def build_predictors(names: list[str], weights: dict[str, Path], history: int, h
 @click.option(
     "--weights",
     multiple=True,
-    help="NAME=PATH of a trained .safetensors (repeatable); NAME may be a registered name (smtp) or a new label "
-    "(smtp-T4), which is added to the predictors.",
+    help="NAME=PATH of a trained .safetensors or a bundled file's name (repeatable); NAME may be a registered "
+    "name (smtp) or a new label (smtp-T4), which is added to the predictors.",
 )
 @click.option("--history", type=click.IntRange(min=2), default=8, show_default=True, help="T: history frames.")
 @click.option("--horizon", type=click.IntRange(min=1), default=12, show_default=True, help="P: forecast frames.")

@@ -18,6 +18,7 @@ from sctmot.config import load_config
 from sctmot.errors import SctmotError
 from sctmot.io import discover_sequences, read_det, write_results
 from sctmot.io.splits import select_split
+from sctmot.io.weights import resolve_weights
 
 
 @click.command("track")
@@ -42,8 +43,8 @@ from sctmot.io.splits import select_split
 @click.option(
     "--weights",
     default=None,
-    help="Weights file for a learned predictor (default: the bundled weights, "
-    "weights/<predictor>-tracker.safetensors where shipped, else weights/<predictor>.safetensors).",
+    help="Weights file, or a bundled file's name (e.g. smtp-T12), for a learned predictor (default: the "
+    "bundled weights, weights/<predictor>-tracker.safetensors where shipped, else weights/<predictor>.safetensors).",
 )
 @click.option(
     "--config",
@@ -72,9 +73,7 @@ def track(
     if predictor is not None:
         cfg = replace(cfg, predictor=predictor, weights=None)
     if weights is not None:
-        if not Path(weights).is_file():
-            raise SctmotError(f"{weights}: no such weights file")
-        cfg = replace(cfg, weights=weights)
+        cfg = replace(cfg, weights=str(resolve_weights(weights)))
     model = build_track_predictor(cfg.predictor, cfg.weights)
     seqs = select_split(discover_sequences(seqs_root), split)
     dets = {}

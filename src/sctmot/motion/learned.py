@@ -27,10 +27,9 @@ from torch import nn
 
 from sctmot.config import from_dict, to_dict
 from sctmot.errors import SctmotError
+from sctmot.io.weights import bundled_weights, resolve_weights
 from sctmot.motion.base import PREDICTORS, MotionPredictor
 from sctmot.registry import Registry
-
-WEIGHTS_DIR = Path(__file__).resolve().parent.parent / "weights"
 
 
 @dataclass
@@ -79,13 +78,11 @@ def save_weights(model: nn.Module, kind: str, path: str | Path, extra: dict[str,
 
 
 def load_weights(path: str | Path) -> tuple[nn.Module, str, dict[str, Any]]:
-    """Read a model written by :func:`save_weights`; returns ``(model, kind, extra)``."""
+    """Read a model written by :func:`save_weights` (a path or a bundled name); returns ``(model, kind, extra)``."""
     from safetensors import safe_open
     from safetensors.torch import load_file
 
-    path = Path(path)
-    if not path.is_file():
-        raise SctmotError(f"{path}: no such weights file")
+    path = resolve_weights(path)
     try:
         with safe_open(str(path), framework="pt") as fh:
             meta = fh.metadata() or {}
@@ -152,13 +149,13 @@ def tracking_weights(kind: str) -> Path | None:
     keep ``weights/{kind}.safetensors``. None is shipped at present: on the current detector's output the bundled
     ``smtp.safetensors`` tracks better than the jitter-trained file that was (BENCHMARKS.md).
     """
-    path = WEIGHTS_DIR / f"{kind}-tracker.safetensors"
+    path = bundled_weights(f"{kind}-tracker")
     return path if kind in MOTION_MODELS and path.is_file() else None
 
 
 def _factory(kind: str):
     def build(weights: str | Path | None = None, history: int | None = None, horizon: int | None = None, **_: Any):
-        path = Path(weights) if weights else WEIGHTS_DIR / f"{kind}.safetensors"
+        path = resolve_weights(weights or kind)
         pred = LearnedPredictor.from_weights(path, kind)
         for name, want in (("history", history), ("horizon", horizon)):
             have = getattr(pred, name)

@@ -17,7 +17,6 @@ Example:
 from __future__ import annotations
 
 import json
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -26,6 +25,7 @@ from safetensors.torch import load_file, safe_open, save_file
 
 from sctmot.config import from_dict, to_dict
 from sctmot.errors import SctmotError
+from sctmot.io.weights import resolve_weights
 from sctmot.models.detector.model import Detector, DetectorConfig
 
 
@@ -37,18 +37,6 @@ def save_detector(model: Detector, path: str | Path, info: dict[str, Any] | None
     state = {k: v.detach().contiguous().cpu() for k, v in model.state_dict().items()}
     save_file(state, str(path), metadata={"format": "sctmot-detector", "config": json.dumps(cfg)})
     path.with_suffix(".json").write_text(json.dumps({"config": cfg, **(info or {})}, indent=2) + "\n")
-
-
-def resolve_weights(name_or_path: str | Path) -> Path:
-    """A path, or the name of a bundled file in ``sctmot/weights`` (with or without ``.safetensors``)."""
-    p = Path(name_or_path)
-    if p.is_file():
-        return p
-    stem = p.name if p.name.endswith(".safetensors") else f"{p.name}.safetensors"
-    bundled = Path(str(resources.files("sctmot") / "weights" / stem))
-    if bundled.is_file():
-        return bundled
-    raise SctmotError(f"{name_or_path}: no such weights file (nor a bundled one in sctmot/weights)")
 
 
 def load_detector(name_or_path: str | Path, **overrides: Any) -> Detector:
