@@ -22,3 +22,17 @@ def test_learned_predictors_load_bundled_files_by_name():
     assert LearnedPredictor.from_weights("smtp-T12").history == 12
     assert build_track_predictor("smtp", "smtp-T12").history == 12
     assert build_track_predictor("eqmotion").kind == "eqmotion"
+
+
+def test_forecast_cli_takes_a_bundled_weights_name(tmp_path):
+    import json
+
+    from _motion_helpers import write_swarm_root
+    from sctmot.cli import main
+
+    root = write_swarm_root(tmp_path / "gt", n_seqs=1, n_frames=40)
+    out = tmp_path / "f.json"
+    main(["forecast", "--gt", str(root), "--predictors", "cv", "--history", "12", "--weights", "t12=smtp-T12",
+          "--json", str(out)])  # fmt: skip
+    data = json.loads(out.read_text())["predictors"]
+    assert data["t12"]["windows"] == data["cv"]["windows"] > 0
