@@ -110,8 +110,34 @@ def test_forecast_cli_errors(tmp_path, capsys):
         (["--predictors", "nope"], "unknown predictor"),
         (["--predictors", "cv", "--weights", f"x={tmp_path / 'missing.safetensors'}"], "no such weights file"),
         (["--predictors", "smtp", "--history", "4"], "needs T=8"),
+        (["--predictors", "smtp@4"], "NAME@T needs an analytic predictor"),
+        (["--predictors", "cv@1"], "NAME@T needs an analytic predictor"),
+        (["--predictors", "cv@12"], "needs T=12 history frames"),
     ):
         with pytest.raises(SystemExit) as e:
             main(["forecast", "--gt", str(root), *args])
         assert e.value.code == 2
         assert msg in capsys.readouterr().err
+
+
+def test_forecast_cli_analytic_predictor_at_a_shorter_history(tmp_path):
+    """``cv@4`` on T = 8 windows is cv fed the last 4 frames: the same windows, its own errors."""
+    from dataclasses import replace
+
+    from _motion_helpers import write_swarm_root
+    from sctmot.cli import main
+    from sctmot.motion.forecast import predict_groups
+    from sctmot.motion.windows import extract_windows
+
+    root = write_swarm_root(tmp_path / "gt", n_seqs=1, n_frames=40)
+    out = tmp_path / "f.json"
+    main(["forecast", "--gt", str(root), "--predictors", "cv,cv@4", "--json", str(out)])
+    data = json.loads(out.read_text())["predictors"]
+    assert data["cv@4"]["windows"] == data["cv"]["windows"]
+    seq = discover_sequences(root)[0]
+    groups = [g for g in extract_windows(seq.load_gt(), seq.info, history=8, horizon=12) if g.target_mask.any()]
+    short = [replace(g, positions=g.positions[:, -4:], sizes=g.sizes[:, -4:]) for g in groups]
+    cv4 = build_predictor("cv", history=4, horizon=12)
+    manual = np.concatenate([p[g.target_mask] for p, g in zip(predict_groups(cv4, short, 64), short, strict=True)])
+    target = np.concatenate([g.target[g.target_mask] for g in groups])
+    assert data["cv@4"]["ADE_px"] == pytest.approx(np.linalg.norm(manual - target, axis=-1).mean(), rel=1e-9)

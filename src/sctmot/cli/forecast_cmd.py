@@ -35,8 +35,14 @@ def build_predictors(names: list[str], weights: dict[str, Path], history: int, h
 
     out = {}
     for name in dict.fromkeys(names + list(weights)):
+        base, at, own_t = name.partition("@")
         if name in weights:
             out[name] = LearnedPredictor.from_weights(weights[name])
+        elif at:  # an analytic predictor fed only the last T frames of each window, e.g. cv@8
+            if base not in PREDICTORS or base in MOTION_MODELS or not own_t.isdigit() or int(own_t) < 2:
+                raise SctmotError(f"predictor {name!r}: NAME@T needs an analytic predictor and T >= 2")
+            out[name] = build_predictor(base, history=int(own_t), horizon=horizon)
+            out[name].fixed_history = True
         else:
             if name not in PREDICTORS:
                 raise SctmotError(f"unknown predictor {name!r}; known: {', '.join(PREDICTORS.names())}")
@@ -60,7 +66,8 @@ def build_predictors(names: list[str], weights: dict[str, Path], history: int, h
     "--predictors",
     default="cv,cv-last,kalman,eqmotion,smtp",
     show_default=True,
-    help="Comma-separated registered predictors (smtp/eqmotion use the bundled weights unless --weights names them).",
+    help="Comma-separated registered predictors (smtp/eqmotion use the bundled weights unless --weights names "
+    "them); NAME@T feeds an analytic one only the last T history frames (cv@8 on --history 16 windows).",
 )
 @click.option(
     "--weights",
