@@ -16,10 +16,14 @@ def test_resolve_weights_path_then_bundled_name(tmp_path):
     assert resolve_weights("smtp-T12.safetensors") == BUNDLED_DIR / "smtp-T12.safetensors"
     with pytest.raises(SctmotError, match="nope: no such weights file"):
         resolve_weights("nope")
+    missing = tmp_path / "other" / "smtp.safetensors"  # a missing path never falls back to the bundled smtp
+    with pytest.raises(SctmotError, match="other/smtp.safetensors: no such weights file$"):
+        resolve_weights(missing)
 
 
 def test_learned_predictors_load_bundled_files_by_name():
     assert LearnedPredictor.from_weights("smtp-T12").history == 12
+    assert LearnedPredictor.from_weights("smtp-T16").history == 16
     assert build_track_predictor("smtp", "smtp-T12").history == 12
     assert build_track_predictor("eqmotion").kind == "eqmotion"
 

@@ -112,6 +112,8 @@ def test_forecast_cli_errors(tmp_path, capsys):
         (["--predictors", "smtp", "--history", "4"], "needs T=8"),
         (["--predictors", "smtp@4"], "NAME@T needs an analytic predictor"),
         (["--predictors", "cv@1"], "NAME@T needs an analytic predictor"),
+        (["--predictors", "cv@x"], "NAME@T needs an analytic predictor"),
+        (["--predictors", "foo@8"], "unknown predictor 'foo'"),
         (["--predictors", "cv@12"], "needs T=12 history frames"),
     ):
         with pytest.raises(SystemExit) as e:

@@ -39,7 +39,9 @@ def build_predictors(names: list[str], weights: dict[str, Path], history: int, h
         if name in weights:
             out[name] = LearnedPredictor.from_weights(weights[name])
         elif at:  # an analytic predictor fed only the last T frames of each window, e.g. cv@8
-            if base not in PREDICTORS or base in MOTION_MODELS or not own_t.isdigit() or int(own_t) < 2:
+            if base not in PREDICTORS:
+                raise SctmotError(f"unknown predictor {base!r} in {name!r}; known: {', '.join(PREDICTORS.names())}")
+            if base in MOTION_MODELS or not own_t.isdecimal() or int(own_t) < 2:
                 raise SctmotError(f"predictor {name!r}: NAME@T needs an analytic predictor and T >= 2")
             out[name] = build_predictor(base, history=int(own_t), horizon=horizon)
             out[name].fixed_history = True

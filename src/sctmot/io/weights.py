@@ -6,8 +6,8 @@ bundled file can be named without its folder or suffix anywhere a weights file i
 Example:
     >>> resolve_weights("smtp").name
     'smtp.safetensors'
-    >>> bundled_weights("detector-nano-synthswarm.safetensors").name
-    'detector-nano-synthswarm.safetensors'
+    >>> bundled_weights("detector-nano-synthswarm").is_file()
+    True
 """
 
 from __future__ import annotations
@@ -29,11 +29,17 @@ def bundled_weights(name: str) -> Path:
 
 
 def resolve_weights(name_or_path: str | Path) -> Path:
-    """An existing file, else the bundled file of that name; a clear error when neither exists."""
+    """An existing file, else, for a bare name (no folder), the bundled file of that name; else a clear error.
+
+    A missing path with a folder never falls back to a bundled file of the same name
+    (``runs/x/detector-nano-synthswarm.safetensors`` must not silently load the bundled detector).
+    """
     path = Path(name_or_path)
     if path.is_file():
         return path
-    bundled = bundled_weights(path.name)
-    if bundled.is_file():
-        return bundled
-    raise SctmotError(f"{name_or_path}: no such weights file (nor a bundled one in sctmot/weights)")
+    if path.parent == Path("."):
+        bundled = bundled_weights(path.name)
+        if bundled.is_file():
+            return bundled
+        raise SctmotError(f"{name_or_path}: no such weights file (nor a bundled one in sctmot/weights)")
+    raise SctmotError(f"{name_or_path}: no such weights file")

@@ -146,7 +146,7 @@ def tracking_weights(kind: str) -> Path | None:
 
     The tracker feeds its predictor detector-noisy tracklets, so a ``weights/{kind}-tracker.safetensors`` trained for
     that (e.g. with history jitter), where shipped, is the tracker's default; ``forecast`` and ``build_predictor``
-    keep ``weights/{kind}.safetensors``. None is shipped at present: on the current detector's output the bundled
+    keep ``weights/{kind}.safetensors``. None is shipped at present: on the stage-7 detector's output the bundled
     ``smtp.safetensors`` tracks better than the jitter-trained file that was (BENCHMARKS.md).
     """
     path = bundled_weights(f"{kind}-tracker")
@@ -155,7 +155,7 @@ def tracking_weights(kind: str) -> Path | None:
 
 def _factory(kind: str):
     def build(weights: str | Path | None = None, history: int | None = None, horizon: int | None = None, **_: Any):
-        path = resolve_weights(weights or kind)
+        path = resolve_weights(weights) if weights else bundled_weights(kind)
         pred = LearnedPredictor.from_weights(path, kind)
         for name, want in (("history", history), ("horizon", horizon)):
             have = getattr(pred, name)
