@@ -3,11 +3,14 @@
 import numpy as np
 import pytest
 import torch
+from torch.nn import functional as F
 
 from _motion_helpers import tiny_smtp
 from sctmot.models.smtp import (
     SMTP,
     CausalDilatedConv,
+    anchor_forecast,
+    first_differences,
     motion_loss,
     nearest_neighbours,
     swarm_mean,
@@ -133,7 +136,7 @@ def test_causal_conv_does_not_see_the_future():
 @pytest.mark.parametrize("motion_queries", [False, True])
 def test_encoder_is_causal_over_time(motion_queries):
     """With the causal attention mask, steps < tau of O_st do not depend on inputs at steps >= tau
-    (checked by hooking the conv output). Needs the image-axes frame: the swarm-velocity frame is
+    (checked by hooking the conv output, (B, N, T, C)). Needs the image-axes frame: the swarm-velocity frame is
     defined by the whole history (first to last frame), so there every step sees the last one."""
     torch.manual_seed(0)
     model = SMTP(tiny_smtp(swarm_frame="first", motion_queries=motion_queries)).eval()
@@ -147,8 +150,8 @@ def test_encoder_is_causal_over_time(motion_queries):
         model(pos, mask)
         model(pos2, mask)
     h.remove()
-    torch.testing.assert_close(seen[0][:, :6], seen[1][:, :6], atol=1e-6, rtol=1e-6)
-    assert not torch.allclose(seen[0][:, 6:], seen[1][:, 6:])
+    torch.testing.assert_close(seen[0][..., :6, :], seen[1][..., :6, :], atol=1e-6, rtol=1e-6)
+    assert not torch.allclose(seen[0][..., 6:, :], seen[1][..., 6:, :])
 
 
 def test_embeddings_are_used(model):
@@ -274,15 +277,89 @@ def test_weights_without_decode_field_load_as_last_step_decoder(tmp_path):
 
 @pytest.mark.parametrize("motion_queries", [False, True])
 def test_spatial_attention_is_per_agent_only_with_motion_queries(motion_queries):
-    """With E = 0 the paper's Eq. 7 queries are equal for all agents, so its output is one vector per frame;
-    ``motion_queries`` makes it differ per agent."""
+    """With E = 0 the paper's Eq. 7 queries are equal for all agents, so its output is one vector per frame
+    (computed once); ``motion_queries`` makes it differ per agent."""
     torch.manual_seed(0)
     model = SMTP(tiny_smtp(motion_queries=motion_queries)).eval()
     seen = []
-    h = model.spatial_att.register_forward_hook(lambda m, i, o: seen.append(o[0].detach()))
+    h = model.spatial_att.out_proj.register_forward_hook(lambda m, i, o: seen.append(o.detach()))
     with torch.no_grad():
         model(_swarm(1, 4, seed=2), torch.ones(1, 4, dtype=torch.bool))
     h.remove()
-    out = seen[0]  # (B*T, N, f)
-    same = torch.allclose(out, out[:, :1].expand_as(out), atol=1e-6)
-    assert same != motion_queries
+    out = seen[0]  # (B, T, N_queries, f)
+    if motion_queries:
+        assert out.shape[2] == 4 and not torch.allclose(out, out[:, :, :1].expand_as(out), atol=1e-6)
+    else:
+        assert out.shape[2] == 1
+
+
+def _literal_forward(model: SMTP, positions, mask, embeddings=None):
+    """Eq. 2-10 written out one layer at a time with the model's own modules (nn.MultiheadAttention, Conv1d,
+    A_ij for every neighbour pair): the reference the folded forward must reproduce."""
+    c, (b, n, t, _) = model.config, positions.shape
+    pos = positions * mask[:, :, None, None]
+    p, v = pos, first_differences(pos)
+    if c.swarm_frame == "velocity":
+        rot, speed = swarm_velocity_frame(pos, mask, c.speed_floor)
+        p = torch.einsum("bij,bntj->bnti", rot, pos) * mask[:, :, None, None]
+        v = first_differences(p) / speed[:, None, None, None]
+        p = p / (speed * (t - 1))[:, None, None, None]
+        rel, sw, v_mul = torch.asinh(p - swarm_mean(p, mask)), swarm_mean(p, mask) - swarm_mean(p, mask)[:, :, :1], 1.0
+    else:
+        c_sw = swarm_mean(p, mask)
+        rel, sw, v_mul = (p - c_sw) * c.pos_scale, (c_sw - c_sw[:, :, :1]) * c.pos_scale, c.vel_scale
+    v_sw = swarm_mean(v, mask)
+    cc = model.w_c(rel) + model.w_c_sw(sw)  # Eq. 2
+    vv = model.w_v((v - v_sw) * v_mul) + model.w_v_sw(v_sw * v_mul)
+    ee = model.w_e(embeddings if embeddings is not None else torch.zeros(b, n, t, c.embed_dim)) + model.time_embed
+    m = model.w_fuse(torch.cat([cc, vv], -1))  # Eq. 3
+    q = (ee + m if c.motion_queries else ee).reshape(b * n, t, -1)  # Eq. 4
+    causal = torch.ones(t, t, dtype=torch.bool).triu(1)
+    tm, _ = model.temporal_att(q, m.reshape(b * n, t, -1), m.reshape(b * n, t, -1), attn_mask=causal)
+    tm = model.mlp_t(tm).reshape(b, n, t, -1)
+    idx, valid = nearest_neighbours(pos[:, :, -1], mask, c.neighbours, c.radius * np.sqrt(2.0))  # Eq. 5-6
+    inter = torch.zeros_like(vv)
+    for bi in range(b):
+        for i in range(n):
+            for j, ok in zip(idx[bi, i].tolist(), valid[bi, i].tolist(), strict=True):
+                if ok:
+                    nb = model.w_neighbor(cc[bi, i] - cc[bi, j])
+                    inter[bi, i] += model.w_ne_fuse(torch.cat([vv[bi, i], vv[bi, j], nb], -1))
+    a = model.w_a(torch.cat([vv, inter], -1)) + cc
+    qs = (ee + a if c.motion_queries else ee).transpose(1, 2).reshape(b * t, n, -1)  # Eq. 7
+    ks = a.transpose(1, 2).reshape(b * t, n, -1)
+    pad = (~mask)[:, None, :].expand(b, t, n).reshape(b * t, n)
+    g, _ = model.spatial_att(qs, ks, ks, key_padding_mask=pad)
+    s = torch.cat([tm, g.reshape(b, t, n, -1).transpose(1, 2)], -1).reshape(b * n, t, -1)  # Eq. 8-9
+    x = s.transpose(1, 2)
+    conv = model.conv
+    u = conv.conv2(F.pad(F.silu(conv.conv1(F.pad(x, (4, 0)))), (4, 0))).transpose(1, 2)
+    o = model.w_res(s) + u
+    z = o[:, -1] if c.decode == "last" else o.reshape(b * n, -1)  # Eq. 10
+    raw = model.decoder(z).reshape(b, n, c.horizon, 2)
+    res = raw / c.disp_scale
+    if c.swarm_frame == "velocity":
+        res = torch.einsum("bji,bnpj->bnpi", rot, raw) * speed[:, None, None, None]
+    return anchor_forecast(pos, c.horizon, c.anchor) + res
+
+
+@pytest.mark.parametrize(
+    ("overrides", "n", "with_embeddings"),
+    [({}, 5, False), ({"motion_queries": True}, 5, False), ({}, 5, True), ({"decode": "last"}, 4, False),
+     ({"swarm_frame": "first", "neighbours": 3, "radius": 2.0}, 6, True), ({}, 1, False)],
+)
+def test_folded_forward_equals_the_literal_equations(overrides, n, with_embeddings):
+    """The forward folds Eq. 2-6's linear maps into the attention projections and computes shared queries
+    once; it must give the literal layer-by-layer result (padded agents and a lone agent included)."""
+    torch.manual_seed(0)
+    model = SMTP(tiny_smtp(**overrides)).eval()
+    for p in model.parameters():
+        torch.nn.init.normal_(p, std=0.2)
+    pos = _swarm(3, n, seed=4)
+    mask = torch.ones(3, n, dtype=torch.bool)
+    mask[1, n // 2 + 1 :] = False
+    emb = torch.randn(3, n, 8, model.config.embed_dim) if with_embeddings else None
+    with torch.no_grad():
+        got, want = model(pos, mask, emb), _literal_forward(model, pos, mask, emb)
+    sel = mask[..., None, None].expand_as(got)
+    torch.testing.assert_close(got[sel], want[sel], rtol=1e-4, atol=1e-4 * float(want[sel].abs().max()))

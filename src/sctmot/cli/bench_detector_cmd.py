@@ -7,17 +7,7 @@ from pathlib import Path
 
 import click
 
-
-def _size(value: str) -> tuple[int, int]:
-    from sctmot.errors import SctmotError
-
-    try:
-        w, h = (int(v) for v in value.lower().split("x"))
-    except ValueError:
-        raise SctmotError(f"--input must look like 640x384, got {value!r}") from None
-    if w % 32 or h % 32 or w <= 0 or h <= 0:
-        raise SctmotError(f"--input sides must be positive multiples of 32, got {value}")
-    return w, h
+from sctmot.cli.options import input_size_option
 
 
 @click.command("detector")
@@ -29,7 +19,7 @@ def _size(value: str) -> tuple[int, int]:
     help="Comma-separated presets (nano, tiny, s) timed with random weights.",
 )
 @click.option("--weights", default=None, help="Time this weights file (or bundled name) instead of presets.")
-@click.option("--input", "input_size", default="640x384", show_default=True, help="Network input WxH.")
+@input_size_option("the weights' own with --weights, 640x384 for presets")
 @click.option("--iters", type=click.IntRange(min=1), default=30, show_default=True, help="Timed frames (median).")
 @click.option(
     "--threads", type=click.IntRange(min=0), default=2, show_default=True, help="torch CPU threads (0: default)."
@@ -48,7 +38,7 @@ def _size(value: str) -> tuple[int, int]:
 def bench_detector(
     presets: str,
     weights: str | None,
-    input_size: str,
+    input_size: tuple[int, int] | None,
     iters: int,
     threads: int,
     matmul_size: int,
@@ -67,17 +57,17 @@ def bench_detector(
     from sctmot.models.detector.model import Detector, DetectorConfig
     from sctmot.models.detector.weights import load_detector
 
-    size = _size(input_size)
     if threads:
         torch.set_num_threads(threads)
-    models = (
-        {weights: load_detector(weights)}
-        if weights
-        else {p: Detector(DetectorConfig.preset(p, input_size=size)) for p in presets.split(",") if p}
-    )
+    if weights:
+        models = {weights: load_detector(weights, input_size=input_size)}
+    else:
+        size = input_size or (640, 384)
+        models = {p: Detector(DetectorConfig.preset(p, input_size=size)) for p in presets.split(",") if p}
     rows = []
     click.echo(f"{'model':<28}{'input':>10}{'ms':>9}{'fps':>8}{'GFLOP':>8}{'GFLOP/s':>9}{'matmul':>9}{'frac':>7}")
     for name, model in models.items():
+        size = tuple(model.cfg.input_size)
         r = run(model, size, iters=iters, device=device, matmul_size=matmul_size)
         rows.append(
             {
@@ -94,7 +84,7 @@ def bench_detector(
             }
         )
         click.echo(
-            f"{name:<28}{input_size:>10}{r.ms_per_frame:>9.1f}{r.fps:>8.1f}{r.gflops_per_frame:>8.2f}"
+            f"{name:<28}{'x'.join(map(str, size)):>10}{r.ms_per_frame:>9.1f}{r.fps:>8.1f}{r.gflops_per_frame:>8.2f}"
             f"{r.achieved_gflops:>9.1f}{r.matmul_gflops:>9.1f}{r.fraction:>7.2f}"
         )
     if json_out:

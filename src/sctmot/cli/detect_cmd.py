@@ -16,7 +16,7 @@ import click
 import numpy as np
 from tqdm import tqdm
 
-from sctmot.cli.options import dataset_root_option, split_option
+from sctmot.cli.options import dataset_root_option, input_size_option, split_option
 from sctmot.io import MotTable, discover_sequences, write_det
 from sctmot.io.frames import MotSequenceSource
 from sctmot.io.splits import select_split
@@ -73,11 +73,19 @@ def detect_sequence(
     show_default=True,
     help="Drop detections scored below this (the model itself keeps >= 0.01, the paper's threshold).",
 )
+@input_size_option()
 @click.option("--batch", type=click.IntRange(1, 64), default=4, show_default=True, help="Frames per forward pass.")
 @click.option("--threads", type=click.IntRange(1, 256), default=None, help="torch CPU threads (default: torch's).")
 @split_option("Named sequence split.")
 def detect(
-    seqs_root: Path, out: Path, weights: str, min_score: float, batch: int, threads: int | None, split: str
+    seqs_root: Path,
+    out: Path,
+    weights: str,
+    min_score: float,
+    input_size: tuple[int, int] | None,
+    batch: int,
+    threads: int | None,
+    split: str,
 ) -> None:
     """Detect UAVs in every frame of every sequence under SEQS and write MOT det files.
 
@@ -92,7 +100,7 @@ def detect(
         torch.set_num_threads(threads)
     seqs = select_split(discover_sequences(seqs_root), split)
     sources = [MotSequenceSource(s.path) for s in seqs]  # validates every image folder before any work
-    detector = load_detector(weights).fuse_for_inference()
+    detector = load_detector(weights, input_size=input_size).fuse_for_inference()
     total = sum(len(s) for s in sources)
     n_det = 0
     with tqdm(total=total, unit="frame", desc="detect") as bar:

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from sctmot.cli.options import split_option
+from sctmot.cli.options import input_size_option, split_option
 
 
 @click.command("eval-detector")
@@ -27,6 +27,7 @@ from sctmot.cli.options import split_option
 @click.option(
     "--max-frames", type=click.IntRange(min=1), default=None, help="Evaluate at most this many frames, evenly spaced."
 )
+@input_size_option()
 @click.option("--batch-size", type=click.IntRange(min=1), default=4, show_default=True)
 @click.option(
     "--threads", type=click.IntRange(min=0), default=1, show_default=True, help="torch CPU threads (0: default)."
@@ -41,6 +42,7 @@ def eval_detector(
     low_thresh: float,
     high_thresh: float,
     max_frames: int | None,
+    input_size: tuple[int, int] | None,
     batch_size: int,
     threads: int,
     json_out: Path | None,
@@ -68,13 +70,14 @@ def eval_detector(
     for root in [r for r in data.split(",") if r]:
         seqs += select_split(discover_sequences(root), split)
     seqs = check_sequences(seqs)
-    model = load_detector(weights)
+    model = load_detector(weights, input_size=input_size)
     report = summarize(
         run_detector(model, seqs, batch_size, max_frames=max_frames),
         {"low": low_thresh, "high": high_thresh},
         nms_iou=model.cfg.nms_iou,
     )
-    click.echo(f"{len(seqs)} sequences, {report.frames} frames, {report.num_gt} UAVs")
+    size = "x".join(map(str, model.cfg.input_size))
+    click.echo(f"{len(seqs)} sequences, {report.frames} frames, {report.num_gt} UAVs, input {size}")
     click.echo(f"AP50 {report.ap50:.4f}   AP50:95 {report.ap50_95:.4f}")
     groups = [*SIZE_BINS, ">=8", "all"]
     click.echo("recall        " + "".join(f"{g:>8}" for g in groups))
@@ -85,6 +88,12 @@ def eval_detector(
     click.echo(f"{ceiling_name:<14}" + "".join(f"{report.nms_ceiling[g]:>8.3f}" for g in groups))
     if json_out:
         json_out.parent.mkdir(parents=True, exist_ok=True)
-        d = report.to_dict() | {"weights": str(weights), "data": data, "split": split, "sequences": len(seqs)}
+        d = report.to_dict() | {
+            "weights": str(weights),
+            "input_size": list(model.cfg.input_size),
+            "data": data,
+            "split": split,
+            "sequences": len(seqs),
+        }
         json_out.write_text(json.dumps(d, indent=2) + "\n")
         click.echo(f"wrote {json_out}")

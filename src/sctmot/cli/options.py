@@ -31,3 +31,28 @@ def split_option(help: str = "Use only this named split of the sequences.") -> C
 def dataset_root_option(flag: str, dest: str, help: str = DATASET_ROOT_HELP) -> Callable:
     """A required dataset-root path option such as ``--gt`` or ``--seqs``, passed as ``dest``."""
     return click.option(flag, dest, required=True, type=click.Path(path_type=Path), help=help)
+
+
+def _parse_input_size(ctx: click.Context, param: click.Parameter, value: str | None) -> tuple[int, int] | None:
+    from sctmot.errors import SctmotError
+
+    if value is None:
+        return None
+    try:
+        w, h = (int(v) for v in value.lower().split("x"))
+    except ValueError:
+        raise SctmotError(f"--input must look like 704x416, got {value!r}") from None
+    if w % 32 or h % 32 or w <= 0 or h <= 0:
+        raise SctmotError(f"--input sides must be positive multiples of 32, got {value}")
+    return w, h
+
+
+def input_size_option(default_help: str = "the weights' own input size") -> Callable:
+    """``--input WxH``: the detector's network input (letterboxed), parsed to ``(W, H)``, ``None`` when not given."""
+    return click.option(
+        "--input",
+        "input_size",
+        default=None,
+        callback=_parse_input_size,
+        help=f"Network input WxH, multiples of 32; frames are letterboxed into it. Default: {default_help}.",
+    )

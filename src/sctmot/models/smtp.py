@@ -53,6 +53,12 @@ Reading of the paper (DESIGN §2 reading notes), each a config field where it is
 - Eq. 5 neighbours: the ``ne`` nearest agents at the last history frame within radius
   ``radius`` × image diagonal (normalised coordinates); missing neighbours contribute zero;
 - Eq. 8–9: two dilated causal conv layers (left padding, K = 3, r = 2) with SiLU between them;
+- how it is computed (the same values as the literal layers, to float rounding; tested): Eq. 2, 3, 5 and 6 are
+  linear, so the features up to Eq. 4's and Eq. 7's keys and values are affine maps of a few raw numbers per
+  agent-frame (:class:`AffineFeature`) and the following projections fold into those maps; Σ_j A_ij is
+  computed from neighbour sums instead of one ``W_ne_fuse`` per pair; with E = 0 and the paper's queries,
+  Eq. 7's query and output are one vector per frame, computed once for the swarm; the causal convolution is a
+  matmul over shifted copies. The tracker runs SMTP every frame, so this is its hot path (BENCHMARKS.md);
 - Eq. 10 "extends O_st along the temporal axis" before the two-layer MLP (``decode``): ``"flatten"`` (the
   default) decodes from all T steps concatenated, ``(T · d_out)`` features, so W_0 sees each step's
   features directly; ``"last"`` from the last history step's ``d_out`` features only (the causal
@@ -73,6 +79,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import torch
@@ -205,20 +212,85 @@ def nearest_neighbours(
 class CausalDilatedConv(nn.Module):
     """Eq. 8: ``U(S)_t = Σ_k W_k S_{t-k·r}``, two layers, left padding so step t sees only steps <= t.
 
-    Input/output ``(M, T, C)``.
+    ``forward(s)`` maps ``(…, T, C)`` to ``(…, T, C_out)`` (time second to last). ``forward(s_1, s_2, …)``
+    convolves the channel concatenation ``[s_1; s_2; …]`` without building it: each part ``(…, T, C_i)`` meets
+    its slice of the first layer's weights and the results are added, so a part with a broadcast leading dim
+    (one vector per frame shared by all agents) is convolved once. Each layer is one matmul over the K shifted
+    copies of its input: ``nn.Conv1d``'s arithmetic and weights, without its per-call cost at T = 8.
     """
 
     def __init__(self, c_in: int, c_out: int, kernel: int = 3, dilation: int = 2) -> None:
         super().__init__()
-        self.pad = (kernel - 1) * dilation
+        self.kernel, self.dilation = kernel, dilation
         self.conv1 = nn.Conv1d(c_in, c_out, kernel, dilation=dilation)
         self.conv2 = nn.Conv1d(c_out, c_out, kernel, dilation=dilation)
 
-    def forward(self, s: torch.Tensor) -> torch.Tensor:
-        x = s.transpose(1, 2)  # (M, C, T)
-        x = F.silu(self.conv1(F.pad(x, (self.pad, 0))))
-        x = self.conv2(F.pad(x, (self.pad, 0)))
-        return x.transpose(1, 2)  # (M, T, C_out)
+    def forward(self, *parts: torch.Tensor) -> torch.Tensor:
+        w1 = self.conv1.weight.split([p.shape[-1] for p in parts], 1)
+        h = functools.reduce(torch.add, (self._taps(p, w) for p, w in zip(parts, w1, strict=True))) + self.conv1.bias
+        return self._taps(F.silu(h), self.conv2.weight) + self.conv2.bias  # (…, T, C_out)
+
+    def _taps(self, x: torch.Tensor, w: torch.Tensor) -> torch.Tensor:
+        """``Σ_k W[:, :, k] x_{t-(K-1-k)·r}`` with zeros before the first step: ``(…, T, C)`` -> ``(…, T, C_out)``."""
+        t, r = x.shape[-2], self.dilation
+        xp = F.pad(x, (0, 0, (self.kernel - 1) * r, 0))  # (…, T + (K-1)r, C)
+        taps = torch.cat([xp[..., k * r : k * r + t, :] for k in range(self.kernel)], -1)  # (…, T, K·C)
+        return F.linear(taps, w.permute(0, 2, 1).flatten(1))
+
+
+@dataclass
+class AffineFeature:
+    """A per-token feature that is an affine map of a few raw inputs: ``x A + fr + cnt · fc``.
+
+    Eq. 2, 3, 5 and 6 are linear, so every feature up to the attention keys and values of Eq. 4 and 7 is an
+    affine function of the handful of numbers each agent-frame has (positions, velocities, neighbour sums).
+    Keeping it in this form lets a following linear layer fold into ``A`` (a ``k × f`` product with small ``k``)
+    instead of running an ``f × f`` matmul over every agent and frame: the same values, several times fewer
+    operations (SMTP is on the tracker's per-frame hot path).
+
+    Attributes:
+        x: ``(B, N, T, k)`` raw inputs.
+        a: ``(k, f)`` their weights.
+        fr: ``(B, 1, T, f)`` the part shared by all agents of a frame (swarm terms and biases).
+        cnt: ``(B, N, 1, 1)`` per-agent factor of ``fc`` (Eq. 5's number of neighbours), or ``None``.
+        fc: ``(B, 1, T, f)`` the per-frame term multiplied by ``cnt``, or ``None``.
+    """
+
+    x: torch.Tensor
+    a: torch.Tensor
+    fr: torch.Tensor
+    cnt: torch.Tensor | None = None
+    fc: torch.Tensor | None = None
+
+    def linear(self, weight: torch.Tensor, bias: torch.Tensor | None = None) -> AffineFeature:
+        """``W · feature + b``, still in affine form."""
+        fc = None if self.fc is None else F.linear(self.fc, weight)
+        return AffineFeature(self.x, F.linear(self.a, weight), F.linear(self.fr, weight, bias), self.cnt, fc)
+
+    def value(self) -> torch.Tensor:
+        """The feature itself, ``(B, N, T, f)``."""
+        out = self.x @ self.a + self.fr
+        return out if self.fc is None else out + self.cnt * self.fc
+
+
+def attention(
+    att: nn.MultiheadAttention, q: torch.Tensor, k: torch.Tensor, v: torch.Tensor, **sdpa: Any
+) -> torch.Tensor:
+    """``att``'s multi-head attention on already projected ``q`` ``(…, L_q, f)``, ``k``/``v`` ``(…, L_k, f)``.
+
+    Same arithmetic as calling ``att`` (scaled dot product per head, then its output projection), with
+    broadcasting over the leading dims and keyword arguments of ``scaled_dot_product_attention`` (a boolean
+    ``attn_mask`` is True where attending is allowed, the opposite of ``nn.MultiheadAttention``'s).
+    """
+    h = att.num_heads
+
+    def heads(x: torch.Tensor) -> torch.Tensor:  # (…, L, f) -> (…, h, L, f/h)
+        return x.unflatten(-1, (h, -1)).transpose(-3, -2)
+
+    lead = torch.broadcast_shapes(q.shape[:-2], k.shape[:-2])
+    q, k, v = (x.expand(*lead, *x.shape[-2:]) for x in (q, k, v))
+    out = F.scaled_dot_product_attention(heads(q), heads(k), heads(v), **sdpa)  # (…, h, L_q, f/h)
+    return att.out_proj(out.transpose(-3, -2).flatten(-2))  # (…, L_q, f)
 
 
 class SMTP(nn.Module):
@@ -292,34 +364,36 @@ class SMTP(nn.Module):
             rel, sw, v_mul = torch.asinh(p - c_sw), c_sw - ref, 1.0
         else:
             rel, sw, v_mul = (p - c_sw) * c.pos_scale, (c_sw - ref) * c.pos_scale, c.vel_scale
-        cc = self.w_c(rel) + self.w_c_sw(sw)
-        vv = self.w_v((v - v_sw) * v_mul) + self.w_v_sw(v_sw * v_mul)
-        if embeddings is None:  # E = 0: W_e·0 is its bias, no need to run the projection
-            ee = (self.w_e.bias + self.time_embed).expand(b, n, t, -1)  # (B, N, T, f)
+        # Eq. 2, with the parts shared by a frame's agents apart: cc = W_c rel + cc_fr, vv = W_v dv + vv_fr
+        f = c.f
+        dv, vsw = (v - v_sw) * v_mul, v_sw * v_mul  # (B, N, T, 2), (B, 1, T, 2)
+        cc_fr = self.w_c_sw(sw) + self.w_c.bias  # (B, 1, T, f)
+        vv_fr = self.w_v_sw(vsw) + self.w_v.bias
+        if embeddings is None:  # E = 0: W_e·0 is its bias; one query per frame, shared by all agents
+            ee = (self.w_e.bias + self.time_embed)[None, None]  # (1, 1, T, f)
         else:
             ee = self.w_e(embeddings) + self.time_embed  # (B, N, T, f)
-        # Eq. 3
-        m = self.w_fuse(torch.cat([cc, vv], -1))
-        # Eq. 4: temporal-posture attention within each agent (queries E, keys/values M)
-        causal = torch.ones(t, t, dtype=torch.bool, device=pos.device).triu(1) if c.causal_attention else None
-        q = (ee + m if c.motion_queries else ee).reshape(b * n, t, -1)
-        kv = m.reshape(b * n, t, -1)
-        tm, _ = self.temporal_att(q, kv, kv, attn_mask=causal, need_weights=False)
-        tm = self.mlp_t(tm).reshape(b, n, t, -1)  # (B, N, T, f)
+        # Eq. 3: M = W_fuse [cc; vv], affine in (rel, dv)
+        wf_c, wf_v = self.w_fuse.weight.split(f, 1)
+        m = AffineFeature(
+            torch.cat([rel, dv], -1),  # (B, N, T, 4)
+            torch.cat([F.linear(self.w_c.weight.T, wf_c), F.linear(self.w_v.weight.T, wf_v)]),  # (4, f)
+            F.linear(cc_fr, wf_c) + F.linear(vv_fr, wf_v, self.w_fuse.bias),
+        )
+        # Eq. 4: temporal-posture attention within each agent (queries E, keys/values M), causal over steps
+        tm = self._attend(self.temporal_att, ee + m.value() if c.motion_queries else ee, m, dims=(0, 1, 2))
+        tm = self.mlp_t(tm)  # (B, N, T, f)
         # Eq. 5-6: neighbour interactions (ne nearest within radius L at the last history frame)
         idx, valid = nearest_neighbours(pos[:, :, -1], mask, c.neighbours, c.radius * math.sqrt(2.0))
-        a = self.w_a(torch.cat([vv, self._interactions(cc, vv, idx, valid)], -1)) + cc  # (B, N, T, f)
+        a = self._posture(rel, dv, cc_fr, vv_fr, idx, valid)  # A, affine
         # Eq. 7: global-local spatial-posture attention across agents per frame (queries E, keys/values A)
-        qs = (ee + a if c.motion_queries else ee).transpose(1, 2).reshape(b * t, n, -1)
-        ks = a.transpose(1, 2).reshape(b * t, n, -1)
-        pad = (~mask)[:, None, :].expand(b, t, n).reshape(b * t, n)
-        g, _ = self.spatial_att(qs, ks, ks, key_padding_mask=pad, need_weights=False)
-        g = g.reshape(b, t, n, -1).transpose(1, 2)  # (B, N, T, f)
-        # Eq. 8-9: S = [T(M,E); G(A,E)^T], O_st = W'S + U(S)
-        s = torch.cat([tm, g], -1).reshape(b * n, t, -1)  # (B*N, T, 2f)
-        o = self.w_res(s) + self.conv(s)  # (B*N, T, d_out)
+        pad = mask[:, None, None, None, :]  # (B, 1, 1, 1, N): attend to real agents only
+        g = self._attend(self.spatial_att, ee + a.value() if c.motion_queries else ee, a, dims=(0, 2, 1), attn_mask=pad)
+        # Eq. 8-9: S = [T(M,E); G(A,E)^T], O_st = W'S + U(S); g is (B, 1, T, f) when its queries are shared
+        wr_t, wr_g = self.w_res.weight.split(f, 1)
+        o = F.linear(tm, wr_t) + F.linear(g, wr_g, self.w_res.bias) + self.conv(tm, g)  # (B, N, T, d_out)
         # Eq. 10: decode (the last step or all T steps flattened) to P displacements
-        z = o[:, -1] if c.decode == "last" else o.reshape(b * n, -1)  # (B*N, d_out) | (B*N, T*d_out)
+        z = o[:, :, -1] if c.decode == "last" else o.flatten(2)  # (B, N, d_out) | (B, N, T*d_out)
         raw = self.decoder(z).reshape(b, n, c.horizon, self.out_dim)
         res = raw[..., :2] / c.disp_scale  # (B, N, P, 2) residual in image coordinates
         if c.swarm_frame == "velocity":  # residual in swarm-speed units along the swarm's axes
@@ -330,18 +404,65 @@ class SMTP(nn.Module):
             return pos[:, :, -1:] + steps[..., None] * vbar[:, :, None] + res
         return anchor_forecast(pos, c.horizon, c.anchor) + res  # (B, N, P, 2)
 
-    def _interactions(self, cc: torch.Tensor, vv: torch.Tensor, idx: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
-        """Eq. 5 summed over neighbours: ``Σ_j A_ij`` with ``A_ij = W_ne_fuse([V_i; V_j; W_neighbor(C_i - C_j)])``."""
-        b, n, t, f = cc.shape
-        if idx.shape[-1] == 0:
-            return torch.zeros_like(vv)
-        k = idx.shape[-1]
-        flat = idx.reshape(b, n * k)[:, :, None, None].expand(b, n * k, t, f)
-        cj = cc.gather(1, flat).reshape(b, n, k, t, f)
-        vj = vv.gather(1, flat).reshape(b, n, k, t, f)
-        vi = vv[:, :, None].expand_as(vj)
-        a_ij = self.w_ne_fuse(torch.cat([vi, vj, self.w_neighbor(cc[:, :, None] - cj)], -1))  # (B, N, k, T, f)
-        return (a_ij * valid[..., None, None].to(a_ij.dtype)).sum(2)
+    def _attend(
+        self,
+        att: nn.MultiheadAttention,
+        queries: torch.Tensor,
+        kv: AffineFeature,
+        dims: tuple[int, int, int],
+        **sdpa: Any,
+    ) -> torch.Tensor:
+        """Eq. 4 / 7 attention of ``queries`` ``(B|1, N|1, T, f)`` over ``kv``, the sequence axis chosen by ``dims``.
+
+        ``dims`` permutes ``(B, N, T)`` into (batch, batch, sequence): ``(0, 1, 2)`` attends over time within each
+        agent (causally when ``causal_attention``), ``(0, 2, 1)`` over agents within each frame. The key/value
+        projections fold into ``kv``'s affine form. Returns ``(B, N|1, T, f)``.
+        """
+        wq, wk, wv = att.in_proj_weight.split(self.config.f)
+        bq, bk, bv = att.in_proj_bias.split(self.config.f)
+        perm = (*dims, 3)
+        q = F.linear(queries, wq, bq).permute(perm)
+        k, v = kv.linear(wk, bk).value().permute(perm), kv.linear(wv, bv).value().permute(perm)
+        if dims[2] == 2 and self.config.causal_attention:
+            sdpa["is_causal"] = True
+        return attention(att, q, k, v, **sdpa).permute(perm)  # the permutation is its own inverse
+
+    def _posture(
+        self,
+        rel: torch.Tensor,
+        dv: torch.Tensor,
+        cc_fr: torch.Tensor,
+        vv_fr: torch.Tensor,
+        idx: torch.Tensor,
+        valid: torch.Tensor,
+    ) -> AffineFeature:
+        """Eq. 5-6: ``A_i = W_a [V_i; Σ_j A_ij] + C_i`` with ``A_ij = W_ne_fuse([V_i; V_j; W_neighbor(C_i - C_j)])``.
+
+        With ``C = W_c rel + cc_fr`` and ``V = W_v dv + vv_fr`` (Eq. 2) the sum over the ``cnt_i`` valid
+        neighbours is affine in ``cnt_i dv_i``, ``Σ_j dv_j`` and ``Σ_j (rel_i - rel_j)`` (``cc_fr`` cancels in
+        ``C_i - C_j``), which is how it is computed: ``(B, N, T, ·)`` inputs, ``(B, N, k)`` neighbours.
+        """
+        b, n, t, _ = rel.shape
+        cnt = valid.to(rel.dtype).sum(-1)[:, :, None, None]  # (B, N, 1, 1)
+        if idx.shape[-1]:
+            flat = idx.reshape(b, -1)[:, :, None, None].expand(-1, -1, t, 2)  # (B, N*k, T, 2)
+            w = valid.to(rel.dtype)[..., None, None]  # (B, N, k, 1, 1)
+            sum_dv = (dv.gather(1, flat).reshape(b, n, -1, t, 2) * w).sum(2)  # (B, N, T, 2)
+            sum_drel = cnt * rel - (rel.gather(1, flat).reshape(b, n, -1, t, 2) * w).sum(2)
+        else:  # a single agent has no neighbours
+            sum_dv = sum_drel = torch.zeros_like(rel)
+        w1, w2, w3 = self.w_ne_fuse.weight.split(self.config.f, 1)
+        wa_v, wa_i = self.w_a.weight.split(self.config.f, 1)
+        wv, wc = self.w_v.weight.T, self.w_c.weight.T  # (2, f)
+        pair = F.linear(vv_fr, w1 + w2) + F.linear(self.w_neighbor.bias, w3, self.w_ne_fuse.bias)  # per neighbour
+        return AffineFeature(
+            torch.cat([rel, dv, cnt * dv, sum_dv, sum_drel], -1),  # (B, N, T, 10)
+            torch.cat([wc, F.linear(wv, wa_v), F.linear(F.linear(wv, w1), wa_i), F.linear(F.linear(wv, w2), wa_i),
+                       F.linear(F.linear(F.linear(wc, self.w_neighbor.weight), w3), wa_i)]),  # (10, f)
+            F.linear(vv_fr, wa_v, self.w_a.bias) + cc_fr,
+            cnt,
+            F.linear(pair, wa_i),
+        )
 
 
 def motion_loss(

@@ -42,8 +42,10 @@ def save_detector(model: Detector, path: str | Path, info: dict[str, Any] | None
 def load_detector(name_or_path: str | Path, **overrides: Any) -> Detector:
     """Rebuild a :class:`Detector` from a safetensors file.
 
-    ``overrides`` change config fields, e.g. ``conf_thresh`` or ``input_size``.
+    ``overrides`` change config fields, e.g. ``conf_thresh`` or ``input_size``; a ``None`` override keeps the
+    stored value (so a CLI option left unset can be passed through).
     """
+    overrides = {k: v for k, v in overrides.items() if v is not None}
     path = resolve_weights(name_or_path)
     try:
         with safe_open(str(path), framework="pt") as f:
