@@ -363,3 +363,25 @@ def test_folded_forward_equals_the_literal_equations(overrides, n, with_embeddin
         got, want = model(pos, mask, emb), _literal_forward(model, pos, mask, emb)
     sel = mask[..., None, None].expand_as(got)
     torch.testing.assert_close(got[sel], want[sel], rtol=1e-4, atol=1e-4 * float(want[sel].abs().max()))
+
+
+def test_folded_weights_follow_weight_changes():
+    """At inference the folded products are cached; changing a weight (an optimiser step, loading a state
+    dict) must invalidate them, and in training the folds carry gradients to every layer they compose."""
+    torch.manual_seed(0)
+    model = SMTP(tiny_smtp()).eval()
+    torch.nn.init.normal_(model.decoder[-1].weight, std=0.5)
+    pos, mask = _swarm(1, 4, seed=5), torch.ones(1, 4, dtype=torch.bool)
+    with torch.inference_mode():
+        before = model(pos, mask)
+    with torch.no_grad():
+        model.w_ne_fuse.weight.add_(0.5)
+    with torch.inference_mode():
+        after = model(pos, mask)
+    with torch.no_grad():
+        torch.testing.assert_close(after, _literal_forward(model, pos, mask), rtol=1e-4, atol=1e-5)
+    assert not torch.allclose(before, after)
+    model.train()
+    model(pos, mask).square().sum().backward()
+    for layer in (model.w_c, model.w_v_sw, model.w_fuse, model.w_neighbor, model.w_ne_fuse, model.w_a):
+        assert layer.weight.grad is not None and layer.weight.grad.abs().sum() > 0

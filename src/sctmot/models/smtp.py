@@ -55,7 +55,7 @@ Reading of the paper (DESIGN §2 reading notes), each a config field where it is
 - Eq. 8–9: two dilated causal conv layers (left padding, K = 3, r = 2) with SiLU between them;
 - how it is computed (the same values as the literal layers, to float rounding; tested): Eq. 2, 3, 5 and 6 are
   linear, so the features up to Eq. 4's and Eq. 7's keys and values are affine maps of a few raw numbers per
-  agent-frame (:class:`AffineFeature`) and the following projections fold into those maps; Σ_j A_ij is
+  agent-frame (:class:`Affine`) and the following projections fold into those maps (cached at inference); Σ_j A_ij is
   computed from neighbour sums instead of one ``W_ne_fuse`` per pair; with E = 0 and the paper's queries,
   Eq. 7's query and output are one vector per frame, computed once for the swarm; the causal convolution is a
   matmul over shifted copies. The tracker runs SMTP every frame, so this is its hot path (BENCHMARKS.md);
@@ -234,43 +234,69 @@ class CausalDilatedConv(nn.Module):
         """``Σ_k W[:, :, k] x_{t-(K-1-k)·r}`` with zeros before the first step: ``(…, T, C)`` -> ``(…, T, C_out)``."""
         t, r = x.shape[-2], self.dilation
         xp = F.pad(x, (0, 0, (self.kernel - 1) * r, 0))  # (…, T + (K-1)r, C)
-        taps = torch.cat([xp[..., k * r : k * r + t, :] for k in range(self.kernel)], -1)  # (…, T, K·C)
-        return F.linear(taps, w.permute(0, 2, 1).flatten(1))
+        taps = torch.stack([xp[..., k * r : k * r + t, :] for k in range(self.kernel)], -1)  # (…, T, C, K)
+        return F.linear(taps.flatten(-2), w.flatten(1))  # Conv1d's (C_out, C, K) layout: a view, no copy
+
+
+# Layout of a token's raw inputs x, (B, N, T, 17): Eq. 2's four 2-d inputs, then Eq. 5's neighbour terms.
+_REL, _DV, _SW, _VSW, _CNT_DV, _SUM_DV, _SUM_DREL, _CNT_VSW, _CNT = 0, 2, 4, 6, 8, 10, 12, 14, 16
+_K_M, _K_A = 8, 17  # inputs M (Eq. 3) depends on, inputs A (Eq. 6) depends on
 
 
 @dataclass
-class AffineFeature:
-    """A per-token feature that is an affine map of a few raw inputs: ``x A + fr + cnt · fc``.
+class Affine:
+    """An affine map ``x ↦ x A + b`` of a token's raw inputs ``x`` ``(…, k)``: ``A`` ``(k, f)``, ``b`` ``(f,)``.
 
-    Eq. 2, 3, 5 and 6 are linear, so every feature up to the attention keys and values of Eq. 4 and 7 is an
-    affine function of the handful of numbers each agent-frame has (positions, velocities, neighbour sums).
-    Keeping it in this form lets a following linear layer fold into ``A`` (a ``k × f`` product with small ``k``)
-    instead of running an ``f × f`` matmul over every agent and frame: the same values, several times fewer
-    operations (SMTP is on the tracker's per-frame hot path).
+    Eq. 2, 3, 5 and 6 are linear, so every feature up to the keys and values of Eq. 4 and 7 is an affine map of
+    the 17 numbers an agent-frame has (its relative position and velocity, the swarm's, and sums over its
+    neighbours). Composing the layers' weights into one ``k × f`` map per key/value projection replaces
+    several ``f × f`` matmuls over every agent and frame by one with ``k`` inputs: the same values, several
+    times fewer operations on the tracker's per-frame hot path.
 
-    Attributes:
-        x: ``(B, N, T, k)`` raw inputs.
-        a: ``(k, f)`` their weights.
-        fr: ``(B, 1, T, f)`` the part shared by all agents of a frame (swarm terms and biases).
-        cnt: ``(B, N, 1, 1)`` per-agent factor of ``fc`` (Eq. 5's number of neighbours), or ``None``.
-        fc: ``(B, 1, T, f)`` the per-frame term multiplied by ``cnt``, or ``None``.
+    Example:
+        >>> lin = nn.Linear(3, 4)
+        >>> m = Affine.rows(2, torch.zeros(3), [(0, torch.ones(1, 3))]).then(lin.weight, lin.bias)
+        >>> x = torch.tensor([[2.0, 5.0]])
+        >>> torch.allclose(m(x), lin(torch.full((1, 3), 2.0)))
+        True
     """
 
-    x: torch.Tensor
     a: torch.Tensor
-    fr: torch.Tensor
-    cnt: torch.Tensor | None = None
-    fc: torch.Tensor | None = None
+    b: torch.Tensor
 
-    def linear(self, weight: torch.Tensor, bias: torch.Tensor | None = None) -> AffineFeature:
-        """``W · feature + b``, still in affine form."""
-        fc = None if self.fc is None else F.linear(self.fc, weight)
-        return AffineFeature(self.x, F.linear(self.a, weight), F.linear(self.fr, weight, bias), self.cnt, fc)
+    @staticmethod
+    def rows(k: int, bias: torch.Tensor, blocks: list[tuple[int, torch.Tensor]]) -> Affine:
+        """The map whose inputs ``off … off + w - 1`` have weights ``block`` ``(w, f)``, the others zero."""
+        parts, at = [], 0
+        for off, block in sorted(blocks, key=lambda ob: ob[0]):
+            parts += [bias.new_zeros(off - at, bias.shape[0]), block]
+            at = off + block.shape[0]
+        return Affine(torch.cat([*parts, bias.new_zeros(k - at, bias.shape[0])]), bias)
 
-    def value(self) -> torch.Tensor:
-        """The feature itself, ``(B, N, T, f)``."""
-        out = self.x @ self.a + self.fr
-        return out if self.fc is None else out + self.cnt * self.fc
+    def then(self, weight: torch.Tensor, bias: torch.Tensor | None = None) -> Affine:
+        """``x ↦ W (x A + b) + c``."""
+        return Affine(F.linear(self.a, weight), F.linear(self.b, weight, bias))
+
+    def __add__(self, other: Affine) -> Affine:
+        return Affine(self.a + other.a, self.b + other.b)
+
+    def __call__(self, x: torch.Tensor) -> torch.Tensor:
+        return x @ self.a + self.b  # (…, f)
+
+
+@dataclass
+class _Folds:
+    """SMTP's weight-only products: M and A (Eq. 3, 6), their key/value projections (Eq. 4, 7) and the
+    E = 0 query projections ``(T, f)``."""
+
+    m: Affine
+    a: Affine
+    tk: Affine
+    tv: Affine
+    sk: Affine
+    sv: Affine
+    tq: torch.Tensor
+    sq: torch.Tensor
 
 
 def attention(
@@ -340,6 +366,7 @@ class SMTP(nn.Module):
         if c.anchor in ("cv", "cv-gain", "kalman"):  # start from the constant-velocity / Kalman forecast
             nn.init.zeros_(self.decoder[-1].weight)
             nn.init.zeros_(self.decoder[-1].bias)
+        self._fold_cache: tuple[tuple[tuple[int, int], ...], _Folds] | None = None
 
     def forward(
         self, positions: torch.Tensor, mask: torch.Tensor, embeddings: torch.Tensor | None = None
@@ -358,39 +385,34 @@ class SMTP(nn.Module):
             p = p / (speed * max(t - 1, 1))[:, None, None, None]  # in units of the swarm's history travel
         # Eq. 1: swarm mean position and velocity, (B, 1, T, 2)
         c_sw, v_sw = swarm_mean(p, mask), swarm_mean(v, mask)
-        # Eq. 2: relative + swarm projections, (B, N, T, f)
+        # Eq. 2's inputs: positions relative to the swarm and the swarm's own, (B, N, T, 2) and (B, 1, T, 2)
         ref = c_sw[:, :, :1] if c.swarm_frame != "image" else torch.full_like(c_sw[:, :, :1], 0.5)
         if c.swarm_frame == "velocity":  # already unit-free; asinh bounds the layout of a spread-out swarm
             rel, sw, v_mul = torch.asinh(p - c_sw), c_sw - ref, 1.0
         else:
             rel, sw, v_mul = (p - c_sw) * c.pos_scale, (c_sw - ref) * c.pos_scale, c.vel_scale
-        # Eq. 2, with the parts shared by a frame's agents apart: cc = W_c rel + cc_fr, vv = W_v dv + vv_fr
-        f = c.f
-        dv, vsw = (v - v_sw) * v_mul, v_sw * v_mul  # (B, N, T, 2), (B, 1, T, 2)
-        cc_fr = self.w_c_sw(sw) + self.w_c.bias  # (B, 1, T, f)
-        vv_fr = self.w_v_sw(vsw) + self.w_v.bias
-        if embeddings is None:  # E = 0: W_e·0 is its bias; one query per frame, shared by all agents
-            ee = (self.w_e.bias + self.time_embed)[None, None]  # (1, 1, T, f)
+        # Eq. 5's neighbours (the ne nearest within radius L at the last history frame) and the sums Eq. 6 needs
+        idx, valid = nearest_neighbours(pos[:, :, -1], mask, c.neighbours, c.radius * math.sqrt(2.0))
+        dv, vsw = (v - v_sw) * v_mul, (v_sw * v_mul).expand_as(v)  # (B, N, T, 2)
+        cnt, sum_dv, sum_drel = self._neighbour_sums(rel, dv, idx, valid)
+        x = [rel, dv, sw.expand_as(rel), vsw, cnt * dv, sum_dv, sum_drel, cnt * vsw, cnt.expand(b, n, t, 1)]
+        x = torch.cat(x, -1)  # (B, N, T, 17), the layout _REL ... _CNT
+        fo = self._folds()  # Eq. 2-3 and 5-6 as affine maps of x
+        if embeddings is None:  # E = 0: W_e·0 is its bias
+            ee = self.w_e.bias + self.time_embed  # (T, f)
         else:
             ee = self.w_e(embeddings) + self.time_embed  # (B, N, T, f)
-        # Eq. 3: M = W_fuse [cc; vv], affine in (rel, dv)
-        wf_c, wf_v = self.w_fuse.weight.split(f, 1)
-        m = AffineFeature(
-            torch.cat([rel, dv], -1),  # (B, N, T, 4)
-            torch.cat([F.linear(self.w_c.weight.T, wf_c), F.linear(self.w_v.weight.T, wf_v)]),  # (4, f)
-            F.linear(cc_fr, wf_c) + F.linear(vv_fr, wf_v, self.w_fuse.bias),
-        )
         # Eq. 4: temporal-posture attention within each agent (queries E, keys/values M), causal over steps
-        tm = self._attend(self.temporal_att, ee + m.value() if c.motion_queries else ee, m, dims=(0, 1, 2))
+        q = self._queries(self.temporal_att, fo.tq, ee, fo.m(x[..., :_K_M]) if c.motion_queries else None)
+        causal = {"is_causal": c.causal_attention}
+        tm = self._attend(self.temporal_att, q, fo.tk(x[..., :_K_M]), fo.tv(x[..., :_K_M]), (0, 1, 2), **causal)
         tm = self.mlp_t(tm)  # (B, N, T, f)
-        # Eq. 5-6: neighbour interactions (ne nearest within radius L at the last history frame)
-        idx, valid = nearest_neighbours(pos[:, :, -1], mask, c.neighbours, c.radius * math.sqrt(2.0))
-        a = self._posture(rel, dv, cc_fr, vv_fr, idx, valid)  # A, affine
         # Eq. 7: global-local spatial-posture attention across agents per frame (queries E, keys/values A)
+        q = self._queries(self.spatial_att, fo.sq, ee, fo.a(x) if c.motion_queries else None)
         pad = mask[:, None, None, None, :]  # (B, 1, 1, 1, N): attend to real agents only
-        g = self._attend(self.spatial_att, ee + a.value() if c.motion_queries else ee, a, dims=(0, 2, 1), attn_mask=pad)
+        g = self._attend(self.spatial_att, q, fo.sk(x), fo.sv(x), (0, 2, 1), attn_mask=pad)
         # Eq. 8-9: S = [T(M,E); G(A,E)^T], O_st = W'S + U(S); g is (B, 1, T, f) when its queries are shared
-        wr_t, wr_g = self.w_res.weight.split(f, 1)
+        wr_t, wr_g = self.w_res.weight.split(c.f, 1)
         o = F.linear(tm, wr_t) + F.linear(g, wr_g, self.w_res.bias) + self.conv(tm, g)  # (B, N, T, d_out)
         # Eq. 10: decode (the last step or all T steps flattened) to P displacements
         z = o[:, :, -1] if c.decode == "last" else o.flatten(2)  # (B, N, d_out) | (B, N, T*d_out)
@@ -404,65 +426,94 @@ class SMTP(nn.Module):
             return pos[:, :, -1:] + steps[..., None] * vbar[:, :, None] + res
         return anchor_forecast(pos, c.horizon, c.anchor) + res  # (B, N, P, 2)
 
+    def _folds(self) -> _Folds:
+        """:meth:`_build_folds` of the current weights; at inference cached until a parameter changes."""
+        if torch.is_grad_enabled():
+            return self._build_folds()
+        key = tuple((p.data_ptr(), p._version) for p in self.parameters())
+        if self._fold_cache is None or self._fold_cache[0] != key:
+            self._fold_cache = (key, self._build_folds())
+        return self._fold_cache[1]
+
+    def _build_folds(self) -> _Folds:
+        """Eq. 2-3 and 5-6 composed into affine maps of the raw inputs (layout ``_REL … _CNT``).
+
+        ``C = W_c rel + W_c_sw sw + b``, ``V = W_v dv + W_v_sw v_sw + b`` (Eq. 2); ``M = W_fuse [C; V]`` (Eq. 3);
+        ``Σ_j A_ij = Σ_j W_ne_fuse [V_i; V_j; W_neighbor (C_i - C_j)]`` over the ``cnt_i`` valid neighbours is affine
+        in ``cnt_i dv_i``, ``Σ_j dv_j``, ``Σ_j (rel_i - rel_j)`` (the swarm terms cancel in ``C_i - C_j``),
+        ``cnt_i v_sw`` and ``cnt_i`` (Eq. 5); ``A = W_a [V; Σ_j A_ij] + C`` (Eq. 6).
+        """
+        f = self.config.f
+        wc, wv = self.w_c.weight.T, self.w_v.weight.T  # (2, f)
+        cc = Affine.rows(_K_A, self.w_c.bias, [(_REL, wc), (_SW, self.w_c_sw.weight.T)])
+        vv = Affine.rows(_K_A, self.w_v.bias, [(_DV, wv), (_VSW, self.w_v_sw.weight.T)])
+        wf_c, wf_v = self.w_fuse.weight.split(f, 1)
+        m = cc.then(wf_c) + vv.then(wf_v, self.w_fuse.bias)
+        m = Affine(m.a[:_K_M], m.b)
+        w1, w2, w3 = self.w_ne_fuse.weight.split(f, 1)
+        per_neighbour = F.linear(self.w_v.bias, w1 + w2) + F.linear(self.w_neighbor.bias, w3, self.w_ne_fuse.bias)
+        pairs = Affine.rows(_K_A, torch.zeros_like(self.w_a.bias), [
+            (_CNT_DV, F.linear(wv, w1)),
+            (_SUM_DV, F.linear(wv, w2)),
+            (_SUM_DREL, F.linear(F.linear(wc, self.w_neighbor.weight), w3)),
+            (_CNT_VSW, F.linear(self.w_v_sw.weight.T, w1 + w2)),
+            (_CNT, per_neighbour[None]),
+        ])  # fmt: skip
+        wa_v, wa_i = self.w_a.weight.split(f, 1)
+        a = vv.then(wa_v) + pairs.then(wa_i, self.w_a.bias) + cc
+        tq, tk, tv = self._projections(self.temporal_att)
+        sq, sk, sv = self._projections(self.spatial_att)
+        e0 = self.w_e.bias + self.time_embed  # (T, f): E = 0
+        return _Folds(m, a, m.then(*tk), m.then(*tv), a.then(*sk), a.then(*sv), F.linear(e0, *tq), F.linear(e0, *sq))
+
+    def _projections(self, att: nn.MultiheadAttention) -> list[tuple[torch.Tensor, torch.Tensor]]:
+        """``att``'s query, key and value projections as ``(weight, bias)`` pairs."""
+        return list(zip(att.in_proj_weight.split(self.config.f), att.in_proj_bias.split(self.config.f), strict=True))
+
+    def _queries(
+        self, att: nn.MultiheadAttention, shared: torch.Tensor, ee: torch.Tensor, motion: torch.Tensor | None
+    ) -> torch.Tensor:
+        """Eq. 4 / 7 queries ``W_q (E [+ motion]) + b_q``: ``(1, 1, T, f)``, the folded ``shared`` ones, when E = 0
+        and the queries are the paper's (the same for every agent), else ``(B, N, T, f)``."""
+        if motion is None and ee.dim() == 2:
+            return shared[None, None]
+        wq, bq = self._projections(att)[0]
+        return F.linear(ee if motion is None else ee + motion, wq, bq)
+
     def _attend(
         self,
         att: nn.MultiheadAttention,
-        queries: torch.Tensor,
-        kv: AffineFeature,
+        q: torch.Tensor,
+        k: torch.Tensor,
+        v: torch.Tensor,
         dims: tuple[int, int, int],
         **sdpa: Any,
     ) -> torch.Tensor:
-        """Eq. 4 / 7 attention of ``queries`` ``(B|1, N|1, T, f)`` over ``kv``, the sequence axis chosen by ``dims``.
+        """Eq. 4 / 7 attention of projected ``q`` ``(B|1, N|1, T, f)`` over ``k``, ``v`` ``(B, N, T, f)``.
 
-        ``dims`` permutes ``(B, N, T)`` into (batch, batch, sequence): ``(0, 1, 2)`` attends over time within each
-        agent (causally when ``causal_attention``), ``(0, 2, 1)`` over agents within each frame. The key/value
-        projections fold into ``kv``'s affine form. Returns ``(B, N|1, T, f)``.
+        ``dims`` permutes ``(B, N, T)`` into (batch, batch, sequence): ``(0, 1, 2)`` attends over time within
+        each agent, ``(0, 2, 1)`` over agents within each frame. Returns ``(B, N|1, T, f)``.
         """
-        wq, wk, wv = att.in_proj_weight.split(self.config.f)
-        bq, bk, bv = att.in_proj_bias.split(self.config.f)
         perm = (*dims, 3)
-        q = F.linear(queries, wq, bq).permute(perm)
-        k, v = kv.linear(wk, bk).value().permute(perm), kv.linear(wv, bv).value().permute(perm)
-        if dims[2] == 2 and self.config.causal_attention:
-            sdpa["is_causal"] = True
-        return attention(att, q, k, v, **sdpa).permute(perm)  # the permutation is its own inverse
+        out = attention(att, q.permute(perm), k.permute(perm), v.permute(perm), **sdpa)
+        return out.permute(perm)  # the permutation is its own inverse
 
-    def _posture(
-        self,
-        rel: torch.Tensor,
-        dv: torch.Tensor,
-        cc_fr: torch.Tensor,
-        vv_fr: torch.Tensor,
-        idx: torch.Tensor,
-        valid: torch.Tensor,
-    ) -> AffineFeature:
-        """Eq. 5-6: ``A_i = W_a [V_i; Σ_j A_ij] + C_i`` with ``A_ij = W_ne_fuse([V_i; V_j; W_neighbor(C_i - C_j)])``.
-
-        With ``C = W_c rel + cc_fr`` and ``V = W_v dv + vv_fr`` (Eq. 2) the sum over the ``cnt_i`` valid
-        neighbours is affine in ``cnt_i dv_i``, ``Σ_j dv_j`` and ``Σ_j (rel_i - rel_j)`` (``cc_fr`` cancels in
-        ``C_i - C_j``), which is how it is computed: ``(B, N, T, ·)`` inputs, ``(B, N, k)`` neighbours.
-        """
+    @staticmethod
+    def _neighbour_sums(
+        rel: torch.Tensor, dv: torch.Tensor, idx: torch.Tensor, valid: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Eq. 5's per-agent neighbour terms: ``cnt_i`` ``(B, N, 1, 1)``, ``Σ_j dv_j`` and ``Σ_j (rel_i - rel_j)``
+        ``(B, N, T, 2)`` over the valid neighbours ``idx`` ``(B, N, k)``."""
         b, n, t, _ = rel.shape
-        cnt = valid.to(rel.dtype).sum(-1)[:, :, None, None]  # (B, N, 1, 1)
-        if idx.shape[-1]:
-            flat = idx.reshape(b, -1)[:, :, None, None].expand(-1, -1, t, 2)  # (B, N*k, T, 2)
-            w = valid.to(rel.dtype)[..., None, None]  # (B, N, k, 1, 1)
-            sum_dv = (dv.gather(1, flat).reshape(b, n, -1, t, 2) * w).sum(2)  # (B, N, T, 2)
-            sum_drel = cnt * rel - (rel.gather(1, flat).reshape(b, n, -1, t, 2) * w).sum(2)
-        else:  # a single agent has no neighbours
-            sum_dv = sum_drel = torch.zeros_like(rel)
-        w1, w2, w3 = self.w_ne_fuse.weight.split(self.config.f, 1)
-        wa_v, wa_i = self.w_a.weight.split(self.config.f, 1)
-        wv, wc = self.w_v.weight.T, self.w_c.weight.T  # (2, f)
-        pair = F.linear(vv_fr, w1 + w2) + F.linear(self.w_neighbor.bias, w3, self.w_ne_fuse.bias)  # per neighbour
-        return AffineFeature(
-            torch.cat([rel, dv, cnt * dv, sum_dv, sum_drel], -1),  # (B, N, T, 10)
-            torch.cat([wc, F.linear(wv, wa_v), F.linear(F.linear(wv, w1), wa_i), F.linear(F.linear(wv, w2), wa_i),
-                       F.linear(F.linear(F.linear(wc, self.w_neighbor.weight), w3), wa_i)]),  # (10, f)
-            F.linear(vv_fr, wa_v, self.w_a.bias) + cc_fr,
-            cnt,
-            F.linear(pair, wa_i),
-        )
+        w = valid.to(rel.dtype)
+        cnt = w.sum(-1)[:, :, None, None]
+        if not idx.shape[-1]:  # a single agent has no neighbours
+            return cnt, torch.zeros_like(dv), torch.zeros_like(rel)
+        flat = idx.reshape(b, -1)[:, :, None, None].expand(-1, -1, t, 2)  # (B, N*k, T, 2)
+        w = w[..., None, None]  # (B, N, k, 1, 1)
+        sum_dv = (dv.gather(1, flat).reshape(b, n, -1, t, 2) * w).sum(2)
+        sum_drel = cnt * rel - (rel.gather(1, flat).reshape(b, n, -1, t, 2) * w).sum(2)
+        return cnt, sum_dv, sum_drel
 
 
 def motion_loss(
