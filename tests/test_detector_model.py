@@ -154,7 +154,7 @@ def test_bundled_weights_load_and_detect() -> None:
     import numpy as np
 
     model = load_detector("detector-nano-synthswarm")
-    assert model.cfg.input_size == (640, 384) and model.cfg.depthwise and model.cfg.width == 0.25
+    assert model.cfg.input_size == (704, 416) and model.cfg.depthwise and model.cfg.width == 0.25
     frame = np.full((384, 640, 3), 200, np.uint8)
     frame[100:106, 300:309] = 30  # one dark 9x6 "drone" on a flat sky
     det = model.detect(frame)[0]
