@@ -5,7 +5,8 @@
 #
 # Usage: benchmarks/backend_seeds.sh OUT [TRACKERS] [WEIGHTS]
 #   TRACKERS  default sctmot,sctmot+kalman;  WEIGHTS  SMTP weights file (default: the bundled ones)
-#   env SEEDS (default "0 1 2"), GT (default ../shared/data/uavswarm/train)
+#   env SEEDS (default "0 1 2"), GT (default ../shared/data/uavswarm/train), CONFIG (a TrackerConfig YAML or preset
+#       for the sctmot rows; default: the tracker's defaults)
 # Writes OUT/det-<preset>-s<seed>/, OUT/bench-<preset>-s<seed>.json and prints the summary
 # (python benchmarks/backend_seeds_summary.py OUT).
 set -euo pipefail
@@ -19,7 +20,7 @@ for s in ${SEEDS:-0 1 2}; do
     D="$OUT/det-$p-s$s"
     [ -d "$D" ] || sctmot perturb --gt "$GT" --split uavswarm-val --preset "$p" --seed "$s" --out "$D" > /dev/null
     OMP_NUM_THREADS=1 sctmot bench backend --gt "$GT" --split uavswarm-val --detections "$D" --trackers "$TRACKERS" \
-      ${WEIGHTS:+--weights "$WEIGHTS"} --json "$OUT/bench-$p-s$s.json" > "$OUT/bench-$p-s$s.log" 2>&1
+      ${WEIGHTS:+--weights "$WEIGHTS"} ${CONFIG:+--config "$CONFIG"} --json "$OUT/bench-$p-s$s.json" > "$OUT/bench-$p-s$s.log" 2>&1
   done
 done
 python "$(dirname "$0")/backend_seeds_summary.py" "$OUT"

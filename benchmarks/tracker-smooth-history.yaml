@@ -1,0 +1,23 @@
+# The tracker defaults with smooth_history on (the motion predictor sees the smoothed centres): the ablation in BENCHMARKS.md.
+# Paper Sec. III-E / IV-B: T' = 16 sliding window, high/low confidence split, M_F = M_A * M_S.
+# The remaining values were chosen on perturbed uavswarm-train gt (presets easy/medium/hard),
+# never on the uavswarm-val sequences the benchmark reports.
+predictor: smtp        # tracklets with T = 8 frames of history; shorter ones use the fallback
+fallback: cv
+window: 16             # T'
+max_lost: 50           # lost-track buffer (frames)
+high_thresh: 0.5
+low_thresh: 0.1
+new_track_thresh: 0.6
+min_similarity: 0.1
+low_iou: 0.2
+min_hits: 2
+smoothing: 0.3
+report_lost: 3
+spatial:
+  sigma: 1.0
+  gate: 3.0
+  recency: 0.5
+  lost_growth: 0.05
+  min_size: 4.0
+smooth_history: true
