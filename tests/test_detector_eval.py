@@ -96,7 +96,9 @@ def test_train_eval_bench_cli(tmp_path) -> None:
     main(["eval-detector", "--data", str(root), "--weights", str(w), "--json", str(js)])
     rep = json.loads(js.read_text())
     assert rep["frames"] == 3 and rep["num_gt"] == 6 and 0.0 <= rep["AP50"] <= 1.0
-    assert set(rep["recall"]) == {"low@0.1", "high@0.5"}
+    assert set(rep["recall"]) == {"low@0.1", "high@0.5"} and rep["input_size"] == [128, 96]
+    main(["eval-detector", "--data", str(root), "--weights", str(w), "--input", "64x64", "--json", str(js)])
+    assert json.loads(js.read_text())["input_size"] == [64, 64]  # --input overrides the stored size
     bj = tmp_path / "bench.json"
     main(
         [
@@ -105,7 +107,7 @@ def test_train_eval_bench_cli(tmp_path) -> None:
             "--weights",
             str(w),
             "--input",
-            "128x96",
+            "160x96",
             "--iters",
             "2",
             "--matmul-size",
@@ -115,7 +117,7 @@ def test_train_eval_bench_cli(tmp_path) -> None:
         ]
     )
     row = json.loads(bj.read_text())[0]
-    assert row["fps"] > 0 and row["gflop_per_frame"] > 0 and row["matmul_gflops"] > 0
+    assert row["fps"] > 0 and row["gflop_per_frame"] > 0 and row["matmul_gflops"] > 0 and row["input"] == [160, 96]
 
 
 @pytest.mark.parametrize(

@@ -28,3 +28,20 @@ def test_init_copies_weights_and_rejects_other_architectures(tmp_path: Path) -> 
 
     with pytest.raises(SctmotError, match="another architecture"):
         _load_init(Detector(DetectorConfig.preset("tiny", input_size=(128, 128))), p)
+
+
+def test_init_ignores_inference_only_settings(tmp_path: Path) -> None:
+    """Weights stored with another input size or thresholds (the bundled detector runs at 704x416) fine-tune
+    into the preset's training input."""
+    src = Detector(DetectorConfig.preset("nano", input_size=(160, 96), nms_iou=0.3))
+    p = tmp_path / "src.safetensors"
+    save_detector(src, p)
+    dst = Detector(DetectorConfig.preset("nano", input_size=(128, 128)))
+    _load_init(dst, p)
+    assert dst.cfg.input_size == (128, 128)
+    for k, v in src.state_dict().items():
+        assert torch.equal(dst.state_dict()[k], v), k
+
+
+def test_init_from_the_bundled_detector() -> None:
+    _load_init(Detector(DetectorConfig.preset("nano")), "detector-nano-synthswarm")

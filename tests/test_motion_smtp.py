@@ -307,14 +307,15 @@ def _literal_forward(model: SMTP, positions, mask, embeddings=None):
         rel, sw, v_mul = torch.asinh(p - swarm_mean(p, mask)), swarm_mean(p, mask) - swarm_mean(p, mask)[:, :, :1], 1.0
     else:
         c_sw = swarm_mean(p, mask)
-        rel, sw, v_mul = (p - c_sw) * c.pos_scale, (c_sw - c_sw[:, :, :1]) * c.pos_scale, c.vel_scale
+        ref = c_sw[:, :, :1] if c.swarm_frame == "first" else 0.5
+        rel, sw, v_mul = (p - c_sw) * c.pos_scale, (c_sw - ref) * c.pos_scale, c.vel_scale
     v_sw = swarm_mean(v, mask)
     cc = model.w_c(rel) + model.w_c_sw(sw)  # Eq. 2
     vv = model.w_v((v - v_sw) * v_mul) + model.w_v_sw(v_sw * v_mul)
     ee = model.w_e(embeddings if embeddings is not None else torch.zeros(b, n, t, c.embed_dim)) + model.time_embed
     m = model.w_fuse(torch.cat([cc, vv], -1))  # Eq. 3
     q = (ee + m if c.motion_queries else ee).reshape(b * n, t, -1)  # Eq. 4
-    causal = torch.ones(t, t, dtype=torch.bool).triu(1)
+    causal = torch.ones(t, t, dtype=torch.bool).triu(1) if c.causal_attention else None
     tm, _ = model.temporal_att(q, m.reshape(b * n, t, -1), m.reshape(b * n, t, -1), attn_mask=causal)
     tm = model.mlp_t(tm).reshape(b, n, t, -1)
     idx, valid = nearest_neighbours(pos[:, :, -1], mask, c.neighbours, c.radius * np.sqrt(2.0))  # Eq. 5-6
@@ -332,21 +333,26 @@ def _literal_forward(model: SMTP, positions, mask, embeddings=None):
     g, _ = model.spatial_att(qs, ks, ks, key_padding_mask=pad)
     s = torch.cat([tm, g.reshape(b, t, n, -1).transpose(1, 2)], -1).reshape(b * n, t, -1)  # Eq. 8-9
     x = s.transpose(1, 2)
-    conv = model.conv
-    u = conv.conv2(F.pad(F.silu(conv.conv1(F.pad(x, (4, 0)))), (4, 0))).transpose(1, 2)
+    conv, pad = model.conv, (c.kernel - 1) * c.dilation
+    u = conv.conv2(F.pad(F.silu(conv.conv1(F.pad(x, (pad, 0)))), (pad, 0))).transpose(1, 2)
     o = model.w_res(s) + u
     z = o[:, -1] if c.decode == "last" else o.reshape(b * n, -1)  # Eq. 10
-    raw = model.decoder(z).reshape(b, n, c.horizon, 2)
-    res = raw / c.disp_scale
+    raw = model.decoder(z).reshape(b, n, c.horizon, -1)
+    res = raw[..., :2] / c.disp_scale
     if c.swarm_frame == "velocity":
-        res = torch.einsum("bji,bnpj->bnpi", rot, raw) * speed[:, None, None, None]
+        res = torch.einsum("bji,bnpj->bnpi", rot, raw[..., :2]) * speed[:, None, None, None]
+    if c.anchor == "cv-gain":
+        steps = torch.cumsum(1 + raw[..., 2], -1)
+        return pos[:, :, -1:] + steps[..., None] * ((pos[:, :, -1] - pos[:, :, 0]) / (t - 1))[:, :, None] + res
     return anchor_forecast(pos, c.horizon, c.anchor) + res
 
 
 @pytest.mark.parametrize(
     ("overrides", "n", "with_embeddings"),
     [({}, 5, False), ({"motion_queries": True}, 5, False), ({}, 5, True), ({"decode": "last"}, 4, False),
-     ({"swarm_frame": "first", "neighbours": 3, "radius": 2.0}, 6, True), ({}, 1, False)],
+     ({"swarm_frame": "first", "neighbours": 3, "radius": 2.0}, 6, True), ({}, 1, False),
+     ({"swarm_frame": "image", "anchor": "cv-gain", "causal_attention": False}, 5, False),
+     ({"kernel": 2, "dilation": 1, "anchor": "last", "motion_queries": True}, 4, True)],
 )
 def test_folded_forward_equals_the_literal_equations(overrides, n, with_embeddings):
     """The forward folds Eq. 2-6's linear maps into the attention projections and computes shared queries
@@ -385,3 +391,13 @@ def test_folded_weights_follow_weight_changes():
     model(pos, mask).square().sum().backward()
     for layer in (model.w_c, model.w_v_sw, model.w_fuse, model.w_neighbor, model.w_ne_fuse, model.w_a):
         assert layer.weight.grad is not None and layer.weight.grad.abs().sum() > 0
+
+
+def test_model_built_under_inference_mode_predicts():
+    """Parameters made under inference_mode have no version counter; the fold cache must not need one."""
+    with torch.inference_mode():
+        model = SMTP(tiny_smtp()).eval()
+        out = model(_swarm(1, 3), torch.ones(1, 3, dtype=torch.bool))
+    with torch.no_grad():
+        again = model(_swarm(1, 3), torch.ones(1, 3, dtype=torch.bool))
+    torch.testing.assert_close(out, again)

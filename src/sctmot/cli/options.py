@@ -53,6 +53,7 @@ def input_size_option(default_help: str = "the weights' own input size") -> Call
         "--input",
         "input_size",
         default=None,
+        metavar="WxH",
         callback=_parse_input_size,
         help=f"Network input WxH, multiples of 32; frames are letterboxed into it. Default: {default_help}.",
     )

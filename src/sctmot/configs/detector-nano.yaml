@@ -1,4 +1,4 @@
-# YOLOX-nano widths (depthwise), 640x384 input: the shipped CPU preset (meets the 15 frames/s target on 2 cores).
+# YOLOX-nano widths (depthwise), 640x384 training input: the shipped CPU preset (the bundled weights run at 704x416).
 # The short CPU schedule uses AdamW (SGD at the paper's lr 0.002 barely moves in a few thousand steps from scratch).
 model:
   depth: 0.33

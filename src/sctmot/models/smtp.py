@@ -427,10 +427,18 @@ class SMTP(nn.Module):
         return anchor_forecast(pos, c.horizon, c.anchor) + res  # (B, N, P, 2)
 
     def _folds(self) -> _Folds:
-        """:meth:`_build_folds` of the current weights; at inference cached until a parameter changes."""
-        if torch.is_grad_enabled():
+        """:meth:`_build_folds` of the current weights; at inference cached until a parameter changes.
+
+        A change is seen through each parameter's storage and version counter, which every in-place update
+        through autograd-visible ops bumps (optimiser steps, ``load_state_dict``, ``.to()``, EMA updates). Writes
+        that bypass it (``p.data.copy_``, fused optimisers) are not seen: run such a step with grad enabled, or
+        set ``model._fold_cache = None``. Parameters created under ``torch.inference_mode`` have no version
+        counter, so such a model rebuilds the folds on every call.
+        """
+        params = list(self.parameters())
+        if torch.is_grad_enabled() or any(p.is_inference() for p in params):
             return self._build_folds()
-        key = tuple((p.data_ptr(), p._version) for p in self.parameters())
+        key = tuple((p.data_ptr(), p._version) for p in params)
         if self._fold_cache is None or self._fold_cache[0] != key:
             self._fold_cache = (key, self._build_folds())
         return self._fold_cache[1]

@@ -226,12 +226,20 @@ def train_detector(
 
 
 def _load_init(model: Detector, init: str | Path) -> None:
-    """Copy the weights of ``init`` into ``model``; a different architecture is a clear error."""
+    """Copy the weights of ``init`` into ``model``; a different architecture is a clear error.
+
+    Inference-only settings (``INFERENCE_FIELDS``: input size, thresholds) may differ: training uses the preset's.
+    """
+    from sctmot.models.detector.model import INFERENCE_FIELDS
     from sctmot.models.detector.weights import load_detector
 
     src = load_detector(init)
-    if src.cfg != model.cfg:
-        diff = {k: (v, getattr(model.cfg, k)) for k, v in vars(src.cfg).items() if getattr(model.cfg, k) != v}
+    diff = {
+        k: (v, getattr(model.cfg, k))
+        for k, v in vars(src.cfg).items()
+        if k not in INFERENCE_FIELDS and getattr(model.cfg, k) != v
+    }
+    if diff:
         raise SctmotError(f"{init}: --init weights have another architecture (init, preset): {diff}")
     model.load_state_dict(src.state_dict())
 

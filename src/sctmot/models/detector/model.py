@@ -28,6 +28,8 @@ from sctmot.models.detector.postprocess import Detections, Letterbox, postproces
 from sctmot.models.fusion import TrackPriors, build_fusion
 
 _MULTIPLIERS = {"nano": (0.33, 0.25, True), "tiny": (0.33, 0.375, False), "s": (0.33, 0.50, False)}
+# DetectorConfig fields that change only how a trained model is run, not its weights' shapes
+INFERENCE_FIELDS = ("input_size", "conf_thresh", "nms_iou", "max_det")
 
 
 @dataclass
