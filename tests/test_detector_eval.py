@@ -118,6 +118,11 @@ def test_train_eval_bench_cli(tmp_path) -> None:
     )
     row = json.loads(bj.read_text())[0]
     assert row["fps"] > 0 and row["gflop_per_frame"] > 0 and row["matmul_gflops"] > 0 and row["input"] == [160, 96]
+    assert row["frames"] == "random"
+    main(["bench", "detector", "--weights", str(w), "--data", str(root), "--iters", "2", "--matmul-size", "256",
+          "--json", str(bj)])  # fmt: skip
+    row = json.loads(bj.read_text())[0]
+    assert row["frames"] == str(root) and row["fps"] > 0 and row["input"] == [128, 96]
 
 
 @pytest.mark.parametrize(

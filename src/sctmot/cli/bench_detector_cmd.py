@@ -33,6 +33,12 @@ from sctmot.cli.options import input_size_option
 )
 @click.option("--device", default="cpu", show_default=True, help="cpu or cuda.")
 @click.option(
+    "--data",
+    default=None,
+    help="Time the whole detect() (letterbox, forward, NMS) on evenly spaced frames of these MOT sequences "
+    "(a dataset root or one sequence) instead of on a random frame.",
+)
+@click.option(
     "--json", "json_out", type=click.Path(path_type=Path), default=None, help="Also write the results as JSON."
 )
 def bench_detector(
@@ -43,11 +49,15 @@ def bench_detector(
     threads: int,
     matmul_size: int,
     device: str,
+    data: str | None,
     json_out: Path | None,
 ) -> None:
     """Median frames/s of forward + post-processing (BatchNorm folded, channels_last on CPU) at batch 1.
 
     Achieved GFLOP/s = counted FLOPs / time, next to a square fp32 matmul measured in the same run.
+
+    A random frame is the pessimistic case for NMS (every anchor passes the 0.01 threshold); --data times real
+    frames (loaded into memory first).
 
     Example: sctmot bench detector --preset nano,tiny --input 640x384 --json bench.json
     """
@@ -64,11 +74,14 @@ def bench_detector(
     else:
         size = input_size or (640, 384)
         models = {p: Detector(DetectorConfig.preset(p, input_size=size)) for p in presets.split(",") if p}
+    frames = _frames(data, iters + 5) if data else None
+    source = f"{len(frames)} frames of {data}" if frames else "a random frame"
+    click.echo(f"timed on {source}, batch 1, {threads or 'default'} threads")
     rows = []
     click.echo(f"{'model':<28}{'input':>10}{'ms':>9}{'fps':>8}{'GFLOP':>8}{'GFLOP/s':>9}{'matmul':>9}{'frac':>7}")
     for name, model in models.items():
         size = tuple(model.cfg.input_size)
-        r = run(model, size, iters=iters, device=device, matmul_size=matmul_size)
+        r = run(model, size, iters=iters, device=device, matmul_size=matmul_size, frames=frames)
         rows.append(
             {
                 "model": name,
@@ -81,6 +94,7 @@ def bench_detector(
                 "fraction": r.fraction,
                 "threads": r.threads,
                 "device": device,
+                "frames": data or "random",
             }
         )
         click.echo(
@@ -91,3 +105,15 @@ def bench_detector(
         json_out.parent.mkdir(parents=True, exist_ok=True)
         json_out.write_text(json.dumps(rows, indent=2) + "\n")
         click.echo(f"wrote {json_out}")
+
+
+def _frames(root: str, n: int) -> list:
+    """``n`` evenly spaced frames of the MOT sequences under ``root``, read into memory."""
+    from sctmot.io.frames import read_image
+    from sctmot.io.mot import discover_sequences
+    from sctmot.train.detector import check_sequences
+
+    seqs = check_sequences(discover_sequences(root))
+    paths = [s.image_path(f) for s in seqs for f in range(1, s.info.seq_length + 1)]
+    step = max(len(paths) // n, 1)
+    return [read_image(p) for p in paths[::step][:n]]

@@ -13,9 +13,12 @@ Example:
 
 from __future__ import annotations
 
+import itertools
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 
+import numpy as np
 import torch
 from torch.utils.flop_counter import FlopCounterMode
 
@@ -78,8 +81,14 @@ def bench_detector(
     device: str = "cpu",
     fuse: bool = True,
     matmul_size: int = 2048,
+    frames: Sequence[np.ndarray] | None = None,
 ) -> BenchResult:
-    """Time the network forward pass plus post-processing on a random frame (batch 1)."""
+    """Time the network forward pass plus post-processing on a random frame (batch 1).
+
+    With ``frames`` (BGR images) the whole :meth:`Detector.detect` is timed on them in turn: letterbox, forward
+    and NMS on real content. A random frame is the pessimistic case for NMS: on noise every anchor scores above
+    the 0.01 threshold and reaches it, on swarm footage a few hundred do.
+    """
     model = model.to(device).eval()
     flops = count_flops(model, input_size)
     if fuse:
@@ -88,7 +97,11 @@ def bench_detector(
     if device == "cpu":
         x = x.contiguous(memory_format=torch.channels_last)
     sync = torch.cuda.synchronize if device.startswith("cuda") else (lambda: None)
+    images = itertools.cycle(frames or [None])
     with torch.inference_mode():
-        t = _timed(lambda: model.detect_batch(x), warmup, iters, sync)
+        if frames:
+            t = _timed(lambda: model.detect([next(images)]), warmup, iters, sync)
+        else:
+            t = _timed(lambda: model.detect_batch(x), warmup, iters, sync)
     ref = matmul_gflops(matmul_size, device=device)
     return BenchResult(1 / t, 1000 * t, flops / 1e9, flops / t / 1e9, ref, input_size, torch.get_num_threads(), device)
