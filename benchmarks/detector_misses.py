@@ -49,8 +49,8 @@ def classify_misses(root: str, weights: str, max_frames: int, low: float = 0.1) 
     """Share of UAVs >= 8 px in each class of :data:`CLASSES` on ``max_frames`` frames."""
     seqs = discover_sequences(root)
     post = run_detector(load_detector(weights), seqs, progress=False, max_frames=max_frames)
-    raw = run_detector(load_detector(weights, nms_iou=1.0, conf_thresh=1e-3, max_det=5000), seqs, progress=False,
-                       max_frames=max_frames)  # (same frames) every box the head scores, no NMS
+    everything = load_detector(weights, nms_iou=1.0, conf_thresh=1e-3, max_det=5000, pre_nms=10**9)
+    raw = run_detector(everything, seqs, progress=False, max_frames=max_frames)  # (same frames) every box, no NMS
     counts = dict.fromkeys(CLASSES, 0)
     clustered = []
     for a, b in zip(post, raw, strict=True):

@@ -161,3 +161,24 @@ def test_bundled_weights_load_and_detect() -> None:
     assert det.boxes.shape[1] == 4 and (det.scores >= model.cfg.conf_thresh).all()
     best = det.boxes[det.scores.argmax()]
     assert abs(float(best[0] + best[2]) / 2 - 304) < 6 and abs(float(best[1] + best[3]) / 2 - 103) < 6
+
+
+def test_pre_nms_keeps_the_highest_scoring_candidates() -> None:
+    """Only the ``pre_nms`` best candidates reach NMS; below that number the output does not change."""
+    from sctmot.models.detector.head import HeadOutput
+    from sctmot.models.detector.postprocess import postprocess
+
+    a = 50
+    centres = torch.stack([torch.arange(a) * 20.0 + 10, torch.full((a,), 10.0)], -1)  # disjoint 8x8 boxes
+    out = HeadOutput(
+        boxes=torch.cat([centres, torch.full((a, 2), 8.0)], -1)[None],
+        obj_logits=torch.linspace(-2, 2, a)[None],
+        cls_logits=torch.full((1, a, 1), 5.0),
+        centers=centres,
+        strides=torch.full((a,), 8.0),
+    )
+    every = postprocess(out, pre_nms=1000)[0]
+    capped = postprocess(out, pre_nms=10)[0]
+    assert len(every) == a and len(capped) == 10
+    torch.testing.assert_close(capped.scores, every.scores[:10])
+    assert len(postprocess(out, pre_nms=a)[0]) == a

@@ -29,7 +29,7 @@ from sctmot.models.fusion import TrackPriors, build_fusion
 
 _MULTIPLIERS = {"nano": (0.33, 0.25, True), "tiny": (0.33, 0.375, False), "s": (0.33, 0.50, False)}
 # DetectorConfig fields that change only how a trained model is run, not its weights' shapes
-INFERENCE_FIELDS = ("input_size", "conf_thresh", "nms_iou", "max_det")
+INFERENCE_FIELDS = ("input_size", "conf_thresh", "nms_iou", "pre_nms", "max_det")
 
 
 @dataclass
@@ -42,6 +42,8 @@ class DetectorConfig:
         input_size: ``(W, H)`` network input, multiples of 32 (letterboxed).
         fusion: name of the neck->head fusion hook in ``FUSIONS``.
         conf_thresh, nms_iou: paper Sec. IV-B inference settings.
+        pre_nms: at most this many highest-scoring candidates enter NMS (bounds its cost on cluttered or noisy
+            frames; swarm footage has a few hundred above the 0.01 threshold, noise has every anchor).
         max_det: detections kept per image.
     """
 
@@ -55,6 +57,7 @@ class DetectorConfig:
     fusion_kwargs: dict = field(default_factory=dict)
     conf_thresh: float = 0.01
     nms_iou: float = 0.1
+    pre_nms: int = 1000
     max_det: int = 300
 
     @classmethod
@@ -106,7 +109,7 @@ class Detector(nn.Module):
     def detect_batch(self, images: torch.Tensor, priors: TrackPriors | None = None) -> list[Detections]:
         """Detections in input-canvas pixels for a ``(B, 3, H, W)`` batch."""
         c = self.cfg
-        return postprocess(self(images, priors), c.conf_thresh, c.nms_iou, c.max_det)
+        return postprocess(self(images, priors), c.conf_thresh, c.nms_iou, c.max_det, c.pre_nms)
 
     @torch.no_grad()
     def detect(self, frames: list[np.ndarray] | np.ndarray, priors: TrackPriors | None = None) -> list[Detections]:

@@ -71,9 +71,13 @@ class Detections:
 
 
 def postprocess(
-    out: HeadOutput, conf_thresh: float = 0.01, nms_iou: float = 0.1, max_det: int = 300
+    out: HeadOutput, conf_thresh: float = 0.01, nms_iou: float = 0.1, max_det: int = 300, pre_nms: int = 1000
 ) -> list[Detections]:
-    """Threshold ``sigmoid(obj) * sigmoid(cls)`` and apply class-agnostic NMS, per image."""
+    """Threshold ``sigmoid(obj) * sigmoid(cls)`` and apply class-agnostic NMS, per image.
+
+    At most ``pre_nms`` candidates (the highest scores) enter NMS, whose cost grows with the square of their
+    number: on swarm footage a few hundred pass the threshold and nothing changes; on noise every anchor does.
+    """
     cls_prob, cls_idx = out.cls_logits.sigmoid().max(-1)  # (B,A)
     scores = out.obj_logits.sigmoid() * cls_prob
     boxes = cxcywh_to_xyxy(out.boxes)
@@ -81,6 +85,9 @@ def postprocess(
     for b in range(scores.shape[0]):
         keep = scores[b] > conf_thresh
         bx, sc, cl = boxes[b, keep].float(), scores[b, keep].float(), cls_idx[b, keep]
+        if sc.numel() > pre_nms:
+            top = sc.topk(pre_nms).indices
+            bx, sc, cl = bx[top], sc[top], cl[top]
         k = torchvision.ops.nms(bx, sc, nms_iou)[:max_det]
         results.append(Detections(bx[k], sc[k], cl[k]))
     return results
