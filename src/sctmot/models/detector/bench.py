@@ -97,11 +97,17 @@ def bench_detector(
     if device == "cpu":
         x = x.contiguous(memory_format=torch.channels_last)
     sync = torch.cuda.synchronize if device.startswith("cuda") else (lambda: None)
-    images = itertools.cycle(frames or [None])
+    if frames:
+        images = itertools.cycle(frames)
+
+        def step() -> object:
+            return model.detect([next(images)])
+    else:
+
+        def step() -> object:
+            return model.detect_batch(x)
+
     with torch.inference_mode():
-        if frames:
-            t = _timed(lambda: model.detect([next(images)]), warmup, iters, sync)
-        else:
-            t = _timed(lambda: model.detect_batch(x), warmup, iters, sync)
+        t = _timed(step, warmup, iters, sync)
     ref = matmul_gflops(matmul_size, device=device)
     return BenchResult(1 / t, 1000 * t, flops / 1e9, flops / t / 1e9, ref, input_size, torch.get_num_threads(), device)
