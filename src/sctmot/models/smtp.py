@@ -227,7 +227,7 @@ class CausalDilatedConv(nn.Module):
 
     def forward(self, *parts: torch.Tensor) -> torch.Tensor:
         w1 = self.conv1.weight.split([p.shape[-1] for p in parts], 1)
-        h = functools.reduce(torch.add, (self._taps(p, w) for p, w in zip(parts, w1, strict=True))) + self.conv1.bias
+        h = sum(self._taps(p, w) for p, w in zip(parts, w1, strict=True)) + self.conv1.bias
         return self._taps(F.silu(h), self.conv2.weight) + self.conv2.bias  # (…, T, C_out)
 
     def _taps(self, x: torch.Tensor, w: torch.Tensor) -> torch.Tensor:

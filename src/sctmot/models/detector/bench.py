@@ -97,15 +97,10 @@ def bench_detector(
     if device == "cpu":
         x = x.contiguous(memory_format=torch.channels_last)
     sync = torch.cuda.synchronize if device.startswith("cuda") else (lambda: None)
-    if frames:
-        images = itertools.cycle(frames)
+    images = itertools.cycle(frames) if frames else None
 
-        def step() -> object:
-            return model.detect([next(images)])
-    else:
-
-        def step() -> object:
-            return model.detect_batch(x)
+    def step() -> object:
+        return model.detect([next(images)]) if images else model.detect_batch(x)
 
     with torch.inference_mode():
         t = _timed(step, warmup, iters, sync)
