@@ -5,7 +5,7 @@
 #
 # Usage: benchmarks/backend_seeds.sh OUT [TRACKERS] [WEIGHTS]
 #   TRACKERS  default sctmot,sctmot+kalman;  WEIGHTS  SMTP weights file (default: the bundled ones)
-#   env SEEDS (default "0 1 2"), GT (default ../shared/data/uavswarm/train), CONFIG (a TrackerConfig YAML or preset
+#   env SEEDS (default "0 1 2 3 4 5 6 7 8 9"), GT (default ../shared/data/uavswarm/train), CONFIG (a TrackerConfig YAML or preset
 #       for the sctmot rows; default: the tracker's defaults)
 # Writes OUT/det-<preset>-s<seed>/, OUT/bench-<preset>-s<seed>.json and prints the summary
 # (python benchmarks/backend_seeds_summary.py OUT).
@@ -15,7 +15,7 @@ TRACKERS=${2:-sctmot,sctmot+kalman}
 WEIGHTS=${3:-}
 GT=${GT:-../shared/data/uavswarm/train}
 mkdir -p "$OUT"
-for s in ${SEEDS:-0 1 2}; do
+for s in ${SEEDS:-0 1 2 3 4 5 6 7 8 9}; do
   for p in easy medium hard; do
     D="$OUT/det-$p-s$s"
     [ -d "$D" ] || sctmot perturb --gt "$GT" --split uavswarm-val --preset "$p" --seed "$s" --out "$D" > /dev/null

@@ -14,6 +14,7 @@ low_iou: 0.2
 min_hits: 2
 smoothing: 0.3
 report_lost: 3
+smooth_history: true  # the predictor sees the smoothed centres
 spatial:
   sigma: 1.0
   gate: 3.0
