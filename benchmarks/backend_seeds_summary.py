@@ -17,12 +17,17 @@ from pathlib import Path
 PRESETS = ("easy", "medium", "hard")
 
 
+def _preset_order(name: str) -> tuple[int, str]:
+    """The named presets in their order, then any other perturbation (a YAML file's stem) by name."""
+    return (PRESETS.index(name), "") if name in PRESETS else (len(PRESETS), name)
+
+
 def summarise(out: Path) -> dict[str, dict[str, dict[str, object]]]:
     """``{tracker: {preset: {"seeds", "HOTA", "HOTA_per_seed", "IDF1", "IDSW"}}}`` from the bench JSONs."""
     runs: dict[tuple[str, str], list[tuple[int, dict]]] = defaultdict(list)
     for f in sorted(out.glob("bench-*-s*.json")):
-        m = re.fullmatch(r"bench-(\w+)-s(\d+)\.json", f.name)
-        if m is None or m.group(1) not in PRESETS:
+        m = re.fullmatch(r"bench-(.+)-s(\d+)\.json", f.name)
+        if m is None:
             continue
         for row in json.loads(f.read_text())["rows"]:
             runs[(row["tracker"], m.group(1))].append((int(m.group(2)), row))
@@ -51,12 +56,11 @@ def main() -> None:
     print("| tracker | preset | seeds | HOTA (mean) | HOTA per seed | IDF1 (mean) | IDSW (sum) |")
     print("|---|---|---|---:|---|---:|---:|")
     for tracker, per in table.items():
-        for preset in PRESETS:
-            if preset in per:
-                r = per[preset]
-                seeds = ",".join(map(str, r["seeds"]))
-                each = " / ".join(f"{h:.2f}" for h in r["HOTA_per_seed"])
-                print(f"| {tracker} | {preset} | {seeds} | {r['HOTA']:.2f} | {each} | {r['IDF1']:.2f} | {r['IDSW']} |")
+        for preset in sorted(per, key=_preset_order):
+            r = per[preset]
+            seeds = ",".join(map(str, r["seeds"]))
+            each = " / ".join(f"{h:.2f}" for h in r["HOTA_per_seed"])
+            print(f"| {tracker} | {preset} | {seeds} | {r['HOTA']:.2f} | {each} | {r['IDF1']:.2f} | {r['IDSW']} |")
     if args.json:
         args.json.write_text(json.dumps(table, indent=2))
 

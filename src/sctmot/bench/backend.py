@@ -40,7 +40,7 @@ from sctmot.tracking.sequence import frame_arrays, track_frames
 
 #: Small grids of each tracker's main thresholds for ``--tune-on`` (the product is searched).
 TUNING_GRIDS: dict[str, dict[str, list[Any]]] = {
-    "sctmot": {"high_thresh": [0.4, 0.55], "spatial.sigma": [0.8, 1.2], "report_lost": [2, 4]},
+    "sctmot": {"high_thresh": [0.4, 0.55], "spatial.sigma": [0.45, 0.8], "report_lost": [2, 4]},
     "bytetrack": {"track_thresh": [0.45, 0.6], "match_thresh": [0.8, 0.95], "track_buffer": [25, 50]},
     "ocsort": {"det_thresh": [0.3, 0.5], "iou_threshold": [0.1, 0.3], "asso_func": ["iou", "giou"]},
     "hybridsort": {"det_thresh": [0.3, 0.5], "iou_threshold": [0.1, 0.3], "asso_func": ["iou", "giou"]},

@@ -16,7 +16,7 @@ smoothing: 0.3
 report_lost: 3
 smooth_history: true  # the predictor sees the smoothed centres
 spatial:
-  sigma: 1.0
+  sigma: 0.6          # M_S width in box sizes
   gate: 3.0
   recency: 0.5
   lost_growth: 0.05

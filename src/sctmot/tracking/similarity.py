@@ -35,9 +35,14 @@ import numpy as np
 
 @dataclass
 class SpatialParams:
-    """Parameters of M_S (see module docstring)."""
+    """Parameters of M_S (see module docstring).
 
-    sigma: float = 1.0
+    ``sigma`` = 0.6 box sizes was chosen on perturbed uavswarm-train gt (mean HOTA over easy/medium/hard, perturb
+    seeds 0-1: 0.5 / 0.6 / 1.0 gave 76.31 / 76.41 / 75.77); a looser gate lets false positives next to a missed UAV
+    take over its tracklet (BENCHMARKS.md "Tracking back-end").
+    """
+
+    sigma: float = 0.6
     gate: float = 3.0
     recency: float = 0.5
     lost_growth: float = 0.05
