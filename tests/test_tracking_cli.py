@@ -11,7 +11,10 @@ import pytest
 from _tracking_helpers import gt_frames, linear_scene
 from sctmot.bench import backend
 from sctmot.cli import main
+from sctmot.config import parse_overrides, with_overrides
+from sctmot.errors import SctmotError
 from sctmot.io import MotTable, read_results, write_det
+from sctmot.tracking import TrackerConfig
 
 HAS_BOXMOT = importlib.util.find_spec("boxmot") is not None
 
@@ -34,9 +37,12 @@ def dataset(tmp_path, write_mot_seq):
 
 
 def run_cli(args: list[str]) -> int:
-    with pytest.raises(SystemExit) as exc:
+    """The exit status of ``sctmot ARGS`` (0 also when ``main`` returns without raising ``SystemExit``)."""
+    try:
         main(args)
-    return int(exc.value.code or 0)
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    return 0
 
 
 def test_track_writes_results_for_every_sequence(dataset, tmp_path, capsys):
@@ -128,9 +134,32 @@ def test_bench_backend_unknown_tracker(dataset, capsys):
     assert code == 2 and "unknown tracker 'nope'" in capsys.readouterr().err
 
 
-def test_sctmot_config_dotted_overrides():
-    cfg = backend.sctmot_config(backend.TrackerConfig(), {"spatial.sigma": 2.5, "window": 20})
-    assert cfg.spatial.sigma == 2.5 and cfg.window == 20
+def test_config_dotted_overrides():
+    items = ["spatial.sigma=2.5", "window = 20", "weights=null"]
+    cfg = with_overrides(TrackerConfig(), parse_overrides(items, "--set"))
+    assert cfg.spatial.sigma == 2.5 and cfg.window == 20 and cfg.weights is None
+    assert cfg.spatial.gate == TrackerConfig().spatial.gate  # the other nested fields keep their values
+    with pytest.raises(SctmotError, match="unknown field"):
+        with_overrides(TrackerConfig(), {"spatial.sigmaa": 1.0})
+    with pytest.raises(SctmotError, match="names no nested config field"):
+        with_overrides(TrackerConfig(), {"window.x": 1})
+    with pytest.raises(SctmotError, match="expected KEY=VALUE"):
+        parse_overrides(["sigma"], "--set")
+
+
+def test_track_set_overrides_the_config(dataset, tmp_path, capsys):
+    gt_root, det_dir, _ = dataset
+    args = ["track", "--seqs", str(gt_root), "--detections", str(det_dir), "--predictor", "cv",
+            "--config", "tracker-raw"]  # fmt: skip
+    assert run_cli([*args, "--out", str(tmp_path / "a")]) == 0
+    ignore_all = ["--set", "low_thresh=0.95", "--set", "high_thresh=0.95"]  # the detections score 0.9
+    assert run_cli([*args, "--out", str(tmp_path / "b"), *ignore_all]) == 0
+    assert len(read_results(tmp_path / "a" / "SYN-A.txt")) > 0
+    assert len(read_results(tmp_path / "b" / "SYN-A.txt")) == 0
+    capsys.readouterr()
+    assert run_cli([*args, "--out", str(tmp_path / "c"), "--set", "spatial.nope=1"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "unknown field(s) ['nope']" in err and len(err.splitlines()) == 1
 
 
 @pytest.mark.skipif(not HAS_BOXMOT, reason="boxmot (sctmot[baselines]) not installed")

@@ -87,6 +87,40 @@ def load_yaml(path: str | Path) -> dict[str, Any]:
     return data
 
 
+def with_overrides(cfg: C, params: dict[str, Any], source: str = "overrides") -> C:
+    """``cfg`` with (dotted) field overrides applied; unknown fields are an error naming ``source``.
+
+    Example:
+        >>> from sctmot.tracking import TrackerConfig
+        >>> with_overrides(TrackerConfig(), {"spatial.sigma": 1.5, "window": 20}).spatial.sigma
+        1.5
+    """
+    data = to_dict(cfg)
+    for key, value in params.items():
+        node = data
+        *parents, leaf = key.split(".")
+        for name in parents:
+            if not isinstance(node.get(name), dict):
+                raise SctmotError(f"{source}: {key!r} names no nested config field of {type(cfg).__name__}")
+            node = node[name]
+        node[leaf] = value
+    return from_dict(type(cfg), data, source)
+
+
+def parse_overrides(items: tuple[str, ...] | list[str], flag: str) -> dict[str, Any]:
+    """``("anchor=kalman", "spatial.sigma=0.8")`` -> ``{"anchor": "kalman", "spatial.sigma": 0.8}``.
+
+    Values are read as YAML scalars; ``flag`` names the option in the error for a malformed item.
+    """
+    out: dict[str, Any] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise SctmotError(f"{flag} {item!r}: expected KEY=VALUE")
+        out[key.strip()] = yaml.safe_load(value)
+    return out
+
+
 def load_config(cls: type[C], preset_or_path: str | Path | None = None) -> C:
     """Load ``cls`` from a bundled preset name (``sctmot/configs/<name>.yaml``) or a YAML path."""
     if preset_or_path is None:

@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from sctmot.config import from_dict, to_dict
+from sctmot.config import with_overrides
 from sctmot.errors import SctmotError
 from sctmot.eval import METRIC_KEYS, evaluate_tables, perturb_detections
 from sctmot.io.mot import MotTable, SeqInfo, discover_sequences, read_det
@@ -92,18 +92,6 @@ def parse_trackers(text: str) -> list[TrackerSpec]:
     return specs
 
 
-def sctmot_config(base: TrackerConfig, params: dict[str, Any]) -> TrackerConfig:
-    """``base`` with (dotted) field overrides applied, e.g. ``{"spatial.sigma": 1.5}``."""
-    data = to_dict(base)
-    for key, value in params.items():
-        node = data
-        *parents, leaf = key.split(".")
-        for p in parents:
-            node = node[p]
-        node[leaf] = value
-    return from_dict(TrackerConfig, data, "tracker params")
-
-
 class TrackerFactory:
     """Builds a fresh tracker per sequence for a spec, loading each motion predictor once.
 
@@ -132,7 +120,7 @@ class TrackerFactory:
     def __call__(self, spec: TrackerSpec, info: SeqInfo) -> Any:
         size = (info.im_width, info.im_height)
         if spec.name == "sctmot":
-            cfg = sctmot_config(self.base_config, spec.params)
+            cfg = with_overrides(self.base_config, spec.params, "tracker params")
             if spec.predictor is not None:
                 cfg = replace(cfg, predictor=spec.predictor, weights=None)
             cfg = replace(cfg, weights=self.weights.get(cfg.predictor, cfg.weights))

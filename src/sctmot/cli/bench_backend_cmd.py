@@ -18,7 +18,7 @@ from pathlib import Path
 import click
 from tqdm import tqdm
 
-from sctmot.cli.options import split_option
+from sctmot.cli.options import set_option, split_option
 
 DEFAULT_TRACKERS = "sctmot,sctmot+kalman,sctmot+cv,sctmot+eqmotion,bytetrack,ocsort,hybridsort,botsort,deepocsort"
 
@@ -41,6 +41,7 @@ NOTES = (
 @click.option("--trackers", default=DEFAULT_TRACKERS, show_default=True, help="Comma-separated tracker specs.")
 @split_option("Gt split to score.")
 @click.option("--config", default=None, help="TrackerConfig YAML or preset name for the sctmot rows.")
+@set_option("the sctmot rows' TrackerConfig")
 @click.option(
     "--weights",
     multiple=True,
@@ -71,6 +72,7 @@ def bench_backend(
     trackers: str,
     split: str,
     config: str | None,
+    overrides: tuple[str, ...],
     weights: tuple[str, ...],
     tune_on: Path | None,
     tune_presets: str,
@@ -92,13 +94,13 @@ def bench_backend(
         score_row,
         tune,
     )
-    from sctmot.config import load_config
+    from sctmot.config import load_config, parse_overrides, with_overrides
     from sctmot.errors import SctmotError
     from sctmot.io.weights import resolve_weights
     from sctmot.tracking import TrackerConfig
 
     specs = parse_trackers(trackers)
-    base = load_config(TrackerConfig, config)
+    base = with_overrides(load_config(TrackerConfig, config), parse_overrides(overrides, "--set"), "--set")
     weight_files = {}
     for item in weights:
         name, sep, path = item.partition("=")

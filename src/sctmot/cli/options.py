@@ -57,3 +57,16 @@ def input_size_option(default_help: str = "the weights' own input size") -> Call
         callback=_parse_input_size,
         help=f"Network input WxH, multiples of 32; frames are letterboxed into it. Default: {default_help}.",
     )
+
+
+def set_option(what: str = "the tracker config") -> Callable:
+    """``--set KEY=VALUE`` (repeatable): override one field of ``what`` after ``--config`` (dotted for nested
+    fields, values read as YAML), e.g. ``--set spatial.sigma=1.0 --set smooth_history=false``."""
+    return click.option(
+        "--set",
+        "overrides",
+        multiple=True,
+        metavar="KEY=VALUE",
+        help=f"Override a field of {what} after --config (dotted for nested fields, e.g. --set spatial.sigma=1.0). "
+        "Repeatable.",
+    )

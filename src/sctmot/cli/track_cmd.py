@@ -13,8 +13,8 @@ from pathlib import Path
 import click
 from tqdm import tqdm
 
-from sctmot.cli.options import dataset_root_option, split_option
-from sctmot.config import load_config
+from sctmot.cli.options import dataset_root_option, set_option, split_option
+from sctmot.config import load_config, parse_overrides, with_overrides
 from sctmot.errors import SctmotError
 from sctmot.io import discover_sequences, read_det, write_results
 from sctmot.io.splits import select_split
@@ -52,6 +52,7 @@ from sctmot.io.weights import resolve_weights
     default=None,
     help="TrackerConfig YAML, or a bundled preset name (tracker, tracker-kalman). Default: built-in defaults.",
 )
+@set_option()
 @split_option("Track only this named split of the sequences.")
 def track(
     seqs_root: Path,
@@ -60,6 +61,7 @@ def track(
     predictor: str | None,
     weights: str | None,
     config: str | None,
+    overrides: tuple[str, ...],
     split: str,
 ) -> None:
     """Track every sequence of --seqs on its detections with SCT-MOT (paper Sec. III-E).
@@ -69,7 +71,7 @@ def track(
     from sctmot.tracking import SCTTracker, TrackerConfig, build_track_predictor
     from sctmot.tracking.sequence import frame_arrays, track_frames
 
-    cfg = load_config(TrackerConfig, config)
+    cfg = with_overrides(load_config(TrackerConfig, config), parse_overrides(overrides, "--set"), "--set")
     if predictor is not None:
         cfg = replace(cfg, predictor=predictor, weights=None)
     if weights is not None:

@@ -112,6 +112,7 @@ def train_motion(
     """
     import torch
 
+    from sctmot.config import parse_overrides
     from sctmot.errors import SctmotError
     from sctmot.io.mot import discover_sequences
     from sctmot.io.splits import select_split
@@ -143,7 +144,7 @@ def train_motion(
         balance=balance,
         select=select,
         keep_epochs=keep_epochs,
-        model=_model_overrides(model_set),
+        model=parse_overrides(model_set, "--model"),
         zoom=(1.0, 1.0) if no_zoom else TrainMotionConfig().zoom,
         seed=seed,
     )
@@ -155,21 +156,6 @@ def train_motion(
         f"wrote {out}: best epoch {summary['best_epoch']} of {summary['epochs']}, "
         f"validation ADE {summary['best_val_ade_px']:.3f} px"
     )
-
-
-def _model_overrides(items: tuple[str, ...]) -> dict:
-    """``("anchor=kalman", "f=64")`` -> ``{"anchor": "kalman", "f": 64}`` (values read as YAML scalars)."""
-    import yaml
-
-    from sctmot.errors import SctmotError
-
-    out = {}
-    for item in items:
-        key, sep, value = item.partition("=")
-        if not sep or not key:
-            raise SctmotError(f"--model {item!r}: expected KEY=VALUE")
-        out[key.strip()] = yaml.safe_load(value)
-    return out
 
 
 def _command_line(ctx: click.Context) -> str:
