@@ -145,6 +145,11 @@ def test_config_dotted_overrides():
         with_overrides(TrackerConfig(), {"window.x": 1})
     with pytest.raises(SctmotError, match="expected KEY=VALUE"):
         parse_overrides(["sigma"], "--set")
+    with pytest.raises(SctmotError, match="spatial.sigma: expected a value like 0.6, got 'wide'"):
+        with_overrides(TrackerConfig(), parse_overrides(["spatial.sigma=wide"], "--set"))
+    with pytest.raises(SctmotError, match="window: expected a value like 16, got 16.5"):
+        with_overrides(TrackerConfig(), {"window": 16.5})
+    assert with_overrides(TrackerConfig(), {"spatial.sigma": 1}).spatial.sigma == 1.0  # ints promote to floats
 
 
 def test_track_set_overrides_the_config(dataset, tmp_path, capsys):

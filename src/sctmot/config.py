@@ -103,8 +103,30 @@ def with_overrides(cfg: C, params: dict[str, Any], source: str = "overrides") ->
             if not isinstance(node.get(name), dict):
                 raise SctmotError(f"{source}: {key!r} names no nested config field of {type(cfg).__name__}")
             node = node[name]
+        if leaf in node:
+            value = _like(node[leaf], value, f"{source}: {key}")
         node[leaf] = value
     return from_dict(type(cfg), data, source)
+
+
+def _like(old: Any, new: Any, where: str) -> Any:
+    """``new`` checked against the type of the field's current value ``old`` (ints promote to floats)."""
+    if old is None or new is None:
+        return new
+    if isinstance(old, bool) or isinstance(new, bool):
+        ok = isinstance(old, bool) and isinstance(new, bool)
+    elif isinstance(old, float):
+        ok = isinstance(new, (int, float))
+        new = float(new) if ok else new
+    elif isinstance(old, int):
+        ok = isinstance(new, int)
+    elif isinstance(old, (list, tuple)):
+        ok = isinstance(new, (list, tuple))
+    else:
+        ok = isinstance(new, type(old))
+    if not ok:
+        raise SctmotError(f"{where}: expected a value like {old!r}, got {new!r}")
+    return new
 
 
 def parse_overrides(items: tuple[str, ...] | list[str], flag: str) -> dict[str, Any]:
