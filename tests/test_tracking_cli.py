@@ -122,10 +122,13 @@ def test_bench_backend_tuning_adds_tuned_rows(dataset, tmp_path, monkeypatch, ca
     assert [r["tracker"] for r in doc["rows"]] == ["sctmot+cv", "sctmot+cv (tuned)"]
     # reuse the tuned parameters without tuning again
     try:
-        main([*args, "--params-from", str(out)])
+        main([*args, "--params-from", str(out), "--tune-seqs", "99"])
     except SystemExit as exc:
         assert exc.code == 0
-    assert "sctmot+cv (tuned)" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert "sctmot+cv (tuned)" in printed
+    # the note states how the reused parameters were searched (from the JSON), not the current --tune-* flags
+    assert "tuned sctmot: {'high_thresh': 0.5} (presets easy, 2 sequences)" in printed
 
 
 def test_bench_backend_unknown_tracker(dataset, capsys):

@@ -56,7 +56,7 @@ REFERENCE = "bytetrack"
 
 NOTES_TUNED = (
     "Tuned rows: the grid of sctmot.bench.backend.TUNING_GRIDS searched for the best mean HOTA over perturb "
-    "presets {presets} (seed 0) of {n} uavswarm-train sequences (never the scored ones)."
+    "presets (seed 0) of uavswarm-train sequences (never the scored ones):"
 )
 
 

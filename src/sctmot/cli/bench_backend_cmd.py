@@ -120,7 +120,8 @@ def bench_backend(
             if spec.name in tuned:
                 continue  # sctmot is tuned once (first sctmot row's predictor); its ablation rows share it
             best, tried = tune(spec, factory, train, presets, progress=tqdm.write)
-            tuned[spec.name] = {"params": best, "grid": [{"params": p, "mean_HOTA": h} for p, h in tried]}
+            grid = [{"params": p, "mean_HOTA": h} for p, h in tried]
+            tuned[spec.name] = {"params": best, "grid": grid, "presets": presets, "sequences": len(train)}
     rows_specs: list[TrackerSpec] = list(specs)
     with_tuned_row: set[str] = set()
     for spec in specs:  # one tuned row per tracker (sctmot: its first row; ablations keep the defaults)
@@ -135,9 +136,14 @@ def bench_backend(
     click.echo(format_table(rows))
     click.echo(f"\n{len(gts)} sequences, {n_frames} frames. {NOTES}")
     if tuned:
-        click.echo(NOTES_TUNED.format(presets=tune_presets, n=tune_seqs))
+        click.echo(NOTES_TUNED)
         for name, t in tuned.items():
-            click.echo(f"  tuned {name}: {t['params']}")
+            how = (
+                f"presets {','.join(t['presets'])}, {t['sequences']} sequences"
+                if "sequences" in t
+                else "search settings not recorded in its --params-from file"
+            )
+            click.echo(f"  tuned {name}: {t['params']} ({how})")
     if json_out is not None:
         json_out.parent.mkdir(parents=True, exist_ok=True)
         doc = {
