@@ -5,10 +5,11 @@
 #
 # Usage: benchmarks/backend_seeds.sh OUT [TRACKERS] [WEIGHTS]
 #   TRACKERS  default sctmot,sctmot+kalman;  WEIGHTS  SMTP weights file (default: the bundled ones)
-#   env SEEDS (default "0 1 2 3 4 5 6 7 8 9"), PRESETS (default "easy medium hard": perturb preset names or YAML files,
-#       e.g. benchmarks/perturb-jitter.yaml, tagged by file stem), GT (default ../shared/data/uavswarm/train),
-#       CONFIG (a TrackerConfig YAML or preset
-#       for the sctmot rows; default: the tracker's defaults)
+#   env SEEDS    default "0 1 2 3 4 5 6 7 8 9"
+#       PRESETS  default "easy medium hard": perturb preset names or YAML files (e.g. benchmarks/perturb-jitter.yaml,
+#                tagged by file stem)
+#       GT       default ../shared/data/uavswarm/train
+#       CONFIG   a TrackerConfig YAML or preset for the sctmot rows (default: the tracker's defaults)
 # Writes OUT/det-<preset>-s<seed>/, OUT/bench-<preset>-s<seed>.json and prints the summary
 # (python benchmarks/backend_seeds_summary.py OUT).
 set -euo pipefail
