@@ -1,9 +1,12 @@
-"""What limits forecasting on UAVSwarm: oracle velocity, per-sequence deceleration, whole-frame repeats.
+"""What limits forecasting on UAVSwarm: oracle velocity, shared error, per-sequence deceleration, frame repeats.
 
 Prints, for the forecast windows (T = 8, P = 12) of every sequence of a MOT gt root:
 
 - ADE of ``cv`` and of the "oracle velocity" forecast ``c_{t-1} + k v*`` with ``v*`` the least-squares
   velocity of the true future (the part of cv's error that is not velocity change);
+- the Kalman filter's ADE and what is left of it when the error shared by the swarm is removed: in every
+  window group with at least two scored UAVs the group's mean error vector at each step is subtracted (an
+  oracle that knows the common future motion, i.e. the camera's or the whole swarm's change of course);
 - the median displacement at step P along the mean history velocity relative to cv's (1 = keeps going,
   < 1 = slows down or turns), for windows faster than 0.5 px/frame;
 - the fraction of frames where every UAV holds still and the gaps between them (a 25/24 -> 30 fps
@@ -21,6 +24,7 @@ import numpy as np
 
 from sctmot.io import discover_sequences
 from sctmot.io.splits import UAVSWARM_VAL
+from sctmot.models.smtp import kalman_weights
 from sctmot.motion.windows import dense_tracks, extract_windows, pad_groups
 
 
@@ -51,6 +55,20 @@ def analyse(seq, history: int = 8, horizon: int = 12) -> dict:
     speed = np.linalg.norm(v, axis=-1)
     fast = speed > 0.5
     ratio = (d[:, -1] * v).sum(-1) / np.maximum(speed**2, 1e-9) / horizon
+    kw = kalman_weights(history, horizon).numpy()  # (P, T)
+    kf_err, own_err = [], []  # per scored window in groups with >= 2 scored UAVs
+    for g in groups:
+        if g.target_mask.sum() < 2:
+            continue
+        res = (g.target - np.einsum("pt,ntc->npc", kw, g.positions))[g.target_mask]  # (n, P, 2)
+        kf_err.append(np.linalg.norm(res, axis=-1).mean(-1))
+        own_err.append(np.linalg.norm(res - res.mean(0, keepdims=True), axis=-1).mean(-1))
+    if kf_err:
+        out.update(
+            shared_windows=int(sum(map(len, kf_err))),
+            kalman_ade_px=float(np.concatenate(kf_err).mean()),
+            kalman_own_ade_px=float(np.concatenate(own_err).mean()),
+        )
     out.update(
         windows=int(len(pos)),
         cv_ade_px=float(np.linalg.norm(cv - tgt, axis=-1).mean()),
@@ -68,15 +86,16 @@ def main() -> None:
     args = ap.parse_args()
     rows = [analyse(s) for s in discover_sequences(args.gt_root)]
     print(
-        "| sequence | held out | windows | speed px/frame | cv ADE | oracle-velocity ADE | along-v ratio @P "
-        "| frozen frames | gap |"
+        "| sequence | held out | windows | speed px/frame | cv ADE | oracle-velocity ADE | Kalman ADE (>= 2 UAVs) "
+        "| Kalman ADE less shared error | along-v ratio @P | frozen frames | gap |"
     )
-    print("|---|---|---:|---:|---:|---:|---:|---:|---:|")
+    print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     fmt = lambda x, f: "—" if x is None else format(x, f)  # noqa: E731
     for r in rows:
         print(
             f"| {r['sequence']} | {'yes' if r['held_out'] else ''} | {r['windows']} | {fmt(r.get('speed_px'), '.2f')} "
             f"| {fmt(r.get('cv_ade_px'), '.2f')} | {fmt(r.get('oracle_velocity_ade_px'), '.2f')} "
+            f"| {fmt(r.get('kalman_ade_px'), '.2f')} | {fmt(r.get('kalman_own_ade_px'), '.2f')} "
             f"| {fmt(r.get('along_velocity_ratio'), '.2f')} | {r['frozen_frames']:.2f} "
             f"| {fmt(r['frozen_gap_mode'], 'd')} |"
         )
@@ -86,7 +105,14 @@ def main() -> None:
         if len(part):
             cv = np.average([r["cv_ade_px"] for r in part], weights=w)
             orc = np.average([r["oracle_velocity_ade_px"] for r in part], weights=w)
-            print(f"{name}: {len(part)} sequences, {w.sum()} windows, cv ADE {cv:.3f}, oracle-velocity ADE {orc:.3f}")
+            sh = [r for r in part if "kalman_ade_px" in r]
+            ws = np.array([r["shared_windows"] for r in sh])
+            kf = np.average([r["kalman_ade_px"] for r in sh], weights=ws)
+            own = np.average([r["kalman_own_ade_px"] for r in sh], weights=ws)
+            print(
+                f"{name}: {len(part)} sequences, {w.sum()} windows, cv ADE {cv:.3f}, oracle-velocity ADE {orc:.3f}; "
+                f"{ws.sum()} windows in swarms of >= 2: Kalman ADE {kf:.3f}, less the shared error {own:.3f}"
+            )
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(rows, fh, indent=1)

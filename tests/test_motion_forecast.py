@@ -55,6 +55,28 @@ def test_ade_fde_hand_computed():
     assert s.per_step_px == pytest.approx([0.0, 1.0])
 
 
+def test_own_ade_removes_the_error_the_swarm_shares():
+    # two UAVs fly along x; at frame 5 the whole image jumps by 3 px (a camera shake): cv misses both by the
+    # same vector, so nothing is left once the shared part is removed; a third UAV alone is left out of it
+    rows = [(f, i, f + (3 if f >= 5 else 0), 10 * i) for f in range(1, 7) for i in (1, 2)]
+    info = SeqInfo("s", 6, 100, 100)
+
+    class Seq:
+        name = "s"
+
+        def __init__(self, rows):
+            self.rows, self.info = rows, info
+
+        def load_gt(self):
+            return _table(self.rows)
+
+    cv = {"cv": build_predictor("cv", history=3, horizon=2)}
+    s = evaluate_forecast([Seq(rows)], cv, history=3, horizon=2).overall["cv"]
+    assert s.ade_px == pytest.approx(2.25) and s.ade_own_px == pytest.approx(0.0)  # errors (0, 3), (3, 3)
+    alone = evaluate_forecast([Seq([r for r in rows if r[1] == 1])], cv, history=3, horizon=2).overall["cv"]
+    assert alone.ade_px == pytest.approx(2.25) and np.isnan(alone.ade_own_px)
+
+
 def test_stats_pool_windows():
     s = ForecastStats.from_errors(np.array([[1.0, 2.0], [3.0, 6.0]]), np.zeros((2, 2)))
     assert (s.ade_px, s.fde_px, s.windows) == (3.0, 4.0, 2)

@@ -133,7 +133,11 @@ def forecast(
 
 def format_table(stats: dict, title: str) -> str:
     """A fixed-width table of ADE/FDE per predictor."""
-    lines = [title, f"{'predictor':<14}{'ADE px':>9}{'FDE px':>9}{'ADE norm':>10}{'FDE norm':>10}{'windows':>9}"]
+    head = f"{'predictor':<14}{'ADE px':>9}{'FDE px':>9}{'ADE norm':>10}{'FDE norm':>10}{'windows':>9}{'own ADE':>9}"
+    lines = [title, head]
     for name, s in stats.items():
-        lines.append(f"{name:<14}{s.ade_px:>9.3f}{s.fde_px:>9.3f}{s.ade_norm:>10.5f}{s.fde_norm:>10.5f}{s.windows:>9d}")
+        lines.append(
+            f"{name:<14}{s.ade_px:>9.3f}{s.fde_px:>9.3f}{s.ade_norm:>10.5f}{s.fde_norm:>10.5f}{s.windows:>9d}"
+            f"{s.ade_own_px:>9.3f}"
+        )
     return "\n".join(lines)

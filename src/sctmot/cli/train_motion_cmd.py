@@ -51,6 +51,14 @@ from sctmot.cli.options import split_option
     help="Detector-like noise on half the training histories: centre jitter up to this fraction of the box size.",
 )
 @click.option(
+    "--pan",
+    type=click.FloatRange(min=0.0),
+    default=0.0,
+    show_default=True,
+    help="Camera-pan augmentation: half the training windows get one constant velocity added to every UAV, up to "
+    "this multiple of the swarm's mean speed (0: off).",
+)
+@click.option(
     "--model",
     "model_set",
     multiple=True,
@@ -98,6 +106,7 @@ def train_motion(
     select: str,
     keep_epochs: bool,
     jitter: float,
+    pan: float,
     duplicate: float,
     model_set: tuple[str, ...],
 ) -> None:
@@ -140,6 +149,7 @@ def train_motion(
         flip=not no_flip,
         reverse=not no_reverse,
         jitter=jitter,
+        pan=pan,
         duplicate=duplicate,
         balance=balance,
         select=select,

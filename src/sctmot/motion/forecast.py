@@ -4,6 +4,13 @@ ADE is the mean L2 error over the P steps and all scored windows, FDE the error 
 in pixels and normalised by the image diagonal. Overall figures pool every window of every
 sequence (not a mean of per-sequence means).
 
+``ADE_own_px`` splits off the error a whole swarm shares: in every window group with at least two scored
+agents, the group's mean error vector at each step is subtracted from each agent's error before the norm
+is taken. What is left is the error in each UAV's motion relative to the others; the difference to ADE is
+(mostly) the common motion nobody forecast, the camera's or the whole swarm's change of course. On UAVSwarm
+about half of every predictor's error is shared (BENCHMARKS.md). Windows of single-agent groups are left out
+of it (NaN when there are none).
+
 Example:
     >>> import numpy as np
     >>> err = np.array([[1.0, 3.0], [2.0, 2.0]])  # (windows, P) pixel errors
@@ -35,13 +42,16 @@ class ForecastStats:
     fde_norm: float
     windows: int
     per_step_px: list[float] = field(default_factory=list)
+    ade_own_px: float = float("nan")
 
     @classmethod
-    def from_errors(cls, err_px: np.ndarray, err_norm: np.ndarray) -> ForecastStats:
-        """Build from ``(windows, P)`` error arrays (pixels and diagonal-normalised)."""
+    def from_errors(cls, err_px: np.ndarray, err_norm: np.ndarray, err_own: np.ndarray | None = None) -> ForecastStats:
+        """Build from ``(windows, P)`` error arrays (pixels and diagonal-normalised; ``err_own``: pixel errors
+        less the swarm-shared part, NaN rows for windows without one)."""
         if len(err_px) == 0:
             nan = float("nan")
             return cls(nan, nan, nan, nan, 0, [])
+        own = err_own[~np.isnan(err_own).any(1)] if err_own is not None else np.zeros((0, 1))
         return cls(
             ade_px=float(err_px.mean()),
             fde_px=float(err_px[:, -1].mean()),
@@ -49,6 +59,7 @@ class ForecastStats:
             fde_norm=float(err_norm[:, -1].mean()),
             windows=int(len(err_px)),
             per_step_px=[float(x) for x in err_px.mean(0)],
+            ade_own_px=float(own.mean()) if len(own) else float("nan"),
         )
 
     def to_json(self) -> dict[str, float | int | list[float]]:
@@ -58,6 +69,7 @@ class ForecastStats:
             "ADE_norm": self.ade_norm,
             "FDE_norm": self.fde_norm,
             "windows": self.windows,
+            "ADE_own_px": self.ade_own_px,
             "per_step_px": self.per_step_px,
         }
 
@@ -85,15 +97,19 @@ def predict_groups(predictor: MotionPredictor, groups: list[WindowGroup], batch:
     return out
 
 
-def window_errors(groups: list[WindowGroup], preds: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-    """Pixel and diagonal-normalised errors ``(windows, P)`` of the scored windows."""
+def window_errors(groups: list[WindowGroup], preds: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Pixel and diagonal-normalised errors ``(windows, P)`` of the scored windows, and the pixel errors less
+    the part the window's swarm shares (NaN for the windows of groups with one scored agent)."""
     if not groups:
-        return np.zeros((0, 0)), np.zeros((0, 0))
-    errs = [
-        np.linalg.norm(p[g.target_mask] - g.target[g.target_mask], axis=-1) for g, p in zip(groups, preds, strict=True)
-    ]
+        return np.zeros((0, 0)), np.zeros((0, 0)), np.zeros((0, 0))
+    errs, own = [], []
+    for g, p in zip(groups, preds, strict=True):
+        res = p[g.target_mask] - g.target[g.target_mask]  # (n, P, 2)
+        errs.append(np.linalg.norm(res, axis=-1))
+        shared = res.mean(0, keepdims=True) if len(res) > 1 else np.full_like(res[:1], np.nan)
+        own.append(np.linalg.norm(res - shared, axis=-1))
     err = np.concatenate(errs, 0)
-    return err, err / float(np.hypot(*groups[0].image_size))
+    return err, err / float(np.hypot(*groups[0].image_size)), np.concatenate(own, 0)
 
 
 @dataclass
@@ -130,21 +146,20 @@ def evaluate_forecast(
 
     px: dict[str, list[np.ndarray]] = {k: [] for k in predictors}
     nm: dict[str, list[np.ndarray]] = {k: [] for k in predictors}
+    own: dict[str, list[np.ndarray]] = {k: [] for k in predictors}
     per_seq: dict[str, dict[str, ForecastStats]] = {}
     for seq in tqdm(seqs, desc="forecast", disable=not progress):
         groups = extract_windows(seq.load_gt(), seq.info, history, horizon)
         per_seq[seq.name] = {}
         for name, pred in predictors.items():
-            e_px, e_nm = window_errors(groups, predict_groups(pred, groups))
+            e_px, e_nm, e_own = window_errors(groups, predict_groups(pred, groups))
             if len(e_px):
                 px[name].append(e_px)
                 nm[name].append(e_nm)
-            per_seq[seq.name][name] = ForecastStats.from_errors(e_px, e_nm)
+                own[name].append(e_own)
+            per_seq[seq.name][name] = ForecastStats.from_errors(e_px, e_nm, e_own)
     overall = {
-        k: ForecastStats.from_errors(
-            np.concatenate(px[k]) if px[k] else np.zeros((0, horizon)),
-            np.concatenate(nm[k]) if nm[k] else np.zeros((0, horizon)),
-        )
+        k: ForecastStats.from_errors(*(np.concatenate(a[k]) if a[k] else np.zeros((0, horizon)) for a in (px, nm, own)))
         for k in predictors
     }
     return ForecastResult(overall, per_seq)

@@ -8,7 +8,8 @@ centre (a camera zoom: it scales positions and velocities alike). With ``reverse
 training sequence is also used played backwards (time reversal: a path flown the other way is as
 plausible a flight), which doubles the windows; validation never is. ``duplicate`` is the fraction of
 samples given the frame repeats of a frame-rate conversion (:func:`duplicate_frames`); ``jitter`` > 0 adds
-detector-like noise to the training histories (:func:`jitter_history`). A validation split by sequence
+detector-like noise to the training histories (:func:`jitter_history`); ``pan`` > 0 adds a camera pan at a
+constant rate to whole windows (:func:`camera_pan`). A validation split by sequence
 drives early stopping and the choice of the written epoch (``select``); a checkpoint after every epoch
 makes an interrupted run resumable (``resume=True`` continues from ``<out>.ckpt``); the best epoch's
 weights are written to ``out``.
@@ -46,7 +47,7 @@ import torch
 from sctmot.config import from_dict
 from sctmot.errors import SctmotError
 from sctmot.io import MotTable, Sequence
-from sctmot.models.smtp import anchor_forecast, motion_loss
+from sctmot.models.smtp import anchor_forecast, mean_velocity, motion_loss, swarm_mean
 from sctmot.motion.learned import MOTION_MODELS, save_weights
 from sctmot.motion.windows import WindowGroup, extract_windows, pad_groups
 from sctmot.train.engine import ModelEMA, load_checkpoint, save_checkpoint, warmup_cosine
@@ -74,6 +75,7 @@ class TrainMotionConfig:
     reverse: bool = True
     duplicate: float = 0.5
     jitter: float = 0.0
+    pan: float = 0.0
     zoom: tuple[float, float] = (0.8, 1.25)
     balance: float = 0.0
     select: str = "ade"
@@ -279,6 +281,38 @@ def jitter_history(pos: torch.Tensor, sizes: torch.Tensor, jitter: float, gen: t
     return pos + torch.randn(pos.shape, generator=gen) * sigma * sizes
 
 
+def camera_pan(
+    pos: torch.Tensor, tgt: torch.Tensor, mask: torch.Tensor, pan: float, gen: torch.Generator
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Camera-pan augmentation: half the samples get one velocity ``v_b`` added to every agent over the whole
+    window (history and future), ``c_j + (j - T + 1) v_b``, so the image moves as under a camera panning at a
+    constant rate. ``|v_b| = s |v̄_sw|`` with ``s ~ U(0, pan)`` and a uniform direction (``v̄_sw`` the swarm
+    mean velocity, Eq. 1, of the history), so hovering swarms stay put.
+
+    On UAVSwarm most of a forecast's error in the swarms that fly together is shared by all agents (the
+    camera's or the swarm's own change of course; ``benchmarks/motion_data_analysis.py``), and recordings
+    differ in it; adding pans teaches the model that the common motion does not tell how each agent will
+    turn. A linear extrapolation whose weights sum to one per step (cv, the Kalman anchor) moves with the
+    pan exactly, so only what the model adds to its anchor has to learn the invariance.
+
+    Args:
+        pos: ``(B, N, T, 2)`` histories; tgt: ``(B, N, P, 2)`` futures; mask: ``(B, N)`` real agents.
+        pan: largest pan speed in units of the swarm's speed (0: off).
+        gen: random generator.
+    """
+    if pan <= 0:
+        return pos, tgt
+    b, _, t, _ = pos.shape
+    speed = torch.linalg.vector_norm(swarm_mean(mean_velocity(pos)[:, :, None], mask)[:, 0, 0], dim=-1)  # (B,)
+    on = (torch.rand(b, generator=gen) < 0.5).to(pos.dtype)
+    mag = torch.rand(b, generator=gen) * pan * speed * on  # (B,)
+    ang = torch.rand(b, generator=gen) * 2 * math.pi
+    v = torch.stack([ang.cos(), ang.sin()], -1) * mag[:, None]  # (B, 2)
+    j = torch.arange(t + tgt.shape[2], dtype=pos.dtype) - (t - 1)  # frames relative to the last history frame
+    shift = j[None, None, :, None] * v[:, None, None, :] * mask[:, :, None, None].to(pos.dtype)  # (B, N, T+P, 2)
+    return pos + shift[:, :, :t], tgt + shift[:, :, t:]
+
+
 @torch.no_grad()
 def evaluate_model(model: torch.nn.Module, data: WindowTensors, batch_size: int = 128) -> dict[str, float]:
     """Validation loss (Eq. 11, normalised units), ADE/FDE in pixels of ``model`` and of mean-velocity cv, and
@@ -381,6 +415,7 @@ def train_motion(
         for i, idx in enumerate(bar):
             pos, tgt, sizes, mask, tmask, _ = train.batch(idx)
             weight = train.weight[torch.as_tensor(idx)]  # (B,)
+            pos, tgt = camera_pan(pos, tgt, mask, cfg.pan, gen)
             pos, tgt = duplicate_frames(pos, tgt, cfg.duplicate, gen)
             pos = jitter_history(pos, sizes, cfg.jitter, gen)
             pos, tgt = augment(pos, tgt, cfg, gen)
