@@ -73,8 +73,9 @@ def test_own_ade_removes_the_error_the_swarm_shares():
     cv = {"cv": build_predictor("cv", history=3, horizon=2)}
     s = evaluate_forecast([Seq(rows)], cv, history=3, horizon=2).overall["cv"]
     assert s.ade_px == pytest.approx(2.25) and s.ade_own_px == pytest.approx(0.0)  # errors (0, 3), (3, 3)
+    assert s.ade_shared_px == pytest.approx(2.25)
     alone = evaluate_forecast([Seq([r for r in rows if r[1] == 1])], cv, history=3, horizon=2).overall["cv"]
-    assert alone.ade_px == pytest.approx(2.25) and np.isnan(alone.ade_own_px)
+    assert alone.ade_px == pytest.approx(2.25) and np.isnan(alone.ade_own_px) and np.isnan(alone.ade_shared_px)
 
 
 def test_stats_pool_windows():

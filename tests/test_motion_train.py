@@ -15,6 +15,7 @@ from sctmot.train.motion import (
     WindowTensors,
     augment,
     balance_weights,
+    camera_pan,
     duplicate_frames,
     evaluate_model,
     jitter_history,
@@ -151,6 +152,23 @@ def test_jitter_history_scales_with_box_size():
     assert 0.4 < float(moved) < 0.6  # half the samples
     ratio = out[:, 1].std() / out[:, 0].std()  # noise proportional to the box size
     assert 8 < float(ratio) < 12
+
+
+def test_camera_pan_moves_the_whole_swarm_at_one_constant_velocity():
+    run = torch.zeros(1000, 3, 20, 2)
+    run[..., 0] = torch.arange(20.0)  # the swarm flies along x at 1 px/frame
+    mask = torch.tensor([True, True, False]).expand(1000, 3)
+    gen = torch.Generator().manual_seed(0)
+    pos, tgt = camera_pan(run[:, :, :8], run[:, :, 8:], mask, 1.0, gen)
+    out = torch.cat([pos, tgt], 2)
+    step = out[:, :, 1:] - out[:, :, :-1]  # (B, N, 19, 2)
+    assert torch.allclose(step[:, 0], step[:, 0, :1].expand_as(step[:, 0]), atol=1e-5)  # constant in time
+    assert torch.allclose(step[:, 0], step[:, 1], atol=1e-5)  # shared by the swarm
+    assert torch.equal(out[:, 2], run[:, 2]) and torch.equal(out[:, :, 7], run[:, :, 7])  # padding, last frame
+    pan = torch.linalg.vector_norm(step[:, 0, 0] - torch.tensor([1.0, 0.0]), dim=-1)
+    assert 0.4 < float((pan > 0).float().mean()) < 0.6 and float(pan.max()) <= 1.0 + 1e-5  # up to 1x swarm speed
+    hist = run[:, :, :8]
+    assert camera_pan(hist, run[:, :, 8:], mask, 0.0, gen)[0] is hist  # off
 
 
 def test_window_tensors_buckets_by_swarm_size(swarm_root):

@@ -132,12 +132,13 @@ def forecast(
 
 
 def format_table(stats: dict, title: str) -> str:
-    """A fixed-width table of ADE/FDE per predictor."""
-    head = f"{'predictor':<14}{'ADE px':>9}{'FDE px':>9}{'ADE norm':>10}{'FDE norm':>10}{'windows':>9}{'own ADE':>9}"
+    """A fixed-width table of ADE/FDE per predictor, with the ADE split into own and swarm-shared error."""
+    head = f"{'predictor':<14}{'ADE px':>9}{'FDE px':>9}{'ADE norm':>10}{'FDE norm':>10}{'windows':>9}"
+    head += f"{'own':>8}{'shared':>8}"
     lines = [title, head]
     for name, s in stats.items():
         lines.append(
             f"{name:<14}{s.ade_px:>9.3f}{s.fde_px:>9.3f}{s.ade_norm:>10.5f}{s.fde_norm:>10.5f}{s.windows:>9d}"
-            f"{s.ade_own_px:>9.3f}"
+            f"{s.ade_own_px:>8.3f}{s.ade_shared_px:>8.3f}"
         )
     return "\n".join(lines)

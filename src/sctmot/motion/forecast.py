@@ -4,12 +4,12 @@ ADE is the mean L2 error over the P steps and all scored windows, FDE the error 
 in pixels and normalised by the image diagonal. Overall figures pool every window of every
 sequence (not a mean of per-sequence means).
 
-``ADE_own_px`` splits off the error a whole swarm shares: in every window group with at least two scored
-agents, the group's mean error vector at each step is subtracted from each agent's error before the norm
-is taken. What is left is the error in each UAV's motion relative to the others; the difference to ADE is
-(mostly) the common motion nobody forecast, the camera's or the whole swarm's change of course. On UAVSwarm
-about half of every predictor's error is shared (BENCHMARKS.md). Windows of single-agent groups are left out
-of it (NaN when there are none).
+``ADE_own_px`` and ``ADE_shared_px`` split off the error a whole swarm shares: in every window group with at
+least two scored agents, the group's mean error vector at each step is the shared error (``ADE_shared_px`` is
+the mean of its norm over those windows and steps), and ``ADE_own_px`` the mean norm of each agent's error less
+it: the error in each UAV's motion relative to the others. The shared part is (mostly) the common motion nobody
+forecast, the camera's or the whole swarm's change of course; on UAVSwarm it is the larger part of every
+predictor's error (BENCHMARKS.md). Windows of single-agent groups are left out of both (NaN when there are none).
 
 Example:
     >>> import numpy as np
@@ -43,15 +43,23 @@ class ForecastStats:
     windows: int
     per_step_px: list[float] = field(default_factory=list)
     ade_own_px: float = float("nan")
+    ade_shared_px: float = float("nan")
 
     @classmethod
-    def from_errors(cls, err_px: np.ndarray, err_norm: np.ndarray, err_own: np.ndarray | None = None) -> ForecastStats:
-        """Build from ``(windows, P)`` error arrays (pixels and diagonal-normalised; ``err_own``: pixel errors
-        less the swarm-shared part, NaN rows for windows without one)."""
+    def from_errors(
+        cls,
+        err_px: np.ndarray,
+        err_norm: np.ndarray,
+        err_own: np.ndarray | None = None,
+        err_shared: np.ndarray | None = None,
+    ) -> ForecastStats:
+        """Build from ``(windows, P)`` error arrays (pixels and diagonal-normalised; ``err_own`` / ``err_shared``:
+        the pixel error less the swarm-shared part / the norm of that part, NaN rows for windows without one)."""
         if len(err_px) == 0:
             nan = float("nan")
             return cls(nan, nan, nan, nan, 0, [])
-        own = err_own[~np.isnan(err_own).any(1)] if err_own is not None else np.zeros((0, 1))
+        keep = lambda e: e[~np.isnan(e).any(1)] if e is not None else np.zeros((0, 1))  # noqa: E731
+        own, shared = keep(err_own), keep(err_shared)
         return cls(
             ade_px=float(err_px.mean()),
             fde_px=float(err_px[:, -1].mean()),
@@ -60,6 +68,7 @@ class ForecastStats:
             windows=int(len(err_px)),
             per_step_px=[float(x) for x in err_px.mean(0)],
             ade_own_px=float(own.mean()) if len(own) else float("nan"),
+            ade_shared_px=float(shared.mean()) if len(shared) else float("nan"),
         )
 
     def to_json(self) -> dict[str, float | int | list[float]]:
@@ -70,6 +79,7 @@ class ForecastStats:
             "FDE_norm": self.fde_norm,
             "windows": self.windows,
             "ADE_own_px": self.ade_own_px,
+            "ADE_shared_px": self.ade_shared_px,
             "per_step_px": self.per_step_px,
         }
 
@@ -97,19 +107,21 @@ def predict_groups(predictor: MotionPredictor, groups: list[WindowGroup], batch:
     return out
 
 
-def window_errors(groups: list[WindowGroup], preds: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Pixel and diagonal-normalised errors ``(windows, P)`` of the scored windows, and the pixel errors less
-    the part the window's swarm shares (NaN for the windows of groups with one scored agent)."""
+def window_errors(groups: list[WindowGroup], preds: list[np.ndarray]) -> tuple[np.ndarray, ...]:
+    """``(windows, P)`` arrays over the scored windows: pixel and diagonal-normalised errors, the pixel error
+    less the part the window's swarm shares, and the norm of that part (the last two NaN for the windows of
+    groups with one scored agent)."""
     if not groups:
-        return np.zeros((0, 0)), np.zeros((0, 0)), np.zeros((0, 0))
-    errs, own = [], []
+        return (np.zeros((0, 0)),) * 4
+    errs, own, shared = [], [], []
     for g, p in zip(groups, preds, strict=True):
         res = p[g.target_mask] - g.target[g.target_mask]  # (n, P, 2)
         errs.append(np.linalg.norm(res, axis=-1))
-        shared = res.mean(0, keepdims=True) if len(res) > 1 else np.full_like(res[:1], np.nan)
-        own.append(np.linalg.norm(res - shared, axis=-1))
+        common = res.mean(0, keepdims=True) if len(res) > 1 else np.full_like(res[:1], np.nan)  # (1, P, 2)
+        own.append(np.linalg.norm(res - common, axis=-1))
+        shared.append(np.linalg.norm(common, axis=-1).repeat(len(res), 0))
     err = np.concatenate(errs, 0)
-    return err, err / float(np.hypot(*groups[0].image_size)), np.concatenate(own, 0)
+    return err, err / float(np.hypot(*groups[0].image_size)), np.concatenate(own, 0), np.concatenate(shared, 0)
 
 
 @dataclass
@@ -147,19 +159,17 @@ def evaluate_forecast(
     px: dict[str, list[np.ndarray]] = {k: [] for k in predictors}
     nm: dict[str, list[np.ndarray]] = {k: [] for k in predictors}
     own: dict[str, list[np.ndarray]] = {k: [] for k in predictors}
+    shared: dict[str, list[np.ndarray]] = {k: [] for k in predictors}
     per_seq: dict[str, dict[str, ForecastStats]] = {}
     for seq in tqdm(seqs, desc="forecast", disable=not progress):
         groups = extract_windows(seq.load_gt(), seq.info, history, horizon)
         per_seq[seq.name] = {}
         for name, pred in predictors.items():
-            e_px, e_nm, e_own = window_errors(groups, predict_groups(pred, groups))
-            if len(e_px):
-                px[name].append(e_px)
-                nm[name].append(e_nm)
-                own[name].append(e_own)
-            per_seq[seq.name][name] = ForecastStats.from_errors(e_px, e_nm, e_own)
-    overall = {
-        k: ForecastStats.from_errors(*(np.concatenate(a[k]) if a[k] else np.zeros((0, horizon)) for a in (px, nm, own)))
-        for k in predictors
-    }
+            errors = window_errors(groups, predict_groups(pred, groups))  # px, norm, own, shared
+            if len(errors[0]):
+                for acc, e in zip((px, nm, own, shared), errors, strict=True):
+                    acc[name].append(e)
+            per_seq[seq.name][name] = ForecastStats.from_errors(*errors)
+    pooled = lambda a, k: np.concatenate(a[k]) if a[k] else np.zeros((0, horizon))  # noqa: E731
+    overall = {k: ForecastStats.from_errors(*(pooled(a, k) for a in (px, nm, own, shared))) for k in predictors}
     return ForecastResult(overall, per_seq)
