@@ -98,7 +98,9 @@ def forecast(
     per_sequence: bool,
 ) -> None:
     """Forecast every window where an object is observed for T+P consecutive frames and report ADE/FDE
-    (pixels and normalised by the image diagonal) per predictor, overall and per sequence.
+    (pixels and normalised by the image diagonal) per predictor, overall and per sequence. The "own" and
+    "shared" columns split the pixel error into each UAV's own and the part its whole swarm shares (each
+    window group's mean error vector: camera motion or the swarm's change of course).
 
     Example: sctmot forecast --gt ../shared/data/uavswarm/train --split uavswarm-val --json runs/forecast.json
     """
