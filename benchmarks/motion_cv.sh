@@ -74,7 +74,7 @@ case "${1:-}" in
       for P in $PREDICTORS; do W+=(--weights "$P=$d$P.safetensors"); done
       OMP_NUM_THREADS=1 sctmot forecast --gt "$d/heldout" --predictors cv,kalman "${W[@]}" --per-sequence \
         --json "$d/forecast.json" 2>/dev/null > "$d/forecast.txt"
-      echo "== $K"; sed -n 1,$((3 + $(wc -w <<< "$PREDICTORS")))p "$d/forecast.txt"
+      echo "== $K"; sed -n 1,$((4 + $(wc -w <<< "$PREDICTORS")))p "$d/forecast.txt"
     done
     python - "$OUT" <<'EOF'
 import json
@@ -100,8 +100,9 @@ for n, t in tot.items():
 seqs = [(s, r["per_sequence"][s]) for r in runs for s in r["per_sequence"] if r["per_sequence"][s]["cv"]["windows"]]
 best = {n: sum(min(names, key=lambda m: d[m]["ADE_px"]) == n for _, d in seqs) for n in names}
 print(f"lowest ADE on how many of the {len(seqs)} held-out recordings: " + ", ".join(f"{n} {b}" for n, b in best.items()))
-ratio = {n: sum(d[n]["ADE_px"] / d["cv"]["ADE_px"] for _, d in seqs) / len(seqs) for n in names}
-print("mean over recordings of ADE / cv's ADE: " + ", ".join(f"{n} {r:.3f}" for n, r in ratio.items()))
+ratio = {n: [d[n]["ADE_px"] / d["cv"]["ADE_px"] for _, d in seqs] for n in names}
+print("ADE / cv's ADE over the recordings, mean / median / worst: "
+      + ", ".join(f"{n} {sum(r) / len(r):.3f} / {sorted(r)[len(r) // 2]:.3f} / {max(r):.3f}" for n, r in ratio.items()))
 EOF
     ;;
   *)
