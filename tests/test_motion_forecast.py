@@ -76,6 +76,7 @@ def test_own_ade_removes_the_error_the_swarm_shares():
     assert s.ade_shared_px == pytest.approx(2.25)
     alone = evaluate_forecast([Seq([r for r in rows if r[1] == 1])], cv, history=3, horizon=2).overall["cv"]
     assert alone.ade_px == pytest.approx(2.25) and np.isnan(alone.ade_own_px) and np.isnan(alone.ade_shared_px)
+    assert alone.to_json()["ADE_own_px"] is None and alone.to_json()["ADE_px"] == pytest.approx(2.25)  # JSON null
 
 
 def test_stats_pool_windows():

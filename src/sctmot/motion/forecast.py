@@ -71,15 +71,17 @@ class ForecastStats:
             ade_shared_px=float(shared.mean()) if len(shared) else float("nan"),
         )
 
-    def to_json(self) -> dict[str, float | int | list[float]]:
+    def to_json(self) -> dict[str, float | int | list[float] | None]:
+        """The JSON record; undefined figures (no windows, no multi-UAV window) are ``null``, not NaN."""
+        num = lambda x: None if np.isnan(x) else x  # noqa: E731
         return {
-            "ADE_px": self.ade_px,
-            "FDE_px": self.fde_px,
-            "ADE_norm": self.ade_norm,
-            "FDE_norm": self.fde_norm,
+            "ADE_px": num(self.ade_px),
+            "FDE_px": num(self.fde_px),
+            "ADE_norm": num(self.ade_norm),
+            "FDE_norm": num(self.fde_norm),
             "windows": self.windows,
-            "ADE_own_px": self.ade_own_px,
-            "ADE_shared_px": self.ade_shared_px,
+            "ADE_own_px": num(self.ade_own_px),
+            "ADE_shared_px": num(self.ade_shared_px),
             "per_step_px": self.per_step_px,
         }
 
