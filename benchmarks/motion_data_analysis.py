@@ -24,7 +24,8 @@ import numpy as np
 
 from sctmot.io import discover_sequences
 from sctmot.io.splits import UAVSWARM_VAL
-from sctmot.models.smtp import kalman_weights
+from sctmot.motion import build_predictor
+from sctmot.motion.forecast import predict_groups, window_errors
 from sctmot.motion.windows import dense_tracks, extract_windows, pad_groups
 
 
@@ -55,19 +56,14 @@ def analyse(seq, history: int = 8, horizon: int = 12) -> dict:
     speed = np.linalg.norm(v, axis=-1)
     fast = speed > 0.5
     ratio = (d[:, -1] * v).sum(-1) / np.maximum(speed**2, 1e-9) / horizon
-    kw = kalman_weights(history, horizon).numpy()  # (P, T)
-    kf_err, own_err = [], []  # per scored window in groups with >= 2 scored UAVs
-    for g in groups:
-        if g.target_mask.sum() < 2:
-            continue
-        res = (g.target - np.einsum("pt,ntc->npc", kw, g.positions))[g.target_mask]  # (n, P, 2)
-        kf_err.append(np.linalg.norm(res, axis=-1).mean(-1))
-        own_err.append(np.linalg.norm(res - res.mean(0, keepdims=True), axis=-1).mean(-1))
-    if kf_err:
+    kf = build_predictor("kalman", history=history, horizon=horizon)
+    err, _, own, _ = window_errors(groups, predict_groups(kf, groups))  # (W, P); own NaN in 1-UAV groups
+    multi = ~np.isnan(own).any(1)
+    if multi.any():
         out.update(
-            shared_windows=int(sum(map(len, kf_err))),
-            kalman_ade_px=float(np.concatenate(kf_err).mean()),
-            kalman_own_ade_px=float(np.concatenate(own_err).mean()),
+            shared_windows=int(multi.sum()),
+            kalman_ade_px=float(err[multi].mean()),
+            kalman_own_ade_px=float(own[multi].mean()),
         )
     out.update(
         windows=int(len(pos)),

@@ -10,6 +10,11 @@ import click
 from sctmot.cli.options import split_option
 
 
+def _off_by_default(name: str, text: str):
+    """A non-negative float option whose default 0 turns its augmentation or weighting off."""
+    return click.option(name, type=click.FloatRange(min=0.0), default=0.0, show_default=True, help=text)
+
+
 @click.command("motion")
 @click.option(
     "--data",
@@ -43,19 +48,13 @@ from sctmot.cli.options import split_option
     show_default=True,
     help="Fraction of training windows given the frame repeats of a 25->30 fps conversion (every 5th/6th frame).",
 )
-@click.option(
+@_off_by_default(
     "--jitter",
-    type=click.FloatRange(min=0.0),
-    default=0.0,
-    show_default=True,
-    help="Detector-like noise on half the training histories: centre jitter up to this fraction of the box size.",
+    "Detector-like noise on half the training histories: centre jitter up to this fraction of the box size.",
 )
-@click.option(
+@_off_by_default(
     "--pan",
-    type=click.FloatRange(min=0.0),
-    default=0.0,
-    show_default=True,
-    help="Camera-pan augmentation: half the training windows get one constant velocity added to every UAV, up to "
+    "Camera-pan augmentation: half the training windows get one constant velocity added to every UAV, up to "
     "this multiple of the swarm's mean speed (0: off).",
 )
 @click.option(
@@ -66,12 +65,9 @@ from sctmot.cli.options import split_option
     help="Override a model config field (SMTPConfig / EqMotionConfig), e.g. --model anchor=kalman. Repeatable.",
 )
 @click.option("--no-reverse", is_flag=True, help="Do not also train on every sequence played backwards.")
-@click.option(
+@_off_by_default(
     "--balance",
-    type=click.FloatRange(min=0.0),
-    default=0.0,
-    show_default=True,
-    help="Weight each training sequence's windows by (its cv ADE)^-P, so a few hard recordings do not set the "
+    "Weight each training sequence's windows by (its cv ADE)^-P, so a few hard recordings do not set the "
     "model's habits (0: plain Eq. 11 over all windows; 1: every recording counts relative to its difficulty).",
 )
 @click.option(
