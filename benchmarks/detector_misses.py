@@ -25,9 +25,9 @@ import numpy as np
 import torch
 
 from sctmot.boxes import iou_matrix
+from sctmot.eval.detection import FrameResult, matched_gt, run_detector, size_bin, summarize
 from sctmot.io.mot import discover_sequences
 from sctmot.models.detector.data import gt_xyxy
-from sctmot.models.detector.evaluate import FrameResult, matched_gt, run_detector, size_bin, summarize
 from sctmot.models.detector.weights import load_detector
 
 CLASSES = ("found", "nms-suppressed", "low-score", "mislocalised", "no-box")

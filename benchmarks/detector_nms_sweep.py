@@ -15,8 +15,8 @@ import json
 import numpy as np
 import torch
 
+from sctmot.eval.detection import SIZE_BINS, coco_ap, matched_gt, run_detector, size_bin
 from sctmot.io import discover_sequences
-from sctmot.models.detector.evaluate import SIZE_BINS, coco_ap, matched_gt, run_detector, size_bin
 from sctmot.models.detector.weights import load_detector
 
 

@@ -22,10 +22,10 @@ import json
 
 import numpy as np
 
+from sctmot.eval.forecast import predict_groups, window_errors
 from sctmot.io import discover_sequences
 from sctmot.io.splits import UAVSWARM_VAL
 from sctmot.motion import build_predictor
-from sctmot.motion.forecast import predict_groups, window_errors
 from sctmot.motion.windows import dense_tracks, extract_windows, pad_groups
 
 

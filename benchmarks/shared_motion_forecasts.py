@@ -26,7 +26,7 @@ import numpy as np
 
 from sctmot.io import discover_sequences
 from sctmot.io.splits import select_split
-from sctmot.models.smtp import kalman_weights
+from sctmot.motion.kalman import kalman_weights
 from sctmot.motion.windows import extract_windows
 
 T, P = 8, 12
@@ -34,9 +34,9 @@ T, P = 8, 12
 
 def swarm_mean_forecasts(mean: np.ndarray) -> dict[str, np.ndarray]:
     """``(T, 2)`` swarm-mean history -> ``(P, 2)`` forecasts of the swarm mean, by variant name."""
-    out = {"kalman": kalman_weights(T, P).numpy() @ mean}
+    out = {"kalman": kalman_weights(T, P) @ mean}
     for m in range(3, T):
-        out[f"kalman-last-{m}"] = kalman_weights(m, P).numpy() @ mean[-m:]
+        out[f"kalman-last-{m}"] = kalman_weights(m, P) @ mean[-m:]
     tau = np.arange(T) - (T - 1.0)
     coef = np.linalg.lstsq(np.stack([np.ones(T), tau, tau**2 / 2], 1), mean, rcond=None)[0]  # (3, 2)
     k = np.arange(1, P + 1.0)[:, None]
@@ -48,7 +48,7 @@ def swarm_mean_forecasts(mean: np.ndarray) -> dict[str, np.ndarray]:
 def collect(seqs) -> list[dict]:
     """Per scored window: its target, the Kalman forecast of its offset from the swarm mean, the swarm-mean
     forecasts and the swarm's offset from the image centre (in image sizes)."""
-    kw = kalman_weights(T, P).numpy()  # (P, T)
+    kw = kalman_weights(T, P)  # (P, T)
     rows = []
     for s in seqs:
         for g in extract_windows(s.load_gt(), s.info, T, P):

@@ -13,9 +13,10 @@ import torch
 
 from _detector_helpers import render_dataset
 from sctmot.cli import main
+from sctmot.eval.detection import FrameResult, coco_ap, matched_gt, nms_survivors, size_bin, summarize
 from sctmot.io.mot import discover_sequences
+from sctmot.io.weights import load_weights
 from sctmot.models.detector.data import AugmentConfig, FrameIndex, TrainAugment
-from sctmot.models.detector.evaluate import FrameResult, coco_ap, matched_gt, nms_survivors, size_bin, summarize
 from sctmot.models.detector.postprocess import Letterbox
 
 
@@ -90,8 +91,9 @@ def test_train_eval_bench_cli(tmp_path) -> None:
         "train: {batch_size: 2, warmup: 1, augment: {crop: [64, 64]}}\n"
     )
     main(["train", "detector", "--data", str(root), "--preset", str(preset), "--iters", "2", "--out", str(w)])
-    meta = json.loads(w.with_suffix(".json").read_text())
-    assert meta["step"] == 2 and meta["config"]["input_size"] == [128, 96] and meta["command"].startswith("sctmot")
+    stored = load_weights(w)
+    assert stored.info["step"] == 2 and stored.config["input_size"] == [128, 96]
+    assert stored.info["command"].startswith("sctmot")
     js = tmp_path / "ev.json"
     main(["eval-detector", "--data", str(root), "--weights", str(w), "--json", str(js)])
     rep = json.loads(js.read_text())
@@ -183,5 +185,5 @@ def test_torchrun_ddp_smoke(tmp_path) -> None:
         env={"OMP_NUM_THREADS": "1", **{k: v for k, v in __import__("os").environ.items() if k != "OMP_NUM_THREADS"}},
     )
     assert proc.returncode == 0, proc.stderr[-2000:]
-    assert w.is_file() and json.loads(w.with_suffix(".json").read_text())["step"] == 2
+    assert w.is_file() and load_weights(w).info["step"] == 2
     assert torch.load(w.with_suffix(".ckpt"), weights_only=True)["step"] == 2

@@ -128,7 +128,9 @@ def test_weights_round_trip(tmp_path) -> None:
     save_detector(model, path, {"note": "test"})
     loaded = load_detector(path)
     assert loaded.cfg == model.cfg and loaded.cfg.input_size == (96, 64)
-    assert (tmp_path / "det.json").is_file()
+    from sctmot.io.weights import load_weights
+
+    assert load_weights(path).info == {"note": "test"}  # provenance in the file itself, no sidecar
     x = torch.rand(1, 3, 64, 96) * 255
     with torch.no_grad():
         assert torch.equal(model(x).boxes, loaded(x).boxes)
@@ -146,7 +148,12 @@ def test_weights_errors(tmp_path) -> None:
 
     other = tmp_path / "other.safetensors"
     save_file({"w": torch.zeros(1)}, str(other))
-    with pytest.raises(SctmotError, match="not an sctmot detector"):
+    with pytest.raises(SctmotError, match="not an sctmot weights file"):
+        load_detector(other)
+    from sctmot.io.weights import save_weights
+
+    save_weights(other, {"w": torch.zeros(1)}, "smtp", {})
+    with pytest.raises(SctmotError, match="holds 'smtp' weights, expected detector"):
         load_detector(other)
 
 

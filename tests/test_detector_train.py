@@ -5,9 +5,9 @@ from __future__ import annotations
 import pytest
 import torch
 
+from sctmot.eval.detection import run_detector, summarize
 from sctmot.io.mot import discover_sequences
 from sctmot.models.detector.data import AugmentConfig
-from sctmot.models.detector.evaluate import run_detector, summarize
 from sctmot.models.detector.model import Detector, DetectorConfig
 from sctmot.models.detector.weights import load_detector
 from sctmot.train.detector import DetectorPreset, TrainConfig, train_detector

@@ -5,7 +5,7 @@ import pytest
 from sctmot.errors import SctmotError
 from sctmot.io.weights import BUNDLED_DIR, resolve_weights
 from sctmot.motion.learned import LearnedPredictor
-from sctmot.tracking import build_track_predictor
+from sctmot.tracking import shared_predictor
 
 
 def test_resolve_weights_path_then_bundled_name(tmp_path):
@@ -24,8 +24,8 @@ def test_resolve_weights_path_then_bundled_name(tmp_path):
 def test_learned_predictors_load_bundled_files_by_name():
     assert LearnedPredictor.from_weights("smtp-T12").history == 12
     assert LearnedPredictor.from_weights("smtp-T16").history == 16
-    assert build_track_predictor("smtp", "smtp-T12").history == 12
-    assert build_track_predictor("eqmotion").kind == "eqmotion"
+    assert shared_predictor("smtp", "smtp-T12").history == 12
+    assert shared_predictor("eqmotion").kind == "eqmotion"
 
 
 def test_forecast_cli_takes_a_bundled_weights_name(tmp_path):

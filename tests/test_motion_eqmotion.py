@@ -68,7 +68,7 @@ def test_padding_and_single_agent(model):
 def test_kalman_anchor_starts_at_the_kalman_forecast_and_stays_equivariant():
     from dataclasses import replace
 
-    from sctmot.models.smtp import anchor_forecast
+    from sctmot.motion.geometry import anchor_forecast
 
     torch.manual_seed(0)
     m = EqMotion(replace(tiny_eqmotion(), anchor="kalman")).eval().double()

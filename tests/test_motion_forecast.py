@@ -5,9 +5,9 @@ import json
 import numpy as np
 import pytest
 
+from sctmot.eval.forecast import ForecastStats, evaluate_forecast
 from sctmot.io import MotTable, SeqInfo, discover_sequences
 from sctmot.motion import build_predictor
-from sctmot.motion.forecast import ForecastStats, evaluate_forecast
 from sctmot.motion.windows import extract_windows
 
 
@@ -152,7 +152,7 @@ def test_forecast_cli_analytic_predictor_at_a_shorter_history(tmp_path):
 
     from _motion_helpers import write_swarm_root
     from sctmot.cli import main
-    from sctmot.motion.forecast import predict_groups
+    from sctmot.eval.forecast import predict_groups
     from sctmot.motion.windows import extract_windows
 
     root = write_swarm_root(tmp_path / "gt", n_seqs=1, n_frames=40)

@@ -6,16 +6,8 @@ import torch
 from torch.nn import functional as F
 
 from _motion_helpers import tiny_smtp
-from sctmot.models.smtp import (
-    SMTP,
-    CausalDilatedConv,
-    anchor_forecast,
-    first_differences,
-    motion_loss,
-    nearest_neighbours,
-    swarm_mean,
-    swarm_velocity_frame,
-)
+from sctmot.models.smtp import SMTP, CausalDilatedConv, motion_loss, nearest_neighbours, swarm_velocity_frame
+from sctmot.motion.geometry import anchor_forecast, first_differences, swarm_mean
 
 
 @pytest.fixture(
@@ -237,11 +229,11 @@ def test_motion_loss_is_mean_euclidean_over_scored_agents():
 
 
 def test_predictor_wrapper_pixels_round_trip(tmp_path):
-    from sctmot.motion.learned import LearnedPredictor, save_weights
+    from sctmot.motion.learned import LearnedPredictor, save_model
 
     torch.manual_seed(1)
     m = SMTP(tiny_smtp())
-    save_weights(m, "smtp", tmp_path / "s.safetensors")
+    save_model(m, "smtp", tmp_path / "s.safetensors")
     p = LearnedPredictor.from_weights(tmp_path / "s.safetensors")
     pos = _swarm(1, 3).numpy() * np.array([640.0, 480.0])
     out = p.predict(pos, np.ones((1, 3), bool), (640, 480))
@@ -257,18 +249,18 @@ def test_weights_without_decode_field_load_as_last_step_decoder(tmp_path):
     from safetensors import safe_open
     from safetensors.torch import load_file, save_file
 
-    from sctmot.motion.learned import load_weights, save_weights
+    from sctmot.motion.learned import load_model, save_model
 
     torch.manual_seed(2)
     old = SMTP(tiny_smtp(decode="last"))
-    save_weights(old, "smtp", tmp_path / "new.safetensors")
+    save_model(old, "smtp", tmp_path / "new.safetensors")
     with safe_open(str(tmp_path / "new.safetensors"), framework="pt") as fh:
         meta = fh.metadata()
     config = json.loads(meta["config"])
     del config["decode"]
     meta["config"] = json.dumps(config)
     save_file(load_file(str(tmp_path / "new.safetensors")), str(tmp_path / "old.safetensors"), metadata=meta)
-    loaded, kind, _ = load_weights(tmp_path / "old.safetensors")
+    loaded, kind, _ = load_model(tmp_path / "old.safetensors")
     assert kind == "smtp" and loaded.config.decode == "last"
     x, mask = _swarm(1, 3), torch.ones(1, 3, dtype=torch.bool)
     with torch.no_grad():

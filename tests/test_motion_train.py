@@ -6,10 +6,10 @@ import torch
 
 from _motion_helpers import TINY_EQ, TINY_SMTP, tiny_smtp, write_swarm_root
 from sctmot.errors import SctmotError
+from sctmot.eval.forecast import evaluate_forecast
 from sctmot.io import discover_sequences
 from sctmot.motion import build_predictor
-from sctmot.motion.forecast import evaluate_forecast
-from sctmot.motion.learned import LearnedPredictor, build_model, load_weights, save_weights
+from sctmot.motion.learned import LearnedPredictor, build_model, load_model, save_model
 from sctmot.train.motion import (
     TrainMotionConfig,
     WindowTensors,
@@ -62,8 +62,8 @@ def test_training_beats_cv_on_curved_swarm(swarm_root, tmp_path, kind, model):
 def test_weights_round_trip(tmp_path):
     torch.manual_seed(0)
     m = build_model("smtp", tiny_smtp(history=4, horizon=3))
-    save_weights(m, "smtp", tmp_path / "w.safetensors", {"note": "x"})
-    m2, kind, extra = load_weights(tmp_path / "w.safetensors")
+    save_model(m, "smtp", tmp_path / "w.safetensors", {"note": "x"})
+    m2, kind, extra = load_model(tmp_path / "w.safetensors")
     assert kind == "smtp" and extra == {"note": "x"} and m2.config == m.config
     for (k, v), (k2, v2) in zip(m.state_dict().items(), m2.state_dict().items(), strict=True):
         assert k == k2 and torch.equal(v, v2)
@@ -71,11 +71,11 @@ def test_weights_round_trip(tmp_path):
     assert (p.history, p.horizon) == (4, 3)
     with pytest.raises(SctmotError, match="history=4"):
         build_predictor("smtp", weights=tmp_path / "w.safetensors", history=8)
-    with pytest.raises(SctmotError, match="not 'eqmotion'"):
+    with pytest.raises(SctmotError, match="holds 'smtp' weights, expected eqmotion"):
         build_predictor("eqmotion", weights=tmp_path / "w.safetensors")
     (tmp_path / "bad.safetensors").write_bytes(b"not a file")
     with pytest.raises(SctmotError, match="not a readable"):
-        load_weights(tmp_path / "bad.safetensors")
+        load_model(tmp_path / "bad.safetensors")
 
 
 def test_bundled_weights_load_by_default():
@@ -183,7 +183,7 @@ def test_train_cli(swarm_root, tmp_path):
     out = tmp_path / "cli.safetensors"
     main(["train", "motion", "--data", str(swarm_root), "--predictor", "eqmotion", "--horizon", "6", "--epochs", "1",
           "--out", str(out)])  # fmt: skip
-    _, kind, extra = load_weights(out)
+    _, kind, extra = load_model(out)
     assert kind == "eqmotion" and "train motion" in extra["command"] and extra["epoch"] == 1
     with pytest.raises(SystemExit) as e:
         main(["train", "motion", "--data", str(tmp_path / "none"), "--out", str(out)])
@@ -205,7 +205,7 @@ def test_balance_weights_equalise_sequences_relative_to_their_cv_error(swarm_roo
 
 class _CV(torch.nn.Module):
     def forward(self, pos, mask):
-        from sctmot.models.smtp import anchor_forecast
+        from sctmot.motion.geometry import anchor_forecast
 
         return anchor_forecast(pos, 6, "cv")
 
@@ -229,7 +229,7 @@ def test_select_by_sequence_ratio_and_keep_epochs(swarm_root, tmp_path):
     best = min(hist, key=lambda h: h["seq_ratio"])
     assert summary["best_epoch"] == best["epoch"] and summary["best_val_ade_px"] == best["ade_px"]
     for e in (1, 2):
-        assert load_weights(tmp_path / f"m.epoch{e}.safetensors")[2]["epoch"] == e
-    assert load_weights(out)[2]["epoch"] == best["epoch"]
+        assert load_model(tmp_path / f"m.epoch{e}.safetensors")[2]["epoch"] == e
+    assert load_model(out)[2]["epoch"] == best["epoch"]
     with pytest.raises(SctmotError, match="select"):
         train_motion(seqs[:2], tmp_path / "x.safetensors", TrainMotionConfig(select="median"), val_seqs=seqs[2:])

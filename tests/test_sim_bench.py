@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
+from sctmot.bench.simulator import bench_simulator
 from sctmot.cli import main
-from sctmot.sim.bench import bench_simulator
 
 
 def test_bench_counts_frames_and_stages() -> None:

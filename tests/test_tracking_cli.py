@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 
 from _tracking_helpers import gt_frames, linear_scene
-from sctmot.bench import backend
 from sctmot.cli import main
 from sctmot.config import parse_overrides, with_overrides
 from sctmot.errors import SctmotError
@@ -107,7 +106,9 @@ def test_bench_backend_table_and_json(dataset, tmp_path, capsys):
 
 def test_bench_backend_tuning_adds_tuned_rows(dataset, tmp_path, monkeypatch, capsys):
     gt_root, det_dir, _ = dataset
-    monkeypatch.setitem(backend.TUNING_GRIDS, "sctmot", {"high_thresh": [0.5, 0.95]})
+    from sctmot.tracking import SCTTracker
+
+    monkeypatch.setattr(SCTTracker, "search_space", {"high_thresh": [0.5, 0.95]})
     out = tmp_path / "bench.json"
     args = ["bench", "backend", "--gt", str(gt_root), "--detections", str(det_dir), "--trackers", "sctmot+cv"]
     try:
@@ -173,10 +174,11 @@ def test_track_set_overrides_the_config(dataset, tmp_path, capsys):
 @pytest.mark.skipif(not HAS_BOXMOT, reason="boxmot (sctmot[baselines]) not installed")
 @pytest.mark.parametrize("name", ["bytetrack", "ocsort", "hybridsort", "botsort", "deepocsort", "rf-bytetrack"])
 def test_baseline_adapters_follow_the_tracker_interface(name):
-    from sctmot.tracking.baselines import build_baseline
+    from sctmot.tracking import TRACKERS, Tracker
 
     gt = linear_scene([(40, 40), (200, 150)], [(2, 1), (-1, 1.5)], 12, size=16)
-    trk = build_baseline(name, (320, 240))
+    trk = TRACKERS.get(name).from_params((320, 240), {})
+    assert isinstance(trk, Tracker) and TRACKERS.get(name).search_space
     outs = [trk.update(d) for d in gt_frames(gt, 12, score=0.9)]
     assert outs[-1].shape == (2, 6) and sorted(outs[-1][:, 4].tolist()) == [1.0, 2.0]
     assert trk.update(np.zeros((0, 5))).shape == (0, 6)
@@ -196,12 +198,12 @@ def test_tracker_presets_load(preset):
 
 def test_track_and_bench_take_learned_weights(dataset, tmp_path, capsys):
     from sctmot.models.smtp import SMTPConfig
-    from sctmot.motion.learned import build_model, save_weights
+    from sctmot.motion.learned import build_model, save_model
 
     gt_root, det_dir, _ = dataset
     w = tmp_path / "tiny-smtp.safetensors"
     cfg = SMTPConfig(f=16, heads=2, embed_dim=4, d_out=16, decoder_hidden=16)
-    save_weights(build_model("smtp", cfg), "smtp", w)
+    save_model(build_model("smtp", cfg), "smtp", w)
     try:
         main(["track", "--seqs", str(gt_root), "--detections", str(det_dir), "--out", str(tmp_path / "r"),
               "--weights", str(w)])  # fmt: skip

@@ -196,21 +196,23 @@ def test_appearance_separates_uavs_that_swap_places():
     assert outs[15][0, 0] == 124  # id 1 (embedding [1, 0]) is now the right-hand UAV
 
 
-def test_tracker_prefers_the_bundled_tracking_weights(tmp_path, monkeypatch):
-    """``weights=None`` loads ``weights/<kind>-tracker.safetensors`` where shipped, else ``<kind>.safetensors``."""
+def test_tracker_loads_the_bundled_weights_once_and_a_rewritten_file_again(tmp_path, monkeypatch):
+    """``weights=None`` loads ``weights/<kind>.safetensors``; trackers share one loaded predictor per file."""
+    import os
+
     import sctmot.io.weights
     import sctmot.motion.learned as learned
     from _motion_helpers import tiny_smtp
     from sctmot.models.smtp import SMTP
-    from sctmot.tracking import build_track_predictor
+    from sctmot.tracking import shared_predictor
 
-    learned.save_weights(SMTP(tiny_smtp(decoder_hidden=16)), "smtp", tmp_path / "smtp.safetensors")
+    learned.save_model(SMTP(tiny_smtp(decoder_hidden=16)), "smtp", tmp_path / "smtp.safetensors")
     monkeypatch.setattr(sctmot.io.weights, "BUNDLED_DIR", tmp_path)
-    assert learned.tracking_weights("smtp") is None
-    assert build_track_predictor("smtp").model.config.decoder_hidden == 16  # falls back to smtp.safetensors
-    learned.save_weights(SMTP(tiny_smtp(decoder_hidden=24)), "smtp", tmp_path / "smtp-tracker.safetensors")
-    assert learned.tracking_weights("smtp") == tmp_path / "smtp-tracker.safetensors"
+    first = SCTTracker(TrackerConfig()).motion.predictor
+    assert first.model.config.decoder_hidden == 16
+    assert SCTTracker(TrackerConfig()).motion.predictor is first is shared_predictor("smtp")
+    learned.save_model(SMTP(tiny_smtp(decoder_hidden=24)), "smtp", tmp_path / "smtp.safetensors")
+    os.utime(tmp_path / "smtp.safetensors", ns=(1, 1))  # a new modification time, whatever the clock's resolution
     assert SCTTracker(TrackerConfig()).motion.predictor.model.config.decoder_hidden == 24
-    explicit = build_track_predictor("smtp", str(tmp_path / "smtp.safetensors"))
-    assert explicit.model.config.decoder_hidden == 16
-    assert learned.tracking_weights("kalman") is None  # analytic predictors have no weights
+    with pytest.raises(SctmotError, match="unknown argument"):
+        SCTTracker(TrackerConfig(predictor="kalman", weights=str(tmp_path / "smtp.safetensors")))

@@ -1,15 +1,30 @@
 """A small name -> constructor registry, so ablations are a config switch, not a code fork.
 
+A registry may name the modules that fill it (``plugins``): they are imported on the first lookup, so a
+registry low in the import graph (motion predictors, trackers) can hold entries defined in modules above it
+(SMTP's adapter imports the model) without an import cycle, and ``import sctmot`` stays light.
+
+:meth:`Registry.build` checks keyword arguments against the constructor's signature before calling it, so a
+typo (``build("kalman", horizn=3)``) is an error naming the argument instead of a silently ignored setting.
+
 Example:
     >>> PREDICTORS = Registry("predictor")
     >>> @PREDICTORS.register("cv")
-    ... class ConstantVelocity: ...
-    >>> PREDICTORS.get("cv").__name__
-    'ConstantVelocity'
+    ... class ConstantVelocity:
+    ...     def __init__(self, horizon: int = 12) -> None:
+    ...         self.horizon = horizon
+    >>> PREDICTORS.build("cv", horizon=3).horizon
+    3
+    >>> PREDICTORS.build("cv", horizn=3)
+    Traceback (most recent call last):
+    ...
+    sctmot.errors.SctmotError: predictor 'cv': unknown argument(s) ['horizn']; accepts: ['horizon']
 """
 
 from __future__ import annotations
 
+import importlib
+import inspect
 from collections.abc import Callable, Iterator
 from typing import Any, Generic, TypeVar
 
@@ -19,11 +34,18 @@ T = TypeVar("T")
 
 
 class Registry(Generic[T]):
-    """Maps names to classes or factories of one kind (predictors, fusions, trackers, ...)."""
+    """Maps names to classes or factories of one kind (predictors, fusions, trackers, ...).
 
-    def __init__(self, kind: str) -> None:
+    Args:
+        kind: what the entries are, for error messages ("motion predictor").
+        plugins: modules that register entries, imported on the first lookup.
+    """
+
+    def __init__(self, kind: str, plugins: tuple[str, ...] = ()) -> None:
         self.kind = kind
         self._items: dict[str, T] = {}
+        self._plugins = tuple(plugins)
+        self._loaded = not plugins
 
     def register(self, name: str) -> Callable[[T], T]:
         """Decorator that registers ``obj`` under ``name`` (names are unique)."""
@@ -36,23 +58,48 @@ class Registry(Generic[T]):
 
         return deco
 
+    def _load(self) -> None:
+        if not self._loaded:
+            self._loaded = True  # before importing: a plugin's own lookups must not re-enter
+            for module in self._plugins:
+                importlib.import_module(module)
+
     def get(self, name: str) -> T:
         """Return the object registered as ``name``; a clear error lists the known names."""
+        self._load()
         try:
             return self._items[name]
         except KeyError:
-            known = ", ".join(sorted(self._items)) or "none"
+            known = ", ".join(self.names()) or "none"
             raise SctmotError(f"unknown {self.kind} {name!r}; known: {known}") from None
 
     def build(self, name: str, *args: Any, **kwargs: Any) -> Any:
-        """Instantiate the object registered as ``name``."""
-        return self.get(name)(*args, **kwargs)  # type: ignore[operator]
+        """Instantiate the object registered as ``name``; unknown keyword arguments are an error naming them."""
+        obj = self.get(name)
+        check_kwargs(obj, kwargs, f"{self.kind} {name!r}")
+        return obj(*args, **kwargs)  # type: ignore[operator]
 
     def names(self) -> list[str]:
+        self._load()
         return sorted(self._items)
 
     def __contains__(self, name: object) -> bool:
+        self._load()
         return name in self._items
 
     def __iter__(self) -> Iterator[str]:
         return iter(self.names())
+
+
+def check_kwargs(fn: Callable[..., Any], kwargs: dict[str, Any], what: str) -> None:
+    """Raise :class:`SctmotError` when ``fn`` (a function or class) takes none of some keyword ``kwargs``."""
+    try:
+        params = inspect.signature(fn).parameters
+    except (TypeError, ValueError):  # builtins without a signature: let the call decide
+        return
+    if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values()):
+        return
+    names = [n for n, p in params.items() if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)]
+    unknown = sorted(set(kwargs) - set(names))
+    if unknown:
+        raise SctmotError(f"{what}: unknown argument(s) {unknown}; accepts: {names}")

@@ -4,14 +4,15 @@ A tracker is named by a spec string:
 
 - ``sctmot`` (SCT-MOT with its configured predictor, SMTP by default), ``sctmot+kalman``,
   ``sctmot+cv``, ``sctmot+eqmotion``, ... (``+NAME`` swaps the motion predictor: the ablation rows);
-- a baseline of :mod:`sctmot.tracking.baselines` (``bytetrack``, ``ocsort``, ``hybridsort``,
-  ``botsort``, ``deepocsort``, ``rf-sort``, ``rf-bytetrack``, ``rf-ocsort``) with its own defaults.
+- any other tracker of :data:`~sctmot.tracking.TRACKERS`: the baselines of :mod:`sctmot.tracking.baselines`
+  (``bytetrack``, ``ocsort``, ``hybridsort``, ``botsort``, ``deepocsort``, ``rf-sort``, ``rf-bytetrack``,
+  ``rf-ocsort``) with their library defaults.
 
 Back-end time is the time spent inside ``update`` calls only (detections are parsed before the
 clock starts), per frame, and reported as a ratio to ByteTrack measured in the same run.
 
 With training ground truth (``tune_on``), each tracker's main thresholds are also tuned by a small
-grid search (:data:`TUNING_GRIDS`) maximising the mean HOTA over several perturbation presets of
+grid search (each tracker's ``search_space``) maximising the mean HOTA over several perturbation presets of
 that training gt, and a "tuned" row is added per tracker.
 
 Example:
@@ -22,40 +23,41 @@ Example:
 from __future__ import annotations
 
 import itertools
+import json
+import platform
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field, replace
+from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from sctmot.config import with_overrides
+from sctmot.bench.timer import Stopwatch
+from sctmot.detections.perturb import perturb_detections
 from sctmot.errors import SctmotError
-from sctmot.eval import METRIC_KEYS, evaluate_tables, perturb_detections
-from sctmot.io.mot import MotTable, SeqInfo, discover_sequences, read_det
+from sctmot.eval import METRIC_KEYS, evaluate_tables
+from sctmot.io.mot import MotTable, SeqInfo, discover_sequences, read_sequence_detections
+from sctmot.io.report import Column, format_table
 from sctmot.io.splits import select_split
 from sctmot.motion import MotionPredictor
-from sctmot.tracking import SCTTracker, TrackerConfig, build_track_predictor
+from sctmot.tracking import TRACKERS, Tracker, TrackerConfig
 from sctmot.tracking.sequence import frame_arrays, track_frames
 
-#: Small grids of each tracker's main thresholds for ``--tune-on`` (the product is searched).
-TUNING_GRIDS: dict[str, dict[str, list[Any]]] = {
-    "sctmot": {"high_thresh": [0.4, 0.55], "spatial.sigma": [0.45, 0.8], "report_lost": [2, 4]},
-    "bytetrack": {"track_thresh": [0.45, 0.6], "match_thresh": [0.8, 0.95], "track_buffer": [25, 50]},
-    "ocsort": {"det_thresh": [0.3, 0.5], "iou_threshold": [0.1, 0.3], "asso_func": ["iou", "giou"]},
-    "hybridsort": {"det_thresh": [0.3, 0.5], "iou_threshold": [0.1, 0.3], "asso_func": ["iou", "giou"]},
-    "botsort": {"track_high_thresh": [0.5, 0.6], "new_track_thresh": [0.6, 0.7], "match_thresh": [0.8, 0.95]},
-    "deepocsort": {"det_thresh": [0.3, 0.5], "iou_threshold": [0.1, 0.3], "asso_func": ["iou", "giou"]},
-    "rf-sort": {"track_activation_threshold": [0.5, 0.7], "minimum_iou_threshold": [0.05, 0.2]},
-    "rf-bytetrack": {"track_activation_threshold": [0.5, 0.7], "minimum_iou_threshold": [0.05, 0.2]},
-    "rf-ocsort": {"high_conf_det_threshold": [0.5, 0.7], "minimum_iou_threshold": [0.1, 0.3]},
-}
+DEFAULT_TRACKERS = "sctmot,sctmot+kalman,sctmot+cv,sctmot+eqmotion,bytetrack,ocsort,hybridsort,botsort,deepocsort"
+
+NOTES = (
+    "Baselines run with their library defaults unless marked tuned: boxmot 25.0.0 ByteTrack, OcSort, HybridSort, "
+    "BotSort, DeepOcSort (use_embeddings=False, camera-motion compensation off, no ReID weights) and roboflow "
+    "trackers (rf-*). sctmot+X replaces SMTP by predictor X. Time = seconds inside update() per frame; "
+    "'x ByteTrack' is the ratio to default ByteTrack in this run."
+)
 
 #: The reference tracker for the time ratio.
 REFERENCE = "bytetrack"
 
 NOTES_TUNED = (
-    "Tuned rows: the grid of sctmot.bench.backend.TUNING_GRIDS searched for the best mean HOTA over perturb "
+    "Tuned rows: each tracker's search_space (sctmot.tracking.TRACKERS) searched for the best mean HOTA over perturb "
     "presets (seed 0) of uavswarm-train sequences (never the scored ones):"
 )
 
@@ -76,16 +78,14 @@ class TrackerSpec:
 
 def parse_trackers(text: str) -> list[TrackerSpec]:
     """Specs from a comma-separated list such as ``sctmot,sctmot+kalman,bytetrack``."""
-    from sctmot.tracking.baselines import baseline_names
-
     specs = []
     for item in (t.strip() for t in text.split(",")):
         if not item:
             continue
         name, _, predictor = item.partition("+")
-        if name != "sctmot" and (predictor or name not in baseline_names()):
-            known = ", ".join(["sctmot", "sctmot+PREDICTOR", *baseline_names()])
-            raise SctmotError(f"unknown tracker {item!r}; known: {known}")
+        if name not in TRACKERS or (predictor and not TRACKERS.get(name).motion_swappable):
+            swappable = [f"{n}+PREDICTOR" for n in TRACKERS.names() if TRACKERS.get(n).motion_swappable]
+            raise SctmotError(f"unknown tracker {item!r}; known: {', '.join([*TRACKERS.names(), *swappable])}")
         specs.append(TrackerSpec(item, name, predictor or None))
     if not specs:
         raise SctmotError("--trackers is empty")
@@ -93,10 +93,10 @@ def parse_trackers(text: str) -> list[TrackerSpec]:
 
 
 class TrackerFactory:
-    """Builds a fresh tracker per sequence for a spec, loading each motion predictor once.
+    """Builds a fresh tracker per sequence for a spec from :data:`~sctmot.tracking.TRACKERS`.
 
     Args:
-        base_config: sctmot settings the specs' overrides apply to.
+        base_config: the sctmot rows' settings, which the specs' params override.
         weights: weights file per learned predictor name (others use their bundled weights), e.g.
             ``{"smtp": "runs/smtp.safetensors"}``; applies to ``sctmot+NAME`` rows too.
     """
@@ -104,30 +104,51 @@ class TrackerFactory:
     def __init__(self, base_config: TrackerConfig | None = None, weights: dict[str, str] | None = None) -> None:
         self.base_config = base_config or TrackerConfig()
         self.weights = dict(weights or {})
-        self._predictors: dict[tuple[str, str | None], MotionPredictor] = {}
+        self._warm: set[int] = set()
 
-    def predictor(self, name: str, weights: str | None) -> MotionPredictor:
-        key = (name, weights)
-        if key not in self._predictors:
-            p = build_track_predictor(name, weights)
-            # one untimed call, so one-off library start-up (torch thread pool, oneDNN kernels) is not
-            # charged to the first row's per-frame time
-            pos = np.linspace(100.0, 200.0, 2 * p.history * 2).reshape(1, 2, p.history, 2)
-            p.predict(pos, np.ones((1, 2), bool), (640, 384), sizes=np.full_like(pos, 10.0))
-            self._predictors[key] = p
-        return self._predictors[key]
+    def params(self, spec: TrackerSpec) -> dict[str, Any]:
+        """``spec``'s tracker parameters, with the predictor swap and the ``weights`` of its learned predictor."""
+        if not TRACKERS.get(spec.name).motion_swappable:
+            return dict(spec.params)
+        swap: dict[str, Any] = {}
+        if spec.predictor is not None:
+            swap = {"predictor": spec.predictor, "weights": None}
+        name = swap.get("predictor", self.base_config.predictor)
+        if name in self.weights:
+            swap["weights"] = self.weights[name]
+        return {**swap, **spec.params}
 
-    def __call__(self, spec: TrackerSpec, info: SeqInfo) -> Any:
-        size = (info.im_width, info.im_height)
-        if spec.name == "sctmot":
-            cfg = with_overrides(self.base_config, spec.params, "tracker params")
-            if spec.predictor is not None:
-                cfg = replace(cfg, predictor=spec.predictor, weights=None)
-            cfg = replace(cfg, weights=self.weights.get(cfg.predictor, cfg.weights))
-            return SCTTracker(cfg, size, predictor=self.predictor(cfg.predictor, cfg.weights))
-        from sctmot.tracking.baselines import build_baseline
+    def warm(self, predictor: MotionPredictor) -> MotionPredictor:
+        """One untimed call per predictor, so one-off library start-up (torch thread pool, oneDNN kernels) is not
+        charged to the first row's per-frame time."""
+        if id(predictor) not in self._warm:
+            pos = np.linspace(100.0, 200.0, 2 * predictor.history * 2).reshape(1, 2, predictor.history, 2)
+            predictor.predict(pos, np.ones((1, 2), bool), (640, 384), sizes=np.full_like(pos, 10.0))
+            self._warm.add(id(predictor))
+        return predictor
 
-        return build_baseline(spec.name, size, **spec.params)
+    def __call__(self, spec: TrackerSpec, info: SeqInfo) -> Tracker:
+        cls = TRACKERS.get(spec.name)
+        params = self.params(spec)
+        config = self.base_config if cls.motion_swappable else None
+        tracker = cls.from_params((info.im_width, info.im_height), params, config)
+        if cls.motion_swappable:
+            self.warm(tracker.motion.predictor)
+        return tracker
+
+
+class TimedTracker:
+    """A tracker whose ``update`` calls are timed by ``stopwatch`` (the back-end time of the table)."""
+
+    def __init__(self, tracker: Tracker, stopwatch: Stopwatch) -> None:
+        self.tracker, self.stopwatch = tracker, stopwatch
+
+    def update(self, dets: np.ndarray, embeddings: np.ndarray | None = None, frame: int | None = None) -> np.ndarray:
+        with self.stopwatch:
+            return self.tracker.update(dets, embeddings, frame)
+
+    def reset(self) -> None:
+        self.tracker.reset()
 
 
 @dataclass
@@ -143,19 +164,20 @@ class RunResult:
         return 1000.0 * self.seconds / max(self.frames, 1)
 
 
-def run_tracker(make: Callable[[SeqInfo], Any], frames: dict[str, tuple[list[np.ndarray], SeqInfo]]) -> RunResult:
+def run_tracker(
+    make: Callable[[SeqInfo], Tracker], frames: dict[str, tuple[list[np.ndarray], SeqInfo]]
+) -> RunResult:
     """Run a fresh tracker per sequence; time only the ``update`` calls.
 
     Args:
         make: builds the tracker for a sequence.
         frames: ``{sequence: (per-frame detection arrays, seqinfo)}`` from :func:`frame_arrays`.
     """
-    results, seconds, n = {}, 0.0, 0
+    results, stopwatch, n = {}, Stopwatch(), 0
     for seq, (per_frame, info) in frames.items():
-        results[seq], sec = track_frames(make(info), per_frame)
-        seconds += sec
+        results[seq] = track_frames(TimedTracker(make(info), stopwatch), per_frame)
         n += len(per_frame)
-    return RunResult(results, seconds, n)
+    return RunResult(results, stopwatch.seconds, n)
 
 
 def load_bench_inputs(
@@ -175,17 +197,14 @@ def load_bench_inputs(
     gts = {s.name: (s.load_gt(), s.info) for s in seqs}
     frames = {}
     if det_dir is not None:
-        for s in seqs:
-            path = Path(det_dir) / f"{s.name}.txt"
-            if not path.is_file():
-                raise SctmotError(f"{path}: no detection file for sequence {s.name}")
-            frames[s.name] = (frame_arrays(read_det(path, s.info), s.info.seq_length), s.info)
+        dets = read_sequence_detections(seqs, det_dir)
+        frames = {s.name: (frame_arrays(dets[s.name], s.info.seq_length), s.info) for s in seqs}
     return gts, frames
 
 
 def grid(name: str) -> list[dict[str, Any]]:
-    """Every parameter combination of :data:`TUNING_GRIDS` ``[name]``."""
-    g = TUNING_GRIDS.get(name, {})
+    """Every parameter combination of tracker ``name``'s ``search_space``."""
+    g = TRACKERS.get(name).search_space
     keys = list(g)
     return [dict(zip(keys, vals, strict=True)) for vals in itertools.product(*(g[k] for k in keys))]
 
@@ -240,14 +259,115 @@ def add_time_ratio(rows: list[dict[str, Any]]) -> None:
         r["time_ratio"] = None if ref is None else r["ms_per_frame"] / ref
 
 
-def format_table(rows: list[dict[str, Any]]) -> str:
-    """The benchmark table as aligned text (Markdown pipe table)."""
-    head = ["tracker", *METRIC_KEYS, "ms/frame", "x ByteTrack"]
-    lines = ["| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
-    for r in rows:
-        cells = [r["tracker"]]
-        cells += [f"{r[k]:.2f}" if k not in ("IDSW", "FP", "FN") else str(int(r[k])) for k in METRIC_KEYS]
-        cells.append(f"{r['ms_per_frame']:.3f}")
-        cells.append("-" if r.get("time_ratio") is None else f"{r['time_ratio']:.2f}")
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines)
+def format_rows(rows: list[dict[str, Any]]) -> str:
+    """The benchmark table as a Markdown pipe table."""
+    counts = ("IDSW", "FP", "FN")
+    cols = [Column("tracker", fmt="")]
+    cols += [Column(k, fmt=lambda v: str(int(v))) if k in counts else Column(k) for k in METRIC_KEYS]
+    cols += [Column("ms_per_frame", "ms/frame", fmt=".3f"), Column("time_ratio", "x ByteTrack", fmt=".2f")]
+    return format_table(rows, cols, markdown=True)
+
+
+@dataclass
+class BackendReport:
+    """What :func:`run_backend` measured: the rows (one per tracker, tuned ones after), the tuned parameters
+    (``{tracker: {"params", "grid", "presets", "sequences"}}``), the scored sequences and frame count."""
+
+    rows: list[dict[str, Any]]
+    tuned: dict[str, dict[str, Any]]
+    sequences: list[str]
+    frames: int
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "rows": self.rows,
+            "tuned": self.tuned,
+            "notes": NOTES,
+            "sequences": self.sequences,
+            "frames": self.frames,
+            "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+            "machine": platform.platform(),
+        }
+
+    def format(self) -> str:
+        """The table, the notes and, when there are tuned rows, how each tracker was tuned."""
+        lines = [format_rows(self.rows), f"\n{len(self.sequences)} sequences, {self.frames} frames. {NOTES}"]
+        if self.tuned:
+            lines.append(NOTES_TUNED)
+            for name, t in self.tuned.items():
+                how = (
+                    f"presets {','.join(t['presets'])}, {t['sequences']} sequences"
+                    if "sequences" in t
+                    else "search settings not recorded in its --params-from file"
+                )
+                lines.append(f"  tuned {name}: {t['params']} ({how})")
+        return "\n".join(lines)
+
+
+def load_tuned(paths: Iterable[Path]) -> dict[str, dict[str, Any]]:
+    """The tuned parameters stored in earlier ``--json`` reports (later files win)."""
+    tuned: dict[str, dict[str, Any]] = {}
+    for path in paths:
+        if not Path(path).is_file():
+            raise SctmotError(f"{path}: no such file")
+        try:
+            tuned.update(json.loads(Path(path).read_text()).get("tuned", {}))
+        except (json.JSONDecodeError, AttributeError) as exc:
+            raise SctmotError(f"{path}: not a bench backend JSON report ({exc})") from None
+    return tuned
+
+
+def run_backend(
+    gt_root: Path,
+    detections: Path,
+    trackers: str = DEFAULT_TRACKERS,
+    split: str = "all",
+    config: TrackerConfig | None = None,
+    weights: dict[str, str] | None = None,
+    tune_on: Path | None = None,
+    tune_presets: Iterable[str] = ("easy", "medium", "hard"),
+    tune_seqs: int = 8,
+    tuned: dict[str, dict[str, Any]] | None = None,
+    progress: bool = True,
+) -> BackendReport:
+    """Every tracker of ``trackers`` on the same detections, scored with TrackEval, timed in one process.
+
+    Args:
+        gt_root: dataset root with the gt of the scored sequences.
+        detections: folder of ``<SEQ>.txt`` detection files.
+        trackers: comma-separated specs (:func:`parse_trackers`).
+        split: gt split to score.
+        config: the sctmot rows' :class:`~sctmot.tracking.TrackerConfig`.
+        weights: weights file per learned predictor name, for every sctmot row.
+        tune_on: training gt root: also add one tuned row per tracker (its grid on ``tune_seqs`` sequences of
+            the root's ``uavswarm-train`` split, mean HOTA over ``tune_presets`` perturbations, seed 0).
+        tuned: tuned parameters reused from earlier reports (:func:`load_tuned`); no tuning then.
+        progress: tqdm bars.
+    """
+    from tqdm import tqdm
+
+    specs = parse_trackers(trackers)
+    gts, frames = load_bench_inputs(gt_root, detections, split)
+    factory = TrackerFactory(config, weights)
+    search = tuned is None
+    tuned = dict(tuned or {})
+    if tune_on is not None and search:
+        train, _ = load_bench_inputs(tune_on, None, "uavswarm-train", limit=tune_seqs)
+        presets = [p for p in tune_presets if p]
+        for spec in tqdm(specs, desc="tune", unit="tracker", leave=False, disable=not progress):
+            if spec.name in tuned:
+                continue  # sctmot is tuned once (first sctmot row's predictor); its ablation rows share it
+            best, tried = tune(spec, factory, train, presets, progress=tqdm.write if progress else None)
+            grid_rows = [{"params": p, "mean_HOTA": h} for p, h in tried]
+            tuned[spec.name] = {"params": best, "grid": grid_rows, "presets": presets, "sequences": len(train)}
+    rows_specs: list[TrackerSpec] = list(specs)
+    with_tuned_row: set[str] = set()
+    for spec in specs:  # one tuned row per tracker (sctmot: its first row; ablations keep the defaults)
+        if spec.name in tuned and tuned[spec.name]["params"] and spec.name not in with_tuned_row:
+            with_tuned_row.add(spec.name)
+            rows_specs.append(replace(spec, label=f"{spec.label} (tuned)", params=tuned[spec.name]["params"]))
+    rows = []
+    for spec in tqdm(rows_specs, desc="bench", unit="tracker", leave=False, disable=not progress):
+        rows.append(score_row(spec, run_tracker(lambda info, s=spec: factory(s, info), frames), gts))
+    add_time_ratio(rows)
+    return BackendReport(rows, tuned, sorted(gts), sum(len(f) for f, _ in frames.values()))

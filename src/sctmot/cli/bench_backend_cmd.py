@@ -9,25 +9,12 @@ Example:
 
 from __future__ import annotations
 
-import json
-import platform
-from dataclasses import replace
-from datetime import datetime, timezone
 from pathlib import Path
 
 import click
-from tqdm import tqdm
 
+from sctmot.bench.backend import DEFAULT_TRACKERS
 from sctmot.cli.options import set_option, split_option
-
-DEFAULT_TRACKERS = "sctmot,sctmot+kalman,sctmot+cv,sctmot+eqmotion,bytetrack,ocsort,hybridsort,botsort,deepocsort"
-
-NOTES = (
-    "Baselines run with their library defaults unless marked tuned: boxmot 25.0.0 ByteTrack, OcSort, HybridSort, "
-    "BotSort, DeepOcSort (use_embeddings=False, camera-motion compensation off, no ReID weights) and roboflow "
-    "trackers (rf-*). sctmot+X replaces SMTP by predictor X. Time = seconds inside update() per frame; "
-    "'x ByteTrack' is the ratio to default ByteTrack in this run."
-)
 
 
 @click.command("backend")
@@ -46,8 +33,8 @@ NOTES = (
     "--weights",
     multiple=True,
     help="NAME=PATH: weights for learned predictor NAME (smtp, eqmotion) in every sctmot row (PATH may name a "
-    "bundled file, e.g. smtp-T12); a bare PATH is for smtp. Default: the bundled weights "
-    "(weights/<name>-tracker.safetensors where shipped, else weights/<name>.safetensors). Repeatable.",
+    "bundled file, e.g. smtp-T12); a bare PATH is for the model kind stored in it. Default: the bundled "
+    "weights/<name>.safetensors. Repeatable.",
 )
 @click.option(
     "--tune-on",
@@ -82,78 +69,27 @@ def bench_backend(
 ) -> None:
     """Run every tracker on the same detections in one process and print HOTA, DetA, AssA, MOTA, IDF1,
     IDSW, FP, FN and back-end time per frame with its ratio to ByteTrack."""
-    from sctmot.bench.backend import (
-        NOTES_TUNED,
-        TrackerFactory,
-        TrackerSpec,
-        add_time_ratio,
-        format_table,
-        load_bench_inputs,
-        parse_trackers,
-        run_tracker,
-        score_row,
-        tune,
-    )
+    from sctmot.bench.backend import load_tuned, run_backend
     from sctmot.config import load_config, parse_overrides, with_overrides
-    from sctmot.errors import SctmotError
+    from sctmot.io.report import write_json
     from sctmot.io.weights import resolve_weights
+    from sctmot.motion.specs import parse_weight_specs
     from sctmot.tracking import TrackerConfig
 
-    specs = parse_trackers(trackers)
     base = with_overrides(load_config(TrackerConfig, config), parse_overrides(overrides, "--set"), "--set")
-    weight_files = {}
-    for item in weights:
-        name, sep, path = item.partition("=")
-        name, path = (name, path) if sep else ("smtp", name)
-        weight_files[name] = str(resolve_weights(path))
-    gts, frames = load_bench_inputs(gt_root, detections, split)
-    factory = TrackerFactory(base, weight_files)
-    tuned: dict[str, dict] = {}
-    for path in params_from:
-        if not path.is_file():
-            raise SctmotError(f"{path}: no such file")
-        tuned.update(json.loads(path.read_text()).get("tuned", {}))
-    if tune_on is not None and not params_from:
-        train, _ = load_bench_inputs(tune_on, None, "uavswarm-train", limit=tune_seqs)
-        presets = [p.strip() for p in tune_presets.split(",") if p.strip()]
-        for spec in tqdm(specs, desc="tune", unit="tracker", leave=False):
-            if spec.name in tuned:
-                continue  # sctmot is tuned once (first sctmot row's predictor); its ablation rows share it
-            best, tried = tune(spec, factory, train, presets, progress=tqdm.write)
-            grid = [{"params": p, "mean_HOTA": h} for p, h in tried]
-            tuned[spec.name] = {"params": best, "grid": grid, "presets": presets, "sequences": len(train)}
-    rows_specs: list[TrackerSpec] = list(specs)
-    with_tuned_row: set[str] = set()
-    for spec in specs:  # one tuned row per tracker (sctmot: its first row; ablations keep the defaults)
-        if spec.name in tuned and tuned[spec.name]["params"] and spec.name not in with_tuned_row:
-            with_tuned_row.add(spec.name)
-            rows_specs.append(replace(spec, label=f"{spec.label} (tuned)", params=tuned[spec.name]["params"]))
-    rows = []
-    for spec in tqdm(rows_specs, desc="bench", unit="tracker", leave=False):
-        rows.append(score_row(spec, run_tracker(lambda info, s=spec: factory(s, info), frames), gts))
-    add_time_ratio(rows)
-    n_frames = sum(len(f) for f, _ in frames.values())
-    click.echo(format_table(rows))
-    click.echo(f"\n{len(gts)} sequences, {n_frames} frames. {NOTES}")
-    if tuned:
-        click.echo(NOTES_TUNED)
-        for name, t in tuned.items():
-            how = (
-                f"presets {','.join(t['presets'])}, {t['sequences']} sequences"
-                if "sequences" in t
-                else "search settings not recorded in its --params-from file"
-            )
-            click.echo(f"  tuned {name}: {t['params']} ({how})")
+    weight_files = {name: str(resolve_weights(path)) for name, path in parse_weight_specs(weights).items()}
+    report = run_backend(
+        gt_root,
+        detections,
+        trackers,
+        split,
+        base,
+        weight_files,
+        tune_on=tune_on,
+        tune_presets=[p.strip() for p in tune_presets.split(",")],
+        tune_seqs=tune_seqs,
+        tuned=load_tuned(params_from) if params_from else None,
+    )
+    click.echo(report.format())
     if json_out is not None:
-        json_out.parent.mkdir(parents=True, exist_ok=True)
-        doc = {
-            "rows": rows,
-            "tuned": tuned,
-            "notes": NOTES,
-            "sequences": sorted(gts),
-            "frames": n_frames,
-            "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
-            "machine": platform.platform(),
-        }
-        json_out.write_text(json.dumps(doc, indent=2))
-        click.echo(f"wrote {json_out}")
+        click.echo(f"wrote {write_json(json_out, report.to_json())}")

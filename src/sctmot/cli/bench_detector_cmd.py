@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import click
@@ -63,57 +62,13 @@ def bench_detector(
     """
     import torch
 
-    from sctmot.models.detector.bench import bench_detector as run
-    from sctmot.models.detector.model import Detector, DetectorConfig
-    from sctmot.models.detector.weights import load_detector
+    from sctmot.bench.detector import bench_models, format_rows
+    from sctmot.io.report import write_json
 
     if threads:
         torch.set_num_threads(threads)
-    if weights:
-        models = {weights: load_detector(weights, input_size=input_size)}
-    else:
-        size = input_size or (640, 384)
-        models = {p: Detector(DetectorConfig.preset(p, input_size=size)) for p in presets.split(",") if p}
-    frames = _frames(data, iters + 5) if data else None
-    source = f"{len(frames)} frames of {data}" if frames else "a random frame"
+    rows, source = bench_models(presets, weights, input_size, iters, device, matmul_size, data)
     click.echo(f"timed on {source}, batch 1, {threads or 'default'} threads")
-    rows = []
-    click.echo(f"{'model':<28}{'input':>10}{'ms':>9}{'fps':>8}{'GFLOP':>8}{'GFLOP/s':>9}{'matmul':>9}{'frac':>7}")
-    for name, model in models.items():
-        size = tuple(model.cfg.input_size)
-        r = run(model, size, iters=iters, device=device, matmul_size=matmul_size, frames=frames)
-        rows.append(
-            {
-                "model": name,
-                "input": list(size),
-                "ms": r.ms_per_frame,
-                "fps": r.fps,
-                "gflop_per_frame": r.gflops_per_frame,
-                "achieved_gflops": r.achieved_gflops,
-                "matmul_gflops": r.matmul_gflops,
-                "fraction": r.fraction,
-                "threads": r.threads,
-                "device": device,
-                "frames": data or "random",
-            }
-        )
-        click.echo(
-            f"{name:<28}{'x'.join(map(str, size)):>10}{r.ms_per_frame:>9.1f}{r.fps:>8.1f}{r.gflops_per_frame:>8.2f}"
-            f"{r.achieved_gflops:>9.1f}{r.matmul_gflops:>9.1f}{r.fraction:>7.2f}"
-        )
+    click.echo(format_rows(rows))
     if json_out:
-        json_out.parent.mkdir(parents=True, exist_ok=True)
-        json_out.write_text(json.dumps(rows, indent=2) + "\n")
-        click.echo(f"wrote {json_out}")
-
-
-def _frames(root: str, n: int) -> list:
-    """``n`` evenly spaced frames of the MOT sequences under ``root``, read into memory."""
-    from sctmot.io.frames import read_image
-    from sctmot.io.mot import discover_sequences
-    from sctmot.train.detector import check_sequences
-
-    seqs = check_sequences(discover_sequences(root))
-    paths = [s.image_path(f) for s in seqs for f in range(1, s.info.seq_length + 1)]
-    step = max(len(paths) // n, 1)
-    return [read_image(p) for p in paths[::step][:n]]
+        click.echo(f"wrote {write_json(json_out, rows)}")

@@ -25,8 +25,8 @@ def bench_simulator(
 
     Example: sctmot bench simulator --size 640x384 --json sim_bench.json
     """
-    from sctmot.sim.bench import bench_simulator as run
-    from sctmot.sim.writer import parse_size
+    from sctmot.bench.simulator import bench_simulator as run
+    from sctmot.io.frames import parse_size
 
     r = run(preset=preset, size=parse_size(size), frames=frames, sequences=sequences, seed=seed, n_uav=uavs)
     ms = r["ms_per_frame"]

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import click
@@ -58,42 +57,21 @@ def eval_detector(
     """
     import torch
 
-    from sctmot.io.mot import discover_sequences
-    from sctmot.io.splits import select_split
-    from sctmot.models.detector.evaluate import SIZE_BINS, run_detector, summarize
+    from sctmot.eval.detection import format_report, run_detector, summarize
+    from sctmot.io.report import write_json
+    from sctmot.io.splits import discover_roots, with_images
     from sctmot.models.detector.weights import load_detector
-    from sctmot.train.detector import check_sequences
 
     if threads:
         torch.set_num_threads(threads)
-    seqs = []
-    for root in [r for r in data.split(",") if r]:
-        seqs += select_split(discover_sequences(root), split)
-    seqs = check_sequences(seqs)
+    seqs = with_images(discover_roots(data, split), "the detector is scored on frames")
     model = load_detector(weights, input_size=input_size)
     report = summarize(
         run_detector(model, seqs, batch_size, max_frames=max_frames),
         {"low": low_thresh, "high": high_thresh},
         nms_iou=model.cfg.nms_iou,
     )
-    size = "x".join(map(str, model.cfg.input_size))
-    click.echo(f"{len(seqs)} sequences, {report.frames} frames, {report.num_gt} UAVs, input {size}")
-    click.echo(f"AP50 {report.ap50:.4f}   AP50:95 {report.ap50_95:.4f}")
-    groups = [*SIZE_BINS, ">=8", "all"]
-    click.echo("recall        " + "".join(f"{g:>8}" for g in groups))
-    click.echo("gt count      " + "".join(f"{report.counts[g]:>8d}" for g in groups))
-    for name, row in report.recall.items():
-        click.echo(f"{name:<14}" + "".join(f"{row[g]:>8.3f}" for g in groups))
-    ceiling_name = f"nms ceil@{model.cfg.nms_iou:g}"
-    click.echo(f"{ceiling_name:<14}" + "".join(f"{report.nms_ceiling[g]:>8.3f}" for g in groups))
+    click.echo(format_report(report, len(seqs), model.cfg.input_size))
     if json_out:
-        json_out.parent.mkdir(parents=True, exist_ok=True)
-        d = report.to_dict() | {
-            "weights": str(weights),
-            "input_size": list(model.cfg.input_size),
-            "data": data,
-            "split": split,
-            "sequences": len(seqs),
-        }
-        json_out.write_text(json.dumps(d, indent=2) + "\n")
-        click.echo(f"wrote {json_out}")
+        meta = {"weights": str(weights), "input_size": list(model.cfg.input_size), "data": data, "split": split}
+        click.echo(f"wrote {write_json(json_out, report.to_dict() | meta | {'sequences': len(seqs)})}")

@@ -34,17 +34,9 @@ def dataset_root_option(flag: str, dest: str, help: str = DATASET_ROOT_HELP) -> 
 
 
 def _parse_input_size(ctx: click.Context, param: click.Parameter, value: str | None) -> tuple[int, int] | None:
-    from sctmot.errors import SctmotError
+    from sctmot.io.frames import parse_size
 
-    if value is None:
-        return None
-    try:
-        w, h = (int(v) for v in value.lower().split("x"))
-    except ValueError:
-        raise SctmotError(f"--input must look like 704x416, got {value!r}") from None
-    if w % 32 or h % 32 or w <= 0 or h <= 0:
-        raise SctmotError(f"--input sides must be positive multiples of 32, got {value}")
-    return w, h
+    return None if value is None else parse_size(value, "--input", multiple=32)
 
 
 def input_size_option(default_help: str = "the weights' own input size") -> Callable:

@@ -36,7 +36,7 @@ def perturb(gt_root: Path, out_dir: Path, seed: int, preset: str, split: str) ->
     """
     from tqdm import tqdm
 
-    from sctmot.eval.perturb import perturb_with_sources, resolve_perturb_config
+    from sctmot.detections.perturb import perturb_with_sources, resolve_perturb_config
     from sctmot.io.mot import discover_sequences, write_det
     from sctmot.io.splits import select_split
 

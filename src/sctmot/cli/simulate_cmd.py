@@ -33,7 +33,9 @@ def simulate(out: Path, preset: str, seed: int, sequences: int | None, frames: i
 
     Example: sctmot simulate --out data/synthswarm --preset synthswarm --seed 0 --preview
     """
-    from sctmot.sim.writer import parse_size, simulate_dataset, write_preview
+    from sctmot.io.frames import parse_size
+    from sctmot.sim.writer import simulate_dataset
+    from sctmot.viz.preview import write_preview
 
     if replay is not None:
         from sctmot.sim.replay import replay_dataset
@@ -41,10 +43,10 @@ def simulate(out: Path, preset: str, seed: int, sequences: int | None, frames: i
         if not replay.exists():
             raise SctmotError(f"--replay {replay}: no such directory")
         written = replay_dataset(replay, out, seed=seed, split=split, progress=True)
-        if preview:
-            write_preview(written, out / "preview.png")
     else:
         written = simulate_dataset(out, preset, seed=seed, sequences=sequences, frames=frames,
-                                   size=parse_size(size) if size else None, preview=preview, progress=True)
+                                   size=parse_size(size) if size else None, progress=True)
+    if preview:
+        write_preview(written, out / "preview.png")
     note = f"; preview: {out / 'preview.png'}" if preview else ""
     click.echo(f"wrote {len(written)} sequence(s) under {out}{note}")

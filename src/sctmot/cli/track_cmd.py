@@ -11,14 +11,8 @@ from dataclasses import replace
 from pathlib import Path
 
 import click
-from tqdm import tqdm
 
 from sctmot.cli.options import dataset_root_option, set_option, split_option
-from sctmot.config import load_config, parse_overrides, with_overrides
-from sctmot.errors import SctmotError
-from sctmot.io import discover_sequences, read_det, write_results
-from sctmot.io.splits import select_split
-from sctmot.io.weights import resolve_weights
 
 
 @click.command("track")
@@ -44,7 +38,7 @@ from sctmot.io.weights import resolve_weights
     "--weights",
     default=None,
     help="Weights file, or a bundled file's name (e.g. smtp-T12), for a learned predictor (default: the "
-    "bundled weights, weights/<predictor>-tracker.safetensors where shipped, else weights/<predictor>.safetensors).",
+    "bundled weights/<predictor>.safetensors).",
 )
 @click.option(
     "--config",
@@ -68,26 +62,19 @@ def track(
 
     Writes OUT/<SEQ>.txt as frame,id,x,y,w,h,score,-1,-1,-1 (score it with ``sctmot eval``).
     """
-    from sctmot.tracking import SCTTracker, TrackerConfig, build_track_predictor
-    from sctmot.tracking.sequence import frame_arrays, track_frames
+    from sctmot.config import load_config, parse_overrides, with_overrides
+    from sctmot.io.mot import read_sequence_detections
+    from sctmot.io.splits import discover_roots
+    from sctmot.io.weights import resolve_weights
+    from sctmot.tracking import TrackerConfig, shared_predictor
+    from sctmot.tracking.sequence import track_sequences
 
     cfg = with_overrides(load_config(TrackerConfig, config), parse_overrides(overrides, "--set"), "--set")
     if predictor is not None:
         cfg = replace(cfg, predictor=predictor, weights=None)
     if weights is not None:
         cfg = replace(cfg, weights=str(resolve_weights(weights)))
-    model = build_track_predictor(cfg.predictor, cfg.weights)
-    seqs = select_split(discover_sequences(seqs_root), split)
-    dets = {}
-    for seq in seqs:  # read and validate everything before the long part starts
-        path = seq.det_path if detections is None else detections / f"{seq.name}.txt"
-        if not path.is_file():
-            raise SctmotError(f"{path}: no detection file for sequence {seq.name}")
-        dets[seq.name] = read_det(path, seq.info)
-    total = sum(s.info.seq_length for s in seqs)
-    with tqdm(total=total, desc="track", unit="frame", leave=False) as bar:
-        for seq in seqs:
-            tracker = SCTTracker(cfg, (seq.info.im_width, seq.info.im_height), predictor=model)
-            res, _ = track_frames(tracker, frame_arrays(dets[seq.name], seq.info.seq_length), bar.update)
-            write_results(res, out / f"{seq.name}.txt")
-    click.echo(f"tracked {len(seqs)} sequence(s), {total} frames, predictor {cfg.predictor}; results in {out}")
+    shared_predictor(cfg.predictor, cfg.weights)  # a bad predictor or weights file fails before any work
+    seqs = discover_roots([seqs_root], split, "--seqs")
+    frames = track_sequences(seqs, read_sequence_detections(seqs, detections), cfg, out)
+    click.echo(f"tracked {len(seqs)} sequence(s), {frames} frames, predictor {cfg.predictor}; results in {out}")

@@ -11,19 +11,6 @@ import click
 from sctmot.cli.options import split_option
 
 
-def load_preset(preset: str, overrides: dict):
-    """A :class:`~sctmot.train.detector.DetectorPreset` from ``detector-<preset>`` or a YAML path, with overrides."""
-    from dataclasses import replace
-
-    from sctmot.config import load_config
-    from sctmot.train.detector import DetectorPreset
-
-    name = preset if preset.endswith((".yaml", ".yml")) else f"detector-{preset}"
-    p = load_config(DetectorPreset, name)
-    train = replace(p.train, **{k: v for k, v in overrides.items() if v is not None})
-    return replace(p, train=train)
-
-
 @click.command("detector")
 @click.option(
     "--data", required=True, help="Comma-separated dataset roots of MOTChallenge sequences with img1/ and gt/."
@@ -88,12 +75,11 @@ def train_detector(
     Example: sctmot train detector --data data/synthswarm/train --preset nano
     --out src/sctmot/weights/detector-nano-synthswarm.safetensors
     """
-    from sctmot.io.mot import discover_sequences
-    from sctmot.io.splits import select_split
-    from sctmot.train.detector import check_sequences
+    from sctmot.io.splits import discover_roots, with_images
+    from sctmot.train.detector import load_detector_preset
     from sctmot.train.detector import train_detector as run
 
-    cfg = load_preset(
+    cfg = load_detector_preset(
         preset,
         {
             "iters": iters,
@@ -106,10 +92,7 @@ def train_detector(
             "seed": seed,
         },
     )
-    seqs = []
-    for root in [r for r in data.split(",") if r]:
-        seqs += select_split(discover_sequences(root), split)
-    seqs = check_sequences(seqs)
+    seqs = with_images(discover_roots(data, split), "the detector trains on frames")
     info = {
         "command": "sctmot " + shlex.join(sys.argv[1:]) if sys.argv else "",
         "data": data,

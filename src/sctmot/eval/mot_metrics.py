@@ -35,6 +35,7 @@ import warnings
 from collections.abc import Callable, Mapping
 from collections.abc import Sequence as SequenceABC
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -245,3 +246,22 @@ def evaluate_mot(
         100.0
     """
     return evaluate_tables(*load_eval_inputs(gt_root, results_dir, sequences))
+
+
+def format_scores(scores: Mapping[str, Any]) -> str:
+    """The per-sequence + COMBINED table printed by ``sctmot eval``.
+
+    Example:
+        >>> row = {"HOTA": 100.0, "DetA": 100.0, "AssA": 100.0, "MOTA": 100.0, "IDF1": 100.0,
+        ...        "IDSW": 0, "FP": 0, "FN": 0}
+        >>> print(format_scores({"sequences": {"S1": row}, "combined": row}).splitlines()[-1])
+        COMBINED  100.00  100.00  100.00  100.00  100.00     0     0     0
+    """
+    from sctmot.io.report import Column, format_table
+
+    rows = [{"sequence": n, **r} for n, r in {**scores["sequences"], "COMBINED": scores["combined"]}.items()]
+    width = max(len("sequence"), *(len(r["sequence"]) for r in rows))
+    cols = [Column("sequence", width=width, fmt="", align="<")]
+    cols += [Column(k, width=6, fmt="d") if k in ("IDSW", "FP", "FN") else Column(k) for k in METRIC_KEYS]
+    return format_table(rows, cols)
+

@@ -194,3 +194,20 @@ def unletterbox_boxes(boxes_xyxy: np.ndarray, scale: float, pad: tuple[int, int]
     """Inverse of :func:`letterbox_boxes`: letterboxed ``(K, 4)`` xyxy boxes back to original pixels."""
     offset = np.array([pad[0], pad[1], pad[0], pad[1]], dtype=np.float64)
     return (np.asarray(boxes_xyxy, dtype=np.float64) - offset) / scale
+
+
+def parse_size(text: str, flag: str = "--size", multiple: int = 2, minimum: int = 32) -> tuple[int, int]:
+    """``"640x384"`` -> ``(640, 384)``; both sides must be multiples of ``multiple`` and at least ``minimum``.
+
+    Example:
+        >>> parse_size("704x416", "--input", multiple=32)
+        (704, 416)
+    """
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise SctmotError(f"{flag} {text!r}: expected WIDTHxHEIGHT, e.g. 640x384") from None
+    if w < minimum or h < minimum or w % multiple or h % multiple:
+        raise SctmotError(f"{flag} {text!r}: width and height must be multiples of {multiple} and >= {minimum}")
+    return w, h
+

@@ -462,3 +462,24 @@ def iter_frames_with_rows(table: MotTable, seq_length: int) -> Iterator[tuple[in
     """Yield ``(frame, rows)`` for frames 1..seq_length, empty tables for frames without rows."""
     for f in range(1, seq_length + 1):
         yield f, table.at_frame(f)
+
+
+def read_sequence_detections(seqs: SequenceABC[Sequence], det_dir: str | Path | None = None) -> dict[str, MotTable]:
+    """Every sequence's detections, read and validated before any work starts.
+
+    Args:
+        seqs: the sequences.
+        det_dir: folder of ``<SEQ>.txt`` detection files (e.g. from ``sctmot perturb`` or ``sctmot detect``);
+            ``None`` reads each sequence's own ``SEQ/det/det.txt``.
+
+    Raises:
+        SctmotError: a missing file (named, with its sequence) or a malformed one (file and line).
+    """
+    out = {}
+    for seq in seqs:
+        path = seq.det_path if det_dir is None else Path(det_dir) / f"{seq.name}.txt"
+        if not path.is_file():
+            raise SctmotError(f"{path}: no detection file for sequence {seq.name}")
+        out[seq.name] = read_det(path, seq.info)
+    return out
+

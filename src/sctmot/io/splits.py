@@ -12,8 +12,11 @@ Example:
 
 from __future__ import annotations
 
+from collections.abc import Iterable
+from pathlib import Path
+
 from sctmot.errors import SctmotError
-from sctmot.io.mot import Sequence
+from sctmot.io.mot import Sequence, discover_sequences
 
 UAVSWARM_VAL: tuple[str, ...] = (
     "UAVSwarm-03",
@@ -58,3 +61,27 @@ def select_split(seqs: list[Sequence], split: str = "all") -> list[Sequence]:
     if not out:
         raise SctmotError(f"split {split!r} selects no sequence")
     return out
+
+
+def discover_roots(
+    roots: str | Path | Iterable[str | Path], split: str = "all", flag: str = "--data"
+) -> list[Sequence]:
+    """The sequences of one or more dataset roots (a comma-separated string or a list), each filtered by ``split``.
+
+    Args:
+        roots: e.g. ``"../shared/data/uavswarm/train,data/synthswarm/train"``.
+        split: named split applied to every root (:func:`select_split`).
+        flag: the option named in the error for an empty list.
+    """
+    items = [r for r in str(roots).split(",") if r] if isinstance(roots, (str, Path)) else [str(r) for r in roots]
+    if not items:
+        raise SctmotError(f"{flag}: give at least one dataset root")
+    return [s for root in items for s in select_split(discover_sequences(root), split)]
+
+
+def with_images(seqs: list[Sequence], why: str = "the detector runs on frames") -> list[Sequence]:
+    """The sequences that have an image folder (``img1/``); an error naming ``why`` when none has one."""
+    found = [s for s in seqs if s.has_images]
+    if not found:
+        raise SctmotError(f"none of the sequences has images (img1/); {why}")
+    return found

@@ -1,25 +1,64 @@
-"""Where weights files are found: a path, or the name of a file bundled in ``sctmot/weights``.
+"""Weights files: safetensors with one metadata schema for every model, found by path or bundled name.
 
-The detector and the learned motion predictors resolve their ``--weights`` the same way, so a
-bundled file can be named without its folder or suffix anywhere a weights file is asked for.
+A weights file holds tensors only (no pickles) and, in its safetensors header, JSON metadata::
+
+    format  "sctmot"
+    kind    the model: "detector", "smtp", "eqmotion", ...
+    config  the model's config dataclass as a dict (enough to rebuild the model)
+    info    provenance: the training command, data, recipe, validation figures
+
+:func:`load_weights` checks the file and the kind before any model is built: a truncated, foreign or
+wrong-kind file is one :class:`~sctmot.errors.SctmotError` line naming the file and what was expected. Files
+written by sctmot 0.1 before this schema (``format: sctmot-detector``, or motion files with ``kind``/``extra``)
+are read as well.
+
+``--weights`` options take a path or the name of a bundled file (``sctmot/weights``), with or without
+``.safetensors``.
 
 Example:
+    >>> import tempfile, pathlib, torch
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "m.safetensors"
+    >>> _ = save_weights(p, {"w": torch.ones(2)}, "toy", {"size": 2}, {"command": "doc"})
+    >>> w = load_weights(p, kinds=("toy",))
+    >>> w.kind, w.config, w.info, w.tensors["w"].tolist()
+    ('toy', {'size': 2}, {'command': 'doc'}, [1.0, 1.0])
+    >>> load_weights(p, kinds=("smtp",))  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    sctmot.errors.SctmotError: ...m.safetensors: holds 'toy' weights, expected smtp
     >>> resolve_weights("smtp").name
     'smtp.safetensors'
-    >>> bundled_weights("detector-nano-synthswarm").is_file()
-    True
 """
 
 from __future__ import annotations
 
+import json
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from sctmot.errors import SctmotError
 
-__all__ = ["BUNDLED_DIR", "bundled_weights", "resolve_weights"]
+if TYPE_CHECKING:
+    import torch
+
+__all__ = ["BUNDLED_DIR", "WeightsFile", "bundled_weights", "load_weights", "resolve_weights", "save_weights"]
 
 BUNDLED_DIR = Path(str(resources.files("sctmot") / "weights"))
+FORMAT = "sctmot"
+
+
+@dataclass
+class WeightsFile:
+    """A loaded weights file: its tensors and metadata."""
+
+    path: Path
+    kind: str
+    config: dict[str, Any]
+    info: dict[str, Any] = field(default_factory=dict)
+    tensors: dict[str, torch.Tensor] = field(default_factory=dict)
 
 
 def bundled_weights(name: str) -> Path:
@@ -43,3 +82,69 @@ def resolve_weights(name_or_path: str | Path) -> Path:
             return bundled
         raise SctmotError(f"{name_or_path}: no such weights file (nor a bundled one in sctmot/weights)")
     raise SctmotError(f"{name_or_path}: no such weights file")
+
+
+def save_weights(
+    path: str | Path,
+    tensors: Mapping[str, torch.Tensor],
+    kind: str,
+    config: Mapping[str, Any],
+    info: Mapping[str, Any] | None = None,
+) -> Path:
+    """Write ``tensors`` (e.g. a ``state_dict``) with the metadata schema of this module; returns the path."""
+    from safetensors.torch import save_file
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    meta = {"format": FORMAT, "kind": kind, "config": json.dumps(dict(config)), "info": json.dumps(dict(info or {}))}
+    save_file({k: v.detach().cpu().contiguous() for k, v in tensors.items()}, str(path), metadata=meta)
+    return path
+
+
+def read_metadata(name_or_path: str | Path) -> tuple[Path, dict[str, str]]:
+    """The resolved path and raw header metadata of a weights file (tensors are not read)."""
+    from safetensors import safe_open
+
+    path = resolve_weights(name_or_path)
+    try:
+        with safe_open(str(path), framework="pt") as fh:
+            return path, dict(fh.metadata() or {})
+    except Exception as exc:  # safetensors raises several types for a truncated or foreign file
+        raise SctmotError(f"{path}: not a readable safetensors file ({_first_line(exc)})") from None
+
+
+def load_weights(name_or_path: str | Path, kinds: Iterable[str] | None = None) -> WeightsFile:
+    """Read a weights file (path or bundled name), checking that it holds one of ``kinds`` (any when ``None``)."""
+    from safetensors.torch import load_file
+
+    path, meta = read_metadata(name_or_path)
+    kind, config, info = _parse(path, meta)
+    allowed = None if kinds is None else tuple(kinds)
+    if allowed is not None and kind not in allowed:
+        raise SctmotError(f"{path}: holds {kind!r} weights, expected {' or '.join(allowed)}")
+    try:
+        tensors = load_file(str(path))
+    except Exception as exc:
+        raise SctmotError(f"{path}: not a readable safetensors file ({_first_line(exc)})") from None
+    return WeightsFile(path, kind, config, info, tensors)
+
+
+def _parse(path: Path, meta: dict[str, str]) -> tuple[str, dict[str, Any], dict[str, Any]]:
+    """``(kind, config, info)`` of the header metadata, in the current schema or sctmot 0.1's two older ones."""
+    try:
+        if meta.get("format") == FORMAT:
+            return meta["kind"], json.loads(meta["config"]), json.loads(meta.get("info", "{}"))
+        if meta.get("format") == "sctmot-detector":  # 0.1 detector files: provenance in a sidecar JSON
+            sidecar = path.with_suffix(".json")
+            info = json.loads(sidecar.read_text()) if sidecar.is_file() else {}
+            info.pop("config", None)
+            return "detector", json.loads(meta["config"]), info
+        if "kind" in meta and "config" in meta:  # 0.1 motion files
+            return meta["kind"], json.loads(meta["config"]), json.loads(meta.get("extra", "{}"))
+    except (KeyError, json.JSONDecodeError) as exc:
+        raise SctmotError(f"{path}: corrupt sctmot weights metadata ({_first_line(exc)})") from None
+    raise SctmotError(f"{path}: not an sctmot weights file (no kind/config metadata)")
+
+
+def _first_line(exc: Exception) -> str:
+    return (str(exc).splitlines() or [type(exc).__name__])[0]

@@ -39,7 +39,7 @@ from dataclasses import dataclass
 import torch
 from torch import nn
 
-from sctmot.models.smtp import anchor_forecast, first_differences
+from sctmot.motion.geometry import anchor_forecast, first_differences
 
 
 @dataclass

@@ -10,7 +10,7 @@ every sequence generalises poorly to slow sequences, see BENCHMARKS.md):
 
 - ``"kalman"`` (default): ``C^pred_k = KF_k(c_{t-T} … c_{t-1}) + out_k / disp_scale``, the forecast of the
   constant-velocity Kalman filter of :mod:`sctmot.motion.kalman` (a fixed linear map of the history,
-  see :func:`kalman_weights`): SMTP learns what the filter misses instead of re-learning it (on
+  see :func:`~sctmot.motion.kalman.kalman_weights`): SMTP learns what the filter misses instead of re-learning it (on
   held-out UAVSwarm this beats every cv-anchored variant, BENCHMARKS.md);
 - ``"cv-gain"``: per step k a speed gain ``g_k`` and a residual ``r_k``,
   ``C^pred_k = c_{t-1} + (Σ_{j<=k} (1 + g_j)) v̄ + r_k / disp_scale`` with ``v̄ = (c_{t-1} - c_{t-T}) / (T-1)``:
@@ -76,15 +76,15 @@ Example:
 
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
 import torch
 from torch import nn
 from torch.nn import functional as F
+
+from sctmot.motion.geometry import anchor_forecast, first_differences, mean_velocity, swarm_mean
 
 
 @dataclass
@@ -111,60 +111,6 @@ class SMTPConfig:
     decode: str = "flatten"
     swarm_frame: str = "velocity"
     speed_floor: float = 0.002
-
-
-def swarm_mean(x: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
-    """Eq. 1: frame-wise mean over the real agents; ``(B, N, T, n)`` -> ``(B, 1, T, n)``."""
-    w = mask.to(x.dtype)[:, :, None, None]  # (B, N, 1, 1)
-    return (x * w).sum(1, keepdim=True) / w.sum(1, keepdim=True).clamp(min=1.0)
-
-
-def first_differences(pos: torch.Tensor) -> torch.Tensor:
-    """``v_t = c_t - c_{t-1}`` along the time axis, with ``v`` at the first step = 0; shape kept."""
-    return torch.cat([torch.zeros_like(pos[:, :, :1]), pos[:, :, 1:] - pos[:, :, :-1]], 2)
-
-
-def mean_velocity(pos: torch.Tensor) -> torch.Tensor:
-    """``v̄ = (c_{t-1} - c_{t-T}) / (T - 1)`` per agent: ``(B, N, T, 2)`` -> ``(B, N, 2)``."""
-    return (pos[:, :, -1] - pos[:, :, 0]) / max(pos.shape[2] - 1, 1)
-
-
-@functools.lru_cache(maxsize=16)
-def kalman_weights(history: int, horizon: int) -> torch.Tensor:
-    """``(P, T)`` weights ``W`` with ``KF forecast_k = Σ_τ W[k, τ] c_τ`` for the default Kalman filter.
-
-    The filter of :class:`~sctmot.motion.kalman.KalmanPredictor` is linear in the observations and,
-    because all its covariances scale with the box size squared, its gains do not depend on the box
-    size: its forecast of one coordinate is a fixed linear map of the T history values, read here
-    from its response to unit impulses. Rows sum to 1 (a standing target stays put).
-    """
-    from sctmot.motion.kalman import KalmanPredictor
-
-    kf = KalmanPredictor(history=history, horizon=horizon)
-    impulses = np.zeros((1, history, history, 2))  # (1, N=T impulses, T, 2)
-    impulses[0, np.arange(history), np.arange(history), 0] = 1.0
-    out = kf.predict(impulses, np.ones((1, history), bool), (1000, 1000))  # (1, T, P, 2)
-    return torch.tensor(out[0, :, :, 0].T, dtype=torch.float64)  # (P, T); callers cast to their dtype
-
-
-def anchor_forecast(pos: torch.Tensor, horizon: int, anchor: str) -> torch.Tensor:
-    """The forecast a model's displacement output is added to: ``(B, N, T, 2)`` -> ``(B, N, P, 2)``.
-
-    ``last``: the last observed position repeated; ``cv``: the mean-velocity extrapolation
-    ``c_{t-1} + k (c_{t-1} - c_{t-T}) / (T - 1)``; ``kalman``: the Kalman filter's forecast
-    (:func:`kalman_weights`).
-    """
-    last = pos[:, :, -1:, :]
-    if anchor == "last":
-        return last.expand(-1, -1, horizon, -1)
-    if anchor == "cv":
-        v = mean_velocity(pos)  # (B, N, 2)
-        steps = torch.arange(1, horizon + 1, dtype=pos.dtype, device=pos.device)[:, None]
-        return last + steps * v[:, :, None]
-    if anchor == "kalman":
-        w = kalman_weights(pos.shape[2], horizon).to(pos)  # (P, T)
-        return torch.einsum("pt,bntc->bnpc", w, pos)
-    raise ValueError(f"unknown anchor {anchor!r}; use 'cv', 'kalman' or 'last'")
 
 
 def swarm_velocity_frame(pos: torch.Tensor, mask: torch.Tensor, floor: float) -> tuple[torch.Tensor, torch.Tensor]:

@@ -1,6 +1,10 @@
-"""Motion predictors (constant velocity, Kalman, EqMotion, SMTP) behind one interface."""
+"""Motion predictors (constant velocity, Kalman, EqMotion, SMTP) behind one interface and registry.
 
-from sctmot.motion import cv, kalman, learned  # noqa: F401  (register cv, cv-last, kalman, smtp, eqmotion)
+``PREDICTORS`` fills itself on first use from :mod:`sctmot.motion.cv`, :mod:`sctmot.motion.kalman` and
+:mod:`sctmot.motion.learned`, so importing this package stays light and models can use
+:mod:`sctmot.motion.geometry` without an import cycle.
+"""
+
 from sctmot.motion.base import PREDICTORS, MotionPredictor, build_predictor
 
 __all__ = ["PREDICTORS", "MotionPredictor", "build_predictor"]

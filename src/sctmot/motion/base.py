@@ -67,9 +67,15 @@ class MotionPredictor(ABC):
         """
 
 
-PREDICTORS: Registry[type[MotionPredictor]] = Registry("motion predictor")
+#: Every predictor by name; the analytic ones and the learned models register from their own modules.
+PREDICTORS: Registry = Registry(
+    "motion predictor", plugins=("sctmot.motion.cv", "sctmot.motion.kalman", "sctmot.motion.learned")
+)
 
 
-def build_predictor(name: str, **kwargs) -> MotionPredictor:
-    """Instantiate a registered predictor, e.g. ``build_predictor("smtp", weights=path)``."""
+def build_predictor(name: str, **kwargs: object) -> MotionPredictor:
+    """Instantiate a registered predictor, e.g. ``build_predictor("smtp", weights=path)``.
+
+    Unknown keyword arguments are an error naming them (``build_predictor("kalman", horizn=3)``).
+    """
     return PREDICTORS.build(name, **kwargs)

@@ -51,10 +51,10 @@ class ConstantVelocity(MotionPredictor):
 
 
 @PREDICTORS.register("cv")
-def _cv(history: int = 8, horizon: int = 12, **_: object) -> ConstantVelocity:
+def _cv(history: int = 8, horizon: int = 12) -> ConstantVelocity:
     return ConstantVelocity(history, horizon)
 
 
 @PREDICTORS.register("cv-last")
-def _cv_last(history: int = 8, horizon: int = 12, **_: object) -> ConstantVelocity:
+def _cv_last(history: int = 8, horizon: int = 12) -> ConstantVelocity:
     return ConstantVelocity(history, horizon, last_only=True)

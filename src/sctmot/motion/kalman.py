@@ -22,6 +22,7 @@ Example:
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -49,7 +50,7 @@ class KalmanPredictor(MotionPredictor):
         config: noise settings, see :class:`KalmanConfig`.
     """
 
-    def __init__(self, history: int = 8, horizon: int = 12, config: KalmanConfig | None = None, **_: object) -> None:
+    def __init__(self, history: int = 8, horizon: int = 12, config: KalmanConfig | None = None) -> None:
         self.history = history
         self.horizon = horizon
         self.config = config or KalmanConfig()
@@ -91,3 +92,25 @@ class KalmanPredictor(MotionPredictor):
             out[:, k] = x[:, :2]
         out = out.reshape(b, n, self.horizon, 2)
         return np.where(np.asarray(mask, bool)[..., None, None], out, 0.0)
+
+
+@functools.lru_cache(maxsize=16)
+def kalman_weights(history: int, horizon: int) -> np.ndarray:
+    """``(P, T)`` weights ``W`` with ``KF forecast_k = Σ_τ W[k, τ] c_τ`` for the default :class:`KalmanPredictor`.
+
+    The filter is linear in the observations and, because all its covariances scale with the box size squared,
+    its gains do not depend on the box size: its forecast of one coordinate is a fixed linear map of the T
+    history values, read here from its response to unit impulses. Rows sum to 1 (a standing target stays put).
+    The learned models' ``kalman`` anchor (:func:`~sctmot.motion.geometry.anchor_forecast`) is this map.
+
+    Example:
+        >>> np.round(kalman_weights(8, 12).sum(1), 6).tolist() == [1.0] * 12
+        True
+    """
+    kf = KalmanPredictor(history=history, horizon=horizon)
+    impulses = np.zeros((1, history, history, 2))  # (1, N=T impulses, T, 2)
+    impulses[0, np.arange(history), np.arange(history), 0] = 1.0
+    out = kf.predict(impulses, np.ones((1, history), bool), (1000, 1000))  # (1, T, P, 2)
+    w = out[0, :, :, 0].T.copy()  # (P, T)
+    w.setflags(write=False)  # shared by every caller of the cache
+    return w

@@ -1,9 +1,11 @@
 """Learned predictors (SMTP, EqMotion) behind :class:`~sctmot.motion.base.MotionPredictor`.
 
-A learned model is an ``nn.Module`` ``forward(positions, mask, embeddings=None)`` on centres
-normalised by image width/height (DESIGN §2), built from a dataclass config. Weights are stored as
-safetensors with the model kind and its config as JSON in the file's metadata (no pickles).
-``build_predictor("smtp")`` without ``weights`` loads the bundled ``sctmot/weights/smtp.safetensors``.
+A learned model is an ``nn.Module`` ``forward(positions, mask, embeddings=None)`` on centres normalised by
+image width/height (DESIGN §2), built from a dataclass config. Each kind registers in
+:data:`~sctmot.motion.base.PREDICTORS` as a :class:`LearnedModel`, like the analytic predictors:
+``build_predictor("smtp")`` loads the bundled ``sctmot/weights/smtp.safetensors``,
+``build_predictor("smtp", weights=path)`` another file of that kind. Weights are safetensors with the model
+kind and its config in the file's metadata (:mod:`sctmot.io.weights`).
 
 Example:
     >>> import numpy as np
@@ -12,12 +14,12 @@ Example:
     ...                                                     d_out=16, decoder_hidden=16))
     >>> p.predict(np.zeros((1, 2, 3, 2)) + 50, np.ones((1, 2), bool), (100, 100)).shape
     (1, 2, 2, 2)
+    >>> is_learned("smtp"), is_learned("kalman")
+    (True, False)
 """
 
 from __future__ import annotations
 
-import json
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -27,79 +29,87 @@ from torch import nn
 
 from sctmot.config import from_dict, to_dict
 from sctmot.errors import SctmotError
-from sctmot.io.weights import bundled_weights, resolve_weights
+from sctmot.io.weights import bundled_weights, load_weights, resolve_weights, save_weights
+from sctmot.models.eqmotion import EqMotion, EqMotionConfig
+from sctmot.models.smtp import SMTP, SMTPConfig
 from sctmot.motion.base import PREDICTORS, MotionPredictor
-from sctmot.registry import Registry
+
+__all__ = ["LearnedModel", "LearnedPredictor", "build_model", "is_learned", "load_model", "save_model"]
 
 
-@dataclass
-class ModelSpec:
-    """How to build one kind of learned motion model.
+class LearnedModel:
+    """One kind of learned motion model, as registered in :data:`PREDICTORS`.
 
-    ``legacy`` holds config values for weights files written before a field existed: the field's
-    value then (its old default), applied under the file's own config, so a later default change
-    does not alter what an old file loads as.
+    Calling it loads weights into a :class:`LearnedPredictor` (the registry's factory); :meth:`build` makes a
+    freshly initialised model for training.
+
+    Args:
+        kind: registry name, also stored as the weights files' ``kind``.
+        model: the ``nn.Module`` class, built as ``model(config)``.
+        config: its config dataclass.
+        legacy: config values for weights files written before a field existed (the field's value then, its old
+            default), applied under the file's own config, so a later default change does not alter what an old
+            file loads as.
     """
 
-    model: type[nn.Module]
-    config: type
-    legacy: dict[str, Any] = field(default_factory=dict)
+    def __init__(
+        self, kind: str, model: type[nn.Module], config: type, legacy: dict[str, Any] | None = None
+    ) -> None:
+        self.kind, self.model, self.config, self.legacy = kind, model, config, dict(legacy or {})
+
+    def build(self, config: Any | None = None) -> nn.Module:
+        """A freshly initialised model (``config`` defaults to the config class's defaults)."""
+        return self.model(config or self.config())
+
+    def __call__(
+        self, weights: str | Path | None = None, history: int | None = None, horizon: int | None = None
+    ) -> LearnedPredictor:
+        """Load ``weights`` (default: the bundled ``weights/<kind>.safetensors``), checking T and P when given."""
+        pred = LearnedPredictor.from_weights(weights or bundled_weights(self.kind), self.kind)
+        for name, want in (("history", history), ("horizon", horizon)):
+            have = getattr(pred, name)
+            if want is not None and want != have:
+                raise SctmotError(f"{pred.path}: {self.kind} weights have {name}={have}, asked for {want}")
+        return pred
 
 
-MOTION_MODELS: Registry[ModelSpec] = Registry("learned motion model")
+def is_learned(name: str) -> bool:
+    """True when predictor ``name`` is a learned model (fixed T, weights) rather than an analytic one."""
+    return name in PREDICTORS and isinstance(PREDICTORS.get(name), LearnedModel)
 
 
-def _register_models() -> None:
-    from sctmot.models.eqmotion import EqMotion, EqMotionConfig
-    from sctmot.models.smtp import SMTP, SMTPConfig
-
-    MOTION_MODELS.register("smtp")(ModelSpec(SMTP, SMTPConfig, legacy={"decode": "last"}))
-    MOTION_MODELS.register("eqmotion")(ModelSpec(EqMotion, EqMotionConfig))
-
-
-_register_models()
+def _learned(kind: str) -> LearnedModel:
+    entry = PREDICTORS.get(kind)
+    if not isinstance(entry, LearnedModel):
+        raise SctmotError(f"{kind!r} is not a learned motion model")
+    return entry
 
 
 def build_model(kind: str, config: Any | None = None) -> nn.Module:
     """A freshly initialised model of ``kind`` (``smtp`` | ``eqmotion``)."""
-    spec = MOTION_MODELS.get(kind)
-    return spec.model(config or spec.config())
+    return _learned(kind).build(config)
 
 
-def save_weights(model: nn.Module, kind: str, path: str | Path, extra: dict[str, Any] | None = None) -> None:
-    """Write ``model`` as safetensors with ``{"kind", "config", "extra"}`` JSON metadata."""
-    from safetensors.torch import save_file
-
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    meta = {"kind": kind, "config": json.dumps(to_dict(model.config)), "extra": json.dumps(extra or {})}
-    state = {k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()}
-    save_file(state, str(path), metadata=meta)
+def save_model(model: nn.Module, kind: str, path: str | Path, info: dict[str, Any] | None = None) -> None:
+    """Write ``model`` (kind ``kind``) with its config and ``info`` (:func:`sctmot.io.weights.save_weights`)."""
+    save_weights(path, model.state_dict(), kind, to_dict(model.config), info)
 
 
-def load_weights(path: str | Path) -> tuple[nn.Module, str, dict[str, Any]]:
-    """Read a model written by :func:`save_weights` (a path or a bundled name); returns ``(model, kind, extra)``."""
-    from safetensors import safe_open
-    from safetensors.torch import load_file
+def load_model(path: str | Path, kind: str | None = None) -> tuple[nn.Module, str, dict[str, Any]]:
+    """Rebuild a model written by :func:`save_model` (a path or a bundled name).
 
-    path = resolve_weights(path)
+    Returns:
+        ``(model, kind, info)``; with ``kind`` given, a file of another kind is an error.
+    """
+    learned = [n for n in PREDICTORS.names() if is_learned(n)]
+    w = load_weights(path, kinds=[kind] if kind else learned)
+    spec = _learned(w.kind)
+    model = spec.model(from_dict(spec.config, {**spec.legacy, **w.config}, str(w.path)))
     try:
-        with safe_open(str(path), framework="pt") as fh:
-            meta = fh.metadata() or {}
-        state = load_file(str(path))
-    except Exception as exc:  # safetensors raises several types for a corrupt file
-        raise SctmotError(f"{path}: not a readable safetensors file ({exc})") from None
-    if "kind" not in meta or "config" not in meta:
-        raise SctmotError(f"{path}: no sctmot motion-model metadata (kind/config)")
-    kind = meta["kind"]
-    spec = MOTION_MODELS.get(kind)
-    config = {**spec.legacy, **json.loads(meta["config"])}
-    model = spec.model(from_dict(spec.config, config, str(path)))
-    try:
-        model.load_state_dict(state)
+        model.load_state_dict(w.tensors)
     except RuntimeError as exc:
-        raise SctmotError(f"{path}: weights do not match the {kind} model ({str(exc).splitlines()[0]})") from None
-    return model.eval(), kind, json.loads(meta.get("extra", "{}"))
+        raise SctmotError(f"{w.path}: weights do not match the {w.kind} model ({str(exc).splitlines()[0]})") from None
+    return model.eval(), w.kind, w.info
 
 
 class LearnedPredictor(MotionPredictor):
@@ -110,10 +120,13 @@ class LearnedPredictor(MotionPredictor):
 
     fixed_history = True
 
-    def __init__(self, model: nn.Module, kind: str, info: dict[str, Any] | None = None) -> None:
+    def __init__(
+        self, model: nn.Module, kind: str, info: dict[str, Any] | None = None, path: Path | None = None
+    ) -> None:
         self.model = model.eval()
         self.kind = kind
         self.info = info or {}
+        self.path = path
         self.history = model.config.history
         self.horizon = model.config.horizon
 
@@ -123,10 +136,8 @@ class LearnedPredictor(MotionPredictor):
 
     @classmethod
     def from_weights(cls, path: str | Path, kind: str | None = None) -> LearnedPredictor:
-        model, found, extra = load_weights(path)
-        if kind is not None and found != kind:
-            raise SctmotError(f"{path}: holds {found!r} weights, not {kind!r}")
-        return cls(model, found, extra)
+        model, found, info = load_model(path, kind)
+        return cls(model, found, info, resolve_weights(path))
 
     def predict(self, positions, mask, image_size, embeddings=None, sizes=None) -> np.ndarray:
         pos = np.asarray(positions, dtype=np.float32)
@@ -141,31 +152,5 @@ class LearnedPredictor(MotionPredictor):
         return np.where(np.asarray(mask, bool)[..., None, None], out, 0.0).astype(np.float64)
 
 
-def tracking_weights(kind: str) -> Path | None:
-    """The bundled weights the tracker uses for learned predictor ``kind``, or ``None`` for its default file.
-
-    The tracker feeds its predictor detector-noisy tracklets, so a ``weights/{kind}-tracker.safetensors`` trained for
-    that (e.g. with history jitter), where shipped, is the tracker's default; ``forecast`` and ``build_predictor``
-    keep ``weights/{kind}.safetensors``. None is shipped at present: on the stage-7 detector's output the bundled
-    ``smtp.safetensors`` tracks better than the jitter-trained file that was (BENCHMARKS.md).
-    """
-    path = bundled_weights(f"{kind}-tracker")
-    return path if kind in MOTION_MODELS and path.is_file() else None
-
-
-def _factory(kind: str):
-    def build(weights: str | Path | None = None, history: int | None = None, horizon: int | None = None, **_: Any):
-        path = resolve_weights(weights) if weights else bundled_weights(kind)
-        pred = LearnedPredictor.from_weights(path, kind)
-        for name, want in (("history", history), ("horizon", horizon)):
-            have = getattr(pred, name)
-            if want is not None and want != have:
-                raise SctmotError(f"{path}: {kind} weights have {name}={have}, asked for {want}")
-        return pred
-
-    build.__doc__ = f"Load ``{kind}`` weights (default: the bundled ``weights/{kind}.safetensors``)."
-    return build
-
-
-for _kind in ("smtp", "eqmotion"):
-    PREDICTORS.register(_kind)(_factory(_kind))
+PREDICTORS.register("smtp")(LearnedModel("smtp", SMTP, SMTPConfig, legacy={"decode": "last"}))
+PREDICTORS.register("eqmotion")(LearnedModel("eqmotion", EqMotion, EqMotionConfig))

@@ -11,6 +11,6 @@ See :mod:`sctmot.sim.dynamics` (formations, leaders, coupled followers, sub-swar
 """
 
 from sctmot.sim.presets import PRESETS, SimPreset, load_preset
-from sctmot.sim.writer import simulate_dataset, write_preview
+from sctmot.sim.writer import simulate_dataset
 
-__all__ = ["PRESETS", "SimPreset", "load_preset", "simulate_dataset", "write_preview"]
+__all__ = ["PRESETS", "SimPreset", "load_preset", "simulate_dataset"]

@@ -21,7 +21,7 @@ import numpy as np
 from tqdm import tqdm
 
 from sctmot.errors import SctmotError
-from sctmot.io import MotTable, SeqInfo, discover_sequences, read_gt, write_gt, write_seqinfo
+from sctmot.io import MotTable, SeqInfo, write_gt, write_seqinfo
 from sctmot.sim.presets import load_preset, sequence_name, sequence_rng
 from sctmot.sim.render import Annotation, render_frame
 from sctmot.sim.scene import Scene, make_scene, scene_summary
@@ -73,17 +73,6 @@ def clear_frames(img_dir: Path) -> None:
         old.unlink()
 
 
-def parse_size(text: str) -> tuple[int, int]:
-    """``"640x384"`` -> ``(640, 384)``; sizes must be positive multiples of 2."""
-    try:
-        w, h = (int(v) for v in text.lower().split("x"))
-    except ValueError:
-        raise SctmotError(f"--size {text!r}: expected WIDTHxHEIGHT, e.g. 640x384") from None
-    if w < 32 or h < 32 or w % 2 or h % 2:
-        raise SctmotError(f"--size {text!r}: width and height must be even and >= 32")
-    return w, h
-
-
 def simulate_dataset(
     out: str | Path,
     preset: str = "mini",
@@ -91,7 +80,6 @@ def simulate_dataset(
     sequences: int | None = None,
     frames: int | None = None,
     size: tuple[int, int] | None = None,
-    preview: bool = False,
     progress: bool = False,
 ) -> list[Path]:
     """Generate a SynthSwarm dataset.
@@ -103,7 +91,6 @@ def simulate_dataset(
         sequences: sequences per split (overrides the preset).
         frames: frames per sequence (overrides the preset's range).
         size: ``(width, height)`` (overrides the preset).
-        preview: also write ``OUT/preview.png`` (a contact sheet with gt boxes and ids).
         progress: show a tqdm progress bar.
 
     Returns:
@@ -135,72 +122,6 @@ def simulate_dataset(
                 seq_dir = (out / split if split else out) / sequence_name(cfg.name, split, i)
                 write_sequence(scene, seq_dir, bar, {"preset": cfg.name, "seed": seed, "split": split, "index": i})
                 written.append(seq_dir)
-    if preview:
-        write_preview(written, out / "preview.png")
     return written
 
 
-def write_preview(seq_dirs: list[Path], path: str | Path, tiles: int = 6, tile_width: int = 480) -> Path:
-    """Contact sheet of frames with gt boxes and ids, each with a 4x inset of its largest UAV.
-
-    Tiles are taken from up to ``tiles`` sequences (several frames each when there are fewer sequences);
-    each shows the frame, within its slice of the sequence, where the largest UAV is largest.
-    """
-    seqs = [s for d in seq_dirs for s in discover_sequences(d)]
-    if not seqs:
-        raise SctmotError("preview: no sequence to show")
-    picks = []
-    per_seq = max(1, int(np.ceil(tiles / len(seqs))))
-    for s in seqs:
-        gt = read_gt(s.gt_path)
-        n = s.info.seq_length
-        for j in range(per_seq):
-            # in each of per_seq equal time slices, the frame whose largest UAV is largest (the inset shows it)
-            lo, hi = 1 + j * n // per_seq, max(1 + j * n // per_seq, (j + 1) * n // per_seq)
-            m = (gt.frame >= lo) & (gt.frame <= hi)
-            if m.any():
-                area = gt.boxes[m, 2] * gt.boxes[m, 3]
-                picks.append((s, int(gt.frame[m][np.argmax(area)])))
-            else:
-                picks.append((s, (lo + hi) // 2))
-    picks = picks[:tiles]
-    images = [_preview_tile(s, f, tile_width) for s, f in picks]
-    cols = min(3, len(images))
-    rows = int(np.ceil(len(images) / cols))
-    th = max(im.shape[0] for im in images)
-    sheet = np.full((rows * th, cols * tile_width, 3), 255, np.uint8)
-    for k, im in enumerate(images):
-        r, c = divmod(k, cols)
-        sheet[r * th : r * th + im.shape[0], c * tile_width : c * tile_width + im.shape[1]] = im
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    cv2.imwrite(str(path), sheet, [cv2.IMWRITE_PNG_COMPRESSION, 9])
-    return path
-
-
-def _preview_tile(seq, frame: int, tile_width: int) -> np.ndarray:
-    img = cv2.imread(str(seq.image_path(frame)))
-    if img is None:
-        raise SctmotError(f"{seq.image_path(frame)}: cannot read image")
-    gt = read_gt(seq.gt_path).at_frame(frame)
-    scale = tile_width / img.shape[1]
-    inset = None
-    if len(gt):
-        k = int(np.argmax(gt.boxes[:, 2] * gt.boxes[:, 3]))
-        x, y, w, h = gt.boxes[k]
-        side = int(max(w, h) * 1.6) + 8
-        cx, cy = int(x + w / 2), int(y + h / 2)
-        crop = cv2.copyMakeBorder(img, side, side, side, side, cv2.BORDER_CONSTANT, value=(128, 128, 128))[
-            cy - side // 2 + side : cy + side - side // 2 + side, cx - side // 2 + side : cx + side - side // 2 + side]
-        inset = cv2.resize(crop, (tile_width // 4, tile_width // 4), interpolation=cv2.INTER_NEAREST)
-    out = cv2.resize(img, (tile_width, int(round(img.shape[0] * scale))), interpolation=cv2.INTER_AREA)
-    for (x, y, w, h), i in zip(gt.boxes.tolist(), gt.ids.tolist(), strict=True):
-        p1 = (int(x * scale), int(y * scale))
-        p2 = (int((x + w) * scale), int((y + h) * scale))
-        cv2.rectangle(out, p1, p2, (0, 200, 0), 1)
-        cv2.putText(out, str(i), (p1[0], max(8, p1[1] - 2)), cv2.FONT_HERSHEY_PLAIN, 0.7, (0, 120, 255), 1)
-    if inset is not None:
-        cv2.rectangle(inset, (0, 0), (inset.shape[1] - 1, inset.shape[0] - 1), (255, 255, 255), 1)
-        out[: inset.shape[0], -inset.shape[1] :] = inset
-    cv2.putText(out, f"{seq.name} #{frame}", (4, out.shape[0] - 6), cv2.FONT_HERSHEY_PLAIN, 0.9, (255, 255, 255), 1)
-    return out

@@ -8,6 +8,7 @@ Example:
     [1.0]
 """
 
-from sctmot.tracking.tracker import TRACKERS, SCTTracker, TrackerConfig, TrackMotion, build_track_predictor
+from sctmot.tracking.base import TRACKERS, Tracker
+from sctmot.tracking.tracker import SCTTracker, TrackerConfig, TrackMotion, shared_predictor
 
-__all__ = ["TRACKERS", "SCTTracker", "TrackMotion", "TrackerConfig", "build_track_predictor"]
+__all__ = ["TRACKERS", "SCTTracker", "TrackMotion", "Tracker", "TrackerConfig", "shared_predictor"]

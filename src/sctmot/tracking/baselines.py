@@ -10,43 +10,29 @@ of the tracker itself.
   modes by the frame size); a blank image of the sequence's size is passed.
 - roboflow ``trackers`` (Apache-2.0): ``rf-sort``, ``rf-bytetrack``, ``rf-ocsort``.
 
-Every adapter takes ``update(dets (N, 5|6) [x1, y1, x2, y2, score(, cls)]) -> (M, 6)
-[x1, y1, x2, y2, id, score]`` with ids from 1, like :class:`~sctmot.tracking.SCTTracker`.
+Every adapter follows the :class:`~sctmot.tracking.Tracker` contract and registers in
+:data:`~sctmot.tracking.TRACKERS` with its tuning grid (``search_space``) next to it.
 
-Example (needs boxmot):
+Example (needs the ``baselines`` extra):
     >>> import numpy as np
-    >>> trk = build_baseline("bytetrack", image_size=(640, 480))  # doctest: +SKIP
-    >>> trk.update(np.array([[10, 10, 30, 30, 0.9]])).shape  # doctest: +SKIP
-    (0, 6)
+    >>> from sctmot.tracking import TRACKERS
+    >>> trk = TRACKERS.get("bytetrack").from_params((640, 480), {"track_thresh": 0.5})
+    >>> trk.update(np.array([[10.0, 10, 30, 30, 0.9]])).shape  # ByteTrack starts tracks in the first frame
+    (1, 6)
 """
 
 from __future__ import annotations
 
 import importlib
 import logging
-from collections.abc import Callable
-from typing import Any
+from collections.abc import Callable, Mapping
+from typing import Any, ClassVar
 
 import numpy as np
 
 from sctmot.errors import SctmotError
-
-#: boxmot class name and the keyword arguments that switch off ReID and camera-motion compensation.
-BOXMOT: dict[str, tuple[str, dict[str, Any]]] = {
-    "bytetrack": ("ByteTrack", {}),
-    "ocsort": ("OcSort", {}),
-    "hybridsort": ("HybridSort", {"use_embeddings": False, "cmc_method": None}),
-    "botsort": ("BotSort", {"use_embeddings": False, "use_cmc": False}),
-    "deepocsort": ("DeepOcSort", {"use_embeddings": False, "cmc_off": True}),
-}
-
-#: roboflow ``trackers`` class names.
-ROBOFLOW: dict[str, str] = {"rf-sort": "SORTTracker", "rf-bytetrack": "ByteTrackTracker", "rf-ocsort": "OCSORTTracker"}
-
-
-def baseline_names() -> list[str]:
-    """Every baseline name :func:`build_baseline` knows."""
-    return list(BOXMOT) + list(ROBOFLOW)
+from sctmot.registry import check_kwargs
+from sctmot.tracking.base import TRACKERS
 
 
 def _import(module: str) -> Any:
@@ -58,22 +44,49 @@ def _import(module: str) -> Any:
         ) from None
 
 
-class BoxmotTracker:
+def _build(tracker: BoxmotTracker | RoboflowTracker, what: str) -> None:
+    """The first ``reset``, with a library's complaint about a parameter as one clear error."""
+    try:
+        tracker.reset()
+    except TypeError as exc:
+        raise SctmotError(f"{what}: {exc}") from None
+
+
+class Baseline:
+    """Shared construction of the adapters: ``from_params`` merges ``config`` (defaults) and ``params``."""
+
+    search_space: ClassVar[dict[str, list[Any]]] = {}
+    motion_swappable: ClassVar[bool] = False
+
+    @classmethod
+    def from_params(
+        cls, image_size: tuple[int, int], params: Mapping[str, Any], config: Mapping[str, Any] | None = None
+    ) -> Baseline:
+        """A tracker for ``image_size`` with its library defaults overridden by ``config``, then ``params``."""
+        return cls(image_size, **{**(config or {}), **params})
+
+
+class BoxmotTracker(Baseline):
     """A boxmot 25.0.0 tracker behind the sctmot interface.
 
+    Subclasses name the boxmot class (``boxmot_class``) and the keyword arguments that switch off ReID and
+    camera-motion compensation (``fixed``).
+
     Args:
-        name: a key of :data:`BOXMOT`.
         image_size: ``(width, height)`` of the sequence (for the blank frame boxmot wants).
         params: overrides of the tracker's own defaults (e.g. ``track_thresh``).
     """
 
-    def __init__(self, name: str, image_size: tuple[int, int], **params: Any) -> None:
+    boxmot_class: ClassVar[str] = ""
+    fixed: ClassVar[dict[str, Any]] = {}
+
+    def __init__(self, image_size: tuple[int, int], **params: Any) -> None:
         boxmot = _import("boxmot")
-        cls_name, fixed = BOXMOT[name]
-        cls = getattr(boxmot, cls_name)  # boxmot imports lazily; importing re-configures its logger
-        self._make: Callable[[], Any] = lambda: cls(**{**fixed, **params})
+        cls = getattr(boxmot, self.boxmot_class)  # boxmot imports lazily; importing re-configures its logger
+        check_kwargs(cls, params, f"boxmot {self.boxmot_class}")
+        self._make: Callable[[], Any] = lambda: cls(**{**self.fixed, **params})
         self._image = np.zeros((int(image_size[1]), int(image_size[0]), 3), np.uint8)
-        self.reset()
+        _build(self, f"boxmot {self.boxmot_class}")
 
     def reset(self) -> None:
         logging.getLogger("boxmot").setLevel(logging.WARNING)  # boxmot logs every tracker's settings at INFO
@@ -90,20 +103,25 @@ class BoxmotTracker:
         return res
 
 
-class RoboflowTracker:
+class RoboflowTracker(Baseline):
     """A roboflow ``trackers`` tracker behind the sctmot interface (unconfirmed tracks are not output).
 
+    Subclasses name the ``trackers`` class (``roboflow_class``).
+
     Args:
-        name: a key of :data:`ROBOFLOW`.
         image_size: unused (kept for a uniform constructor).
         params: overrides of the tracker's own defaults.
     """
 
-    def __init__(self, name: str, image_size: tuple[int, int], **params: Any) -> None:
+    roboflow_class: ClassVar[str] = ""
+
+    def __init__(self, image_size: tuple[int, int], **params: Any) -> None:
         trackers = _import("trackers")
         self._sv = _import("supervision")
-        self._make: Callable[[], Any] = lambda: getattr(trackers, ROBOFLOW[name])(**params)
-        self.reset()
+        cls = getattr(trackers, self.roboflow_class)
+        check_kwargs(cls, params, f"trackers {self.roboflow_class}")
+        self._make: Callable[[], Any] = lambda: cls(**params)
+        _build(self, f"trackers {self.roboflow_class}")
 
     def reset(self) -> None:
         self._tracker = self._make()
@@ -124,10 +142,58 @@ class RoboflowTracker:
         )
 
 
-def build_baseline(name: str, image_size: tuple[int, int], **params: Any) -> BoxmotTracker | RoboflowTracker:
-    """Build baseline ``name`` for a sequence of ``image_size`` with its defaults overridden by ``params``."""
-    if name in BOXMOT:
-        return BoxmotTracker(name, image_size, **params)
-    if name in ROBOFLOW:
-        return RoboflowTracker(name, image_size, **params)
-    raise SctmotError(f"unknown baseline tracker {name!r}; known: {', '.join(baseline_names())}")
+_OCSORT_GRID = {"det_thresh": [0.3, 0.5], "iou_threshold": [0.1, 0.3], "asso_func": ["iou", "giou"]}
+
+
+@TRACKERS.register("bytetrack")
+class ByteTrack(BoxmotTracker):
+    boxmot_class = "ByteTrack"
+    search_space = {"track_thresh": [0.45, 0.6], "match_thresh": [0.8, 0.95], "track_buffer": [25, 50]}
+
+
+@TRACKERS.register("ocsort")
+class OcSort(BoxmotTracker):
+    boxmot_class = "OcSort"
+    search_space = _OCSORT_GRID
+
+
+@TRACKERS.register("hybridsort")
+class HybridSort(BoxmotTracker):
+    boxmot_class = "HybridSort"
+    fixed = {"use_embeddings": False, "cmc_method": None}
+    search_space = _OCSORT_GRID
+
+
+@TRACKERS.register("botsort")
+class BotSort(BoxmotTracker):
+    boxmot_class = "BotSort"
+    fixed = {"use_embeddings": False, "use_cmc": False}
+    search_space = {"track_high_thresh": [0.5, 0.6], "new_track_thresh": [0.6, 0.7], "match_thresh": [0.8, 0.95]}
+
+
+@TRACKERS.register("deepocsort")
+class DeepOcSort(BoxmotTracker):
+    boxmot_class = "DeepOcSort"
+    fixed = {"use_embeddings": False, "cmc_off": True}
+    search_space = _OCSORT_GRID
+
+
+_RF_GRID = {"track_activation_threshold": [0.5, 0.7], "minimum_iou_threshold": [0.05, 0.2]}
+
+
+@TRACKERS.register("rf-sort")
+class RfSort(RoboflowTracker):
+    roboflow_class = "SORTTracker"
+    search_space = _RF_GRID
+
+
+@TRACKERS.register("rf-bytetrack")
+class RfByteTrack(RoboflowTracker):
+    roboflow_class = "ByteTrackTracker"
+    search_space = _RF_GRID
+
+
+@TRACKERS.register("rf-ocsort")
+class RfOcSort(RoboflowTracker):
+    roboflow_class = "OCSORTTracker"
+    search_space = {"high_conf_det_threshold": [0.5, 0.7], "minimum_iou_threshold": [0.1, 0.3]}

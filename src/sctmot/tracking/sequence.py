@@ -5,19 +5,24 @@ Example:
     >>> from sctmot.io import MotTable
     >>> from sctmot.tracking import SCTTracker, TrackerConfig
     >>> dets = MotTable.from_arrays([1, 2], [-1, -1], [[10, 10, 8, 8], [11, 10, 8, 8]], score=[0.9, 0.9])
-    >>> res, seconds = track_frames(SCTTracker(TrackerConfig("cv", smoothing=0)), frame_arrays(dets, 2))
+    >>> res = track_frames(SCTTracker(TrackerConfig("cv", smoothing=0)), frame_arrays(dets, 2))
     >>> res.frame.tolist(), res.ids.tolist(), res.boxes[1].tolist()
     ([1, 2], [1, 1], [11.0, 10.0, 8.0, 8.0])
 """
 
 from __future__ import annotations
 
-import time
-from typing import Any
+from collections.abc import Callable
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from sctmot.io.mot import MotTable
+from sctmot.io.mot import MotTable, Sequence
+from sctmot.tracking.base import Tracker
+
+if TYPE_CHECKING:
+    from sctmot.tracking.tracker import TrackerConfig
 
 
 def frame_arrays(dets: MotTable, seq_length: int) -> list[np.ndarray]:
@@ -35,21 +40,48 @@ def tracks_to_table(rows: np.ndarray) -> MotTable:
     return MotTable.from_arrays(rows[:, 0], rows[:, 5], xywh, rows[:, 6], -np.ones(len(rows)), -np.ones(len(rows)))
 
 
-def track_frames(tracker: Any, per_frame: list[np.ndarray], on_frame: Any = None) -> tuple[MotTable, float]:
-    """Feed frames 1..len(per_frame) to ``tracker.update``; the results and the seconds spent in ``update``.
+def track_frames(
+    tracker: Tracker, per_frame: list[np.ndarray], on_frame: Callable[[int], Any] | None = None
+) -> MotTable:
+    """Feed frames 1..len(per_frame) to ``tracker.update`` and collect the results as a MOT table.
 
     Args:
-        tracker: anything with ``update(dets (N, 5)) -> (M, 6) [x1, y1, x2, y2, id, score]``.
+        tracker: a :class:`~sctmot.tracking.Tracker`.
         per_frame: detections per frame, from :func:`frame_arrays`.
         on_frame: optional callback after each frame (e.g. a progress bar's ``update``).
     """
-    rows, seconds = [], 0.0
+    rows = []
     for f, dets in enumerate(per_frame, 1):
-        t0 = time.perf_counter()
         out = tracker.update(dets)
-        seconds += time.perf_counter() - t0
         if len(out):
             rows.append(np.concatenate([np.full((len(out), 1), f), out], 1))
         if on_frame is not None:
             on_frame(1)
-    return tracks_to_table(np.concatenate(rows) if rows else np.zeros((0, 7))), seconds
+    return tracks_to_table(np.concatenate(rows) if rows else np.zeros((0, 7)))
+
+
+def track_sequences(
+    seqs: list[Sequence],
+    detections: dict[str, MotTable],
+    config: TrackerConfig,
+    out_dir: str | Path,
+    progress: bool = True,
+) -> int:
+    """Track every sequence on its detections with :class:`~sctmot.tracking.SCTTracker` and write
+    ``out_dir/<SEQ>.txt`` (MOTChallenge results); returns the number of frames tracked.
+
+    One tracker per sequence, sized to its frames; the motion predictor is loaded once for all of them.
+    """
+    from tqdm import tqdm
+
+    from sctmot.io.mot import write_results
+    from sctmot.tracking.tracker import SCTTracker
+
+    total = sum(s.info.seq_length for s in seqs)
+    with tqdm(total=total, desc="track", unit="frame", leave=False, disable=not progress) as bar:
+        for seq in seqs:
+            tracker = SCTTracker(config, (seq.info.im_width, seq.info.im_height))
+            res = track_frames(tracker, frame_arrays(detections[seq.name], seq.info.seq_length), bar.update)
+            write_results(res, Path(out_dir) / f"{seq.name}.txt")
+    return total
+

@@ -25,9 +25,9 @@ Confirmed tracklets detected in the current frame are reported with their detect
 (optionally smoothed towards the prediction, ``smoothing``); with ``report_lost`` > 0, those missed for
 at most that many frames are reported too, at their predicted position.
 
-Example:
+Example (reported boxes are the detections: no smoothing towards the prediction):
     >>> import numpy as np
-    >>> trk = SCTTracker(TrackerConfig(predictor="cv"), image_size=(640, 480))
+    >>> trk = SCTTracker(TrackerConfig(predictor="cv", smoothing=0.0), image_size=(640, 480))
     >>> for f in range(1, 4):
     ...     out = trk.update(np.array([[10.0 + 2 * f, 10, 20 + 2 * f, 20, 0.9]]))
     >>> out.tolist()
@@ -36,16 +36,21 @@ Example:
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, ClassVar
 
 import numpy as np
 
 from sctmot.boxes import iou_matrix
+from sctmot.config import with_overrides
 from sctmot.errors import SctmotError
+from sctmot.io.weights import bundled_weights, resolve_weights
 from sctmot.motion import MotionPredictor, build_predictor
-from sctmot.motion.learned import tracking_weights
-from sctmot.registry import Registry
+from sctmot.motion.learned import is_learned
 from sctmot.tracking.association import assign
+from sctmot.tracking.base import TRACKERS
 from sctmot.tracking.similarity import (
     SpatialParams,
     appearance_similarity,
@@ -54,8 +59,6 @@ from sctmot.tracking.similarity import (
 )
 from sctmot.tracking.tracklet import TrackletBank
 
-TRACKERS: Registry = Registry("tracker")
-
 
 @dataclass
 class TrackerConfig:
@@ -63,8 +66,7 @@ class TrackerConfig:
 
     Attributes:
         predictor: motion predictor for tracklets with T frames of history (registry name).
-        weights: weights file for a learned predictor (``None``: its bundled tracking weights,
-            :func:`build_track_predictor`).
+        weights: weights file (or bundled name) for a learned predictor (``None``: its bundled weights).
         fallback: predictor for shorter tracklets (analytic, any history length).
         window: T', the sliding window in frames (history kept per tracklet, M_S and M_A banks).
         max_lost: the lost-track buffer: a tracklet missed for this many frames is dropped.
@@ -100,17 +102,27 @@ class TrackerConfig:
     spatial: SpatialParams = field(default_factory=SpatialParams)
 
 
-def build_track_predictor(name: str, weights: str | None = None) -> MotionPredictor:
-    """The tracker's main predictor ``name``: from ``weights`` if given, else for a learned predictor its
-    bundled tracking weights (``weights/{name}-tracker.safetensors``, trained for the tracker's noisy
-    tracklets, e.g. on jittered histories) where shipped (none is at present), else its default weights.
+_SHARED: dict[tuple[str, str | None, int], MotionPredictor] = {}
+
+
+def shared_predictor(name: str, weights: str | Path | None = None) -> MotionPredictor:
+    """The tracker's main predictor ``name`` (from ``weights`` when given, else its default or bundled weights),
+    loaded once per process and shared by every tracker built with it.
+
+    Predictors hold no per-sequence state, so one loaded SMTP serves many sequences; a weights file rewritten
+    since (another modification time) is loaded again.
 
     Example:
-        >>> build_track_predictor("kalman").history
-        8
+        >>> shared_predictor("kalman") is shared_predictor("kalman")
+        True
     """
-    path = weights if weights is not None else tracking_weights(name)
-    return build_predictor(name, **({} if path is None else {"weights": path}))
+    if weights is None and is_learned(name):
+        weights = bundled_weights(name)
+    path = None if weights is None else resolve_weights(weights)
+    key = (name, None if path is None else str(path), 0 if path is None else path.stat().st_mtime_ns)
+    if key not in _SHARED:
+        _SHARED[key] = build_predictor(name, **({} if path is None else {"weights": path}))
+    return _SHARED[key]
 
 
 class TrackMotion:
@@ -154,9 +166,25 @@ class SCTTracker:
         config: settings; defaults to :class:`TrackerConfig` ().
         image_size: ``(width, height)`` in pixels (learned predictors normalise by it);
             ``None`` uses 1920x1080.
-        predictor: an already built main predictor (overrides ``config.predictor``/``weights``),
-            e.g. to share one loaded SMTP model across sequences.
+        predictor: an already built main predictor (overrides ``config.predictor``/``weights``); by default the
+            process-wide :func:`shared_predictor` of the config's predictor and weights.
     """
+
+    #: The tuning grid of ``bench backend --tune-on`` (dotted TrackerConfig fields; the product is searched).
+    search_space: ClassVar[dict[str, list[Any]]] = {
+        "high_thresh": [0.4, 0.55],
+        "spatial.sigma": [0.45, 0.8],
+        "report_lost": [2, 4],
+    }
+    #: ``params={"predictor": NAME}`` swaps the motion predictor (the ``sctmot+NAME`` ablation rows).
+    motion_swappable: ClassVar[bool] = True
+
+    @classmethod
+    def from_params(
+        cls, image_size: tuple[int, int], params: Mapping[str, Any], config: TrackerConfig | None = None
+    ) -> SCTTracker:
+        """A tracker for ``image_size`` with ``params`` (dotted :class:`TrackerConfig` fields) over ``config``."""
+        return cls(with_overrides(config or TrackerConfig(), dict(params), "tracker params"), image_size)
 
     def __init__(
         self,
@@ -171,7 +199,7 @@ class SCTTracker:
         if c.window < 2 or c.min_hits < 1 or c.max_lost < 1:
             raise SctmotError(f"tracker config: need window >= 2, min_hits >= 1, max_lost >= 1; got {c}")
         if predictor is None:
-            predictor = build_track_predictor(c.predictor, c.weights)
+            predictor = shared_predictor(c.predictor, c.weights)
         self.motion = TrackMotion(predictor, build_predictor(c.fallback, horizon=predictor.horizon))
         self.reset(image_size)
 

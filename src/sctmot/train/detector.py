@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import contextlib
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -24,7 +24,7 @@ import torch
 from torch import nn
 from tqdm import tqdm
 
-from sctmot.config import to_dict
+from sctmot.config import to_dict, with_overrides
 from sctmot.errors import SctmotError
 from sctmot.io.mot import Sequence
 from sctmot.models.detector.assign import SimOTAAssigner
@@ -83,6 +83,23 @@ class DetectorPreset:
 
     model: DetectorConfig = field(default_factory=DetectorConfig)
     train: TrainConfig = field(default_factory=TrainConfig)
+
+
+def load_detector_preset(preset: str, overrides: dict[str, Any] | None = None) -> DetectorPreset:
+    """A :class:`DetectorPreset` from ``configs/detector-<preset>.yaml`` (nano, tiny, s) or a YAML path, with
+    ``train:`` fields overridden by the non-``None`` values of ``overrides`` (command-line flags left unset).
+
+    Example:
+        >>> p = load_detector_preset("nano", {"iters": 5, "lr": None})
+        >>> p.model.width, p.train.iters, p.train.lr
+        (0.25, 5, 0.002)
+    """
+    from sctmot.config import load_config
+
+    name = preset if preset.endswith((".yaml", ".yml")) else f"detector-{preset}"
+    p = load_config(DetectorPreset, name)
+    given = {k: v for k, v in (overrides or {}).items() if v is not None}
+    return replace(p, train=with_overrides(p.train, given, "train detector options"))
 
 
 def collate(samples: list[tuple[np.ndarray, np.ndarray]]) -> tuple[torch.Tensor, list[torch.Tensor]]:
@@ -246,11 +263,3 @@ def _load_init(model: Detector, init: str | Path) -> None:
 
 def _provenance(preset: DetectorPreset, step: int, info: dict[str, Any] | None) -> dict[str, Any]:
     return {"train": to_dict(preset.train), "step": step, **(info or {})}
-
-
-def check_sequences(seqs: list[Sequence]) -> list[Sequence]:
-    """Keep sequences with images; error when none has any."""
-    with_images = [s for s in seqs if s.has_images]
-    if not with_images:
-        raise SctmotError("none of the sequences has images (img1/); the detector trains on frames")
-    return with_images

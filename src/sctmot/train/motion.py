@@ -36,6 +36,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+from collections.abc import Iterable
 from collections.abc import Sequence as SequenceABC
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -44,11 +45,13 @@ from typing import Any
 import numpy as np
 import torch
 
-from sctmot.config import from_dict
+from sctmot.config import from_dict, load_config, parse_overrides, with_overrides
 from sctmot.errors import SctmotError
 from sctmot.io import MotTable, Sequence
-from sctmot.models.smtp import anchor_forecast, mean_velocity, motion_loss, swarm_mean
-from sctmot.motion.learned import MOTION_MODELS, save_weights
+from sctmot.models.smtp import motion_loss
+from sctmot.motion.base import PREDICTORS
+from sctmot.motion.geometry import anchor_forecast, mean_velocity, swarm_mean
+from sctmot.motion.learned import LearnedModel, save_model
 from sctmot.motion.windows import WindowGroup, extract_windows, pad_groups
 from sctmot.train.engine import ModelEMA, load_checkpoint, save_checkpoint, warmup_cosine
 
@@ -82,6 +85,22 @@ class TrainMotionConfig:
     keep_epochs: bool = False
     seed: int = 0
     model: dict[str, Any] = field(default_factory=dict)
+
+
+def recipe_config(
+    recipe: str | Path | None, fields: dict[str, Any] | None = None, model: Iterable[str] = ()
+) -> TrainMotionConfig:
+    """A :class:`TrainMotionConfig` from a recipe (YAML path or bundled name, e.g. ``train-motion-smtp``), then
+    ``fields`` overrides (typed, unknown names an error) and ``KEY=VALUE`` items merged into its ``model`` dict.
+
+    Example:
+        >>> cfg = recipe_config("train-motion-smtp", {"epochs": 2}, ["anchor=cv"])
+        >>> cfg.epochs, cfg.lr, cfg.model
+        (2, 0.0005, {'decode': 'flatten', 'anchor': 'cv'})
+    """
+    cfg = with_overrides(load_config(TrainMotionConfig, recipe), dict(fields or {}), "train motion options")
+    extra = parse_overrides(list(model), "--model")
+    return dataclasses.replace(cfg, model={**cfg.model, **extra}) if extra else cfg
 
 
 @dataclass
@@ -370,10 +389,12 @@ def train_motion(
     from tqdm import tqdm
 
     cfg = cfg or TrainMotionConfig()
-    spec = MOTION_MODELS.get(cfg.predictor)
+    spec = PREDICTORS.get(cfg.predictor)
+    if not isinstance(spec, LearnedModel):
+        raise SctmotError(f"predictor {cfg.predictor!r} is not a learned motion model; known: smtp, eqmotion")
     model_cfg = from_dict(spec.config, {**cfg.model, "history": cfg.history, "horizon": cfg.horizon}, "model")
     torch.manual_seed(cfg.seed)
-    model = spec.model(model_cfg)
+    model = spec.build(model_cfg)
     if val_seqs is None:
         train_seqs, val_seqs = split_by_sequence(train_seqs, cfg.val_fraction, cfg.seed)
     if cfg.select not in ("ade", "sequence"):
@@ -437,10 +458,10 @@ def train_motion(
         improved = score < state["best"]
         info = {**(extra or {}), "epoch": state["epoch"], "val": metrics, "train_config": _plain(cfg)}
         if cfg.keep_epochs:
-            save_weights(final, cfg.predictor, out.with_name(f"{out.stem}.epoch{state['epoch']}{out.suffix}"), info)
+            save_model(final, cfg.predictor, out.with_name(f"{out.stem}.epoch{state['epoch']}{out.suffix}"), info)
         if improved:
             state.update(best=score, best_epoch=state["epoch"], bad=0)
-            save_weights(final, cfg.predictor, out, info)
+            save_model(final, cfg.predictor, out, info)
         else:
             state["bad"] += 1
         log(

@@ -1,7 +1,8 @@
 """The YOLOX-style detector of paper Sec. III-D: CSPDarknet -> PAFPN -> fusion hook -> decoupled head.
 
-Presets use YOLOX's depth/width multipliers: ``nano`` (0.33, 0.25, depthwise), ``tiny``
-(0.33, 0.375) and ``s`` (0.33, 0.50; the paper's setting at 1088x1088 input).
+Presets use YOLOX's depth/width multipliers, written once in ``sctmot/configs/detector-<name>.yaml`` (``model:``
+section): ``nano`` (depthwise), ``tiny`` (the :class:`DetectorConfig` defaults) and ``s`` (the paper's setting at
+1088x1088 input).
 
 Example:
     >>> import torch
@@ -19,6 +20,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from sctmot.config import CONFIG_DIR, from_dict, load_yaml
 from sctmot.errors import SctmotError
 from sctmot.models.detector.backbone import CSPDarknet
 from sctmot.models.detector.blocks import BaseConv
@@ -27,7 +29,6 @@ from sctmot.models.detector.neck import PAFPN
 from sctmot.models.detector.postprocess import Detections, Letterbox, postprocess
 from sctmot.models.fusion import TrackPriors, build_fusion
 
-_MULTIPLIERS = {"nano": (0.33, 0.25, True), "tiny": (0.33, 0.375, False), "s": (0.33, 0.50, False)}
 # DetectorConfig fields that change only how a trained model is run, not its weights' shapes
 INFERENCE_FIELDS = ("input_size", "conf_thresh", "nms_iou", "pre_nms", "max_det")
 
@@ -62,11 +63,12 @@ class DetectorConfig:
 
     @classmethod
     def preset(cls, name: str, **overrides) -> DetectorConfig:
-        """The architecture of YOLOX-``name`` (nano, tiny, s)."""
-        if name not in _MULTIPLIERS:
-            raise SctmotError(f"unknown detector preset {name!r}; known: {sorted(_MULTIPLIERS)}")
-        d, w, dw = _MULTIPLIERS[name]
-        return replace(cls(depth=d, width=w, depthwise=dw), **overrides)
+        """The ``model:`` section of ``configs/detector-<name>.yaml`` (nano, tiny, s) with ``overrides``."""
+        path = CONFIG_DIR / f"detector-{name}.yaml"
+        if not path.is_file():
+            known = sorted(p.stem.removeprefix("detector-") for p in CONFIG_DIR.glob("detector-*.yaml"))
+            raise SctmotError(f"unknown detector preset {name!r}; known: {known}")
+        return replace(from_dict(cls, load_yaml(path).get("model", {}), str(path)), **overrides)
 
 
 class Detector(nn.Module):

@@ -15,25 +15,9 @@ plus false positives: near targets (per gt box with probability ``fp_near_rate``
 size at ``U(fp_near_dist)``·max(w, h) from its centre) and away from targets (``Poisson(fp_far_per_frame)``
 per frame, uniform over the image, sized like a random gt box of the sequence), scored ``U(fp_score_range)``.
 
-Presets (:data:`PERTURB_PRESETS`; ``medium`` = the :class:`PerturbConfig` defaults):
-
-=================  ============  ============  ============
-field              easy          medium        hard
-=================  ============  ============  ============
-center_jitter      0.03          0.06          0.10
-size_jitter        0.03          0.06          0.10
-miss_rate          0.02          0.05          0.10
-burst_start        0.002         0.005         0.01
-burst_len          (2, 5)        (3, 10)       (5, 20)
-tiny_px            16            16            16
-tiny_miss_rate     0.03          0.08          0.15
-low_score_share    0.05          0.15          0.25
-fp_near_rate       0.005         0.02          0.05
-fp_far_per_frame   0.05          0.2           0.5
-=================  ============  ============  ============
-
-All presets share ``low_score_range=(0.1, 0.45)``, ``high_score_range=(0.6, 1.0)``,
-``fp_score_range=(0.1, 0.7)``, ``fp_near_dist=(1.5, 4.0)``.
+Presets (:data:`PERTURB_PRESETS`): ``easy``, ``medium`` and ``hard``, written in
+``sctmot/configs/perturb-<name>.yaml``; ``medium`` is the :class:`PerturbConfig` defaults, and a YAML file of
+fields overrides those (``sctmot perturb --preset my.yaml``).
 
 Randomness is a NumPy ``Generator`` seeded from ``(seed, sequence name)``, so one seed gives the
 same detections for a sequence whatever other sequences are processed with it.
@@ -109,30 +93,9 @@ class PerturbConfig:
             raise SctmotError(f"PerturbConfig.burst_len must start at >= 1, got {self.burst_len}")
 
 
+#: The named presets, read from ``configs/perturb-{easy,medium,hard}.yaml``.
 PERTURB_PRESETS: dict[str, PerturbConfig] = {
-    "easy": PerturbConfig(
-        center_jitter=0.03,
-        size_jitter=0.03,
-        miss_rate=0.02,
-        burst_start=0.002,
-        burst_len=(2, 5),
-        tiny_miss_rate=0.03,
-        low_score_share=0.05,
-        fp_near_rate=0.005,
-        fp_far_per_frame=0.05,
-    ),
-    "medium": PerturbConfig(),
-    "hard": PerturbConfig(
-        center_jitter=0.10,
-        size_jitter=0.10,
-        miss_rate=0.10,
-        burst_start=0.01,
-        burst_len=(5, 20),
-        tiny_miss_rate=0.15,
-        low_score_share=0.25,
-        fp_near_rate=0.05,
-        fp_far_per_frame=0.5,
-    ),
+    n: load_config(PerturbConfig, f"perturb-{n}") for n in ("easy", "medium", "hard")
 }
 
 

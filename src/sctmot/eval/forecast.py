@@ -175,3 +175,21 @@ def evaluate_forecast(
     pooled = lambda a, k: np.concatenate(a[k]) if a[k] else np.zeros((0, horizon))  # noqa: E731
     overall = {k: ForecastStats.from_errors(*(pooled(a, k) for a in (px, nm, own, shared))) for k in predictors}
     return ForecastResult(overall, per_seq)
+
+
+def format_forecast(stats: dict[str, ForecastStats], title: str) -> str:
+    """A fixed-width table of ADE/FDE per predictor, with the ADE split into own and swarm-shared error."""
+    from sctmot.io.report import Column, format_table
+
+    cols = [
+        Column("name", "predictor", 14, "", "<"),
+        Column("ade_px", "ADE px", 9, ".3f"),
+        Column("fde_px", "FDE px", 9, ".3f"),
+        Column("ade_norm", "ADE norm", 10, ".5f"),
+        Column("fde_norm", "FDE norm", 10, ".5f"),
+        Column("windows", width=9, fmt="d"),
+        Column("ade_own_px", "own", 8, ".3f"),
+        Column("ade_shared_px", "shared", 8, ".3f"),
+    ]
+    return title + "\n" + format_table([{"name": k, **vars(s)} for k, s in stats.items()], cols)
+

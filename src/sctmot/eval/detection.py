@@ -200,3 +200,28 @@ def run_detector(
             for (_, gt), d in zip(chunk, dets, strict=True):
                 results.append(FrameResult(gt, d.boxes.numpy().astype(np.float64), d.scores.numpy().astype(np.float64)))
     return results
+
+
+def format_report(report: DetectorReport, sequences: int, input_size: tuple[int, int]) -> str:
+    """The summary ``sctmot eval-detector`` prints: AP, then recall per size bin at each threshold and the NMS
+    ceiling (when measured)."""
+    from sctmot.io.report import Column, format_table
+
+    groups = [*SIZE_BINS, ">=8", "all"]
+    size = "x".join(map(str, input_size))
+    cols = [Column("name", "recall", 14, "", "<")] + [Column(g, width=8, fmt=".3f") for g in groups]
+    rows = [{"name": name, **row} for name, row in report.recall.items()]
+    if report.nms_iou is not None:
+        rows.append({"name": f"nms ceil@{report.nms_iou:g}", **report.nms_ceiling})
+    table = format_table(rows, cols).splitlines()
+    counts = "gt count      " + "".join(f"{report.counts[g]:>8d}" for g in groups)
+    return "\n".join(
+        [
+            f"{sequences} sequences, {report.frames} frames, {report.num_gt} UAVs, input {size}",
+            f"AP50 {report.ap50:.4f}   AP50:95 {report.ap50_95:.4f}",
+            table[0],
+            counts,
+            *table[1:],
+        ]
+    )
+

@@ -20,6 +20,7 @@ import time
 import cv2
 import numpy as np
 
+from sctmot.bench.timer import Stopwatch
 from sctmot.sim.presets import load_preset, sequence_rng
 from sctmot.sim.render import render_frame
 from sctmot.sim.scene import make_scene
@@ -53,27 +54,24 @@ def bench_simulator(
         cfg.scene.dynamics.n_uav = (n_uav, n_uav)
     threads = cv2.getNumThreads()
     cv2.setNumThreads(1)
-    t_scene = t_render = t_jpeg = 0.0
-    n_uav, n_frames, wall0 = [], 0, time.perf_counter()
+    scene_sw, render_sw, jpeg_sw = (Stopwatch(time.process_time) for _ in range(3))
+    n_uav, n_frames, wall = [], 0, Stopwatch()
     try:
-        for i in range(sequences):
-            c0 = time.process_time()
-            scene = make_scene(cfg.scene, sequence_rng(seed, "bench", i), index=i, n_frames=frames)
-            c1 = time.process_time()
-            t_scene += c1 - c0
-            params = [cv2.IMWRITE_JPEG_QUALITY, scene.jpeg_quality]
-            for f in range(scene.n_frames):
-                a = time.process_time()
-                img, _ = render_frame(scene, f)
-                b = time.process_time()
-                cv2.imencode(".jpg", img, params)
-                t_render += b - a
-                t_jpeg += time.process_time() - b
-            n_uav.append(scene.n_uav)
-            n_frames += scene.n_frames
+        with wall:
+            for i in range(sequences):
+                with scene_sw:
+                    scene = make_scene(cfg.scene, sequence_rng(seed, "bench", i), index=i, n_frames=frames)
+                params = [cv2.IMWRITE_JPEG_QUALITY, scene.jpeg_quality]
+                for f in range(scene.n_frames):
+                    with render_sw:
+                        img, _ = render_frame(scene, f)
+                    with jpeg_sw:
+                        cv2.imencode(".jpg", img, params)
+                n_uav.append(scene.n_uav)
+                n_frames += scene.n_frames
     finally:
         cv2.setNumThreads(threads)
-    wall = time.perf_counter() - wall0
+    t_scene, t_render, t_jpeg = scene_sw.seconds, render_sw.seconds, jpeg_sw.seconds
     per = 1000.0 / max(n_frames, 1)
     return {
         "preset": preset,
@@ -85,7 +83,7 @@ def bench_simulator(
         "render_fps_per_core": n_frames / max(t_render, 1e-9),
         "fps_with_scene_setup_per_core": n_frames / max(t_scene + t_render + t_jpeg, 1e-9),
         "ms_per_frame": {"render": t_render * per, "jpeg": t_jpeg * per, "scene_setup": t_scene * per},
-        "wall_fps": n_frames / max(wall, 1e-9),
+        "wall_fps": n_frames / max(wall.seconds, 1e-9),
         "machine": f"{platform.machine()} {os.cpu_count()} logical cores, {platform.python_implementation()} "
                    f"{platform.python_version()}, OpenCV {cv2.__version__} (1 thread)",
     }

@@ -2,24 +2,29 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence as SequenceABC
 from pathlib import Path
 
 from sctmot.errors import SctmotError
+from sctmot.eval.forecast import predict_groups
 from sctmot.io import Sequence
 from sctmot.motion.base import MotionPredictor
-from sctmot.motion.forecast import predict_groups
 from sctmot.motion.windows import extract_windows
 
 
 def plot_forecast(
-    seq: Sequence,
+    seqs: SequenceABC[Sequence],
     predictors: dict[str, MotionPredictor],
     out: str | Path,
     history: int = 8,
     horizon: int = 12,
+    seq_name: str | None = None,
     frame: int | None = None,
-) -> int:
-    """Draw one window group of ``seq`` and write a PNG; returns the plotted target frame t.
+) -> tuple[str, int]:
+    """Draw one window group of sequence ``seq_name`` (default: the first of ``seqs``) and write a PNG.
+
+    Returns ``(sequence name, plotted target frame t)``; ``frame`` picks the window group (default: the most
+    crowded one).
 
     The frame image is the background when the sequence has images; otherwise a blank canvas of
     the image size. History: grey polylines; ground truth: red arrow from the last observed centre
@@ -30,6 +35,9 @@ def plot_forecast(
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    seq = next((s for s in seqs if s.name == seq_name), None) if seq_name else seqs[0]
+    if seq is None:
+        raise SctmotError(f"--plot-seq {seq_name!r} is not among the selected sequences")
     groups = extract_windows(seq.load_gt(), seq.info, history, horizon)
     if not groups:
         raise SctmotError(f"{seq.name}: no window with {history}+{horizon} consecutive observed frames")
@@ -67,4 +75,4 @@ def plot_forecast(
     Path(out).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=100)
     plt.close(fig)
-    return g.frame
+    return seq.name, g.frame

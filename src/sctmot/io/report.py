@@ -1,0 +1,88 @@
+"""What every verb prints and writes: aligned tables and JSON reports.
+
+:func:`format_table` lays out rows of dicts by a list of :class:`Column` specs (plain fixed-width text or a
+Markdown pipe table); :func:`write_json` writes a report with undefined figures (NaN, inf) as ``null``, since
+JSON has no NaN and a strict reader rejects it.
+
+Example:
+    >>> cols = [Column("name", "tracker", 8, "", "<"), Column("HOTA", width=7), Column("IDSW", width=6, fmt="d")]
+    >>> rows = [{"name": "sctmot", "HOTA": 71.234, "IDSW": 12}, {"name": "cv", "HOTA": None, "IDSW": 40}]
+    >>> print(format_table(rows, cols))
+    tracker    HOTA  IDSW
+    sctmot    71.23    12
+    cv            -    40
+    >>> print(format_table(rows[:1], cols, markdown=True))
+    | tracker | HOTA | IDSW |
+    |---|---|---|
+    | sctmot | 71.23 | 12 |
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+__all__ = ["Column", "format_table", "json_safe", "write_json"]
+
+
+@dataclass(frozen=True)
+class Column:
+    """One table column.
+
+    Attributes:
+        key: the row field shown (rows are mappings).
+        title: the header (default: ``key``).
+        width: the plain layout's field width (header and cells).
+        fmt: a format spec (``".2f"``, ``"d"``; ``""`` for text), or a callable returning the cell text.
+        align: ``">"`` (numbers) or ``"<"``.
+    """
+
+    key: str
+    title: str | None = None
+    width: int = 8
+    fmt: str | Callable[[Any], str] = ".2f"
+    align: str = ">"
+
+    def cell(self, row: Mapping[str, Any]) -> str:
+        value = row.get(self.key)
+        if callable(self.fmt):
+            return self.fmt(value)
+        if value is None:
+            return "-"
+        return format(value, self.fmt)
+
+
+def format_table(rows: Iterable[Mapping[str, Any]], columns: list[Column], markdown: bool = False) -> str:
+    """Rows as aligned text, one line per row after a header line (or a Markdown pipe table)."""
+    rows = list(rows)
+    titles = [c.title if c.title is not None else c.key for c in columns]
+    if markdown:
+        lines = ["| " + " | ".join(titles) + " |", "|" + "|".join("---" for _ in columns) + "|"]
+        lines += ["| " + " | ".join(c.cell(r) for c in columns) + " |" for r in rows]
+        return "\n".join(lines)
+    lines = ["".join(f"{t:{c.align}{c.width}}" for t, c in zip(titles, columns, strict=True))]
+    lines += ["".join(f"{c.cell(r):{c.align}{c.width}}" for c in columns) for r in rows]
+    return "\n".join(lines)
+
+
+def json_safe(x: Any) -> Any:
+    """``x`` with every non-finite float replaced by ``None`` (recursively through dicts, lists and tuples)."""
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    if isinstance(x, Mapping):
+        return {k: json_safe(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [json_safe(v) for v in x]
+    return x
+
+
+def write_json(path: str | Path, doc: Any) -> Path:
+    """Write ``doc`` as indented JSON (parent folders created, undefined figures ``null``); returns the path."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(json_safe(doc), indent=2) + "\n")
+    return path

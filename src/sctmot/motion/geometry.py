@@ -1,0 +1,64 @@
+"""Swarm geometry shared by the learned motion models (SMTP, EqMotion) and their training.
+
+All functions work on torch tensors of normalised box centres in the layout of
+:class:`~sctmot.motion.base.MotionPredictor`: ``(B, N, T, 2)`` positions, ``(B, N)`` masks of real agents.
+
+Example:
+    >>> import torch
+    >>> pos = torch.tensor([[[[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]]]])  # (1, 1, 3, 2)
+    >>> anchor_forecast(pos, 2, "cv").tolist()
+    [[[[3.0, 0.0], [4.0, 0.0]]]]
+    >>> first_differences(pos)[0, 0].tolist()
+    [[0.0, 0.0], [1.0, 0.0], [1.0, 0.0]]
+"""
+
+from __future__ import annotations
+
+import functools
+
+import torch
+
+from sctmot.motion.kalman import kalman_weights
+
+__all__ = ["anchor_forecast", "first_differences", "mean_velocity", "swarm_mean"]
+
+
+def swarm_mean(x: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    """Paper Eq. 1: frame-wise mean over the real agents; ``(B, N, T, n)`` -> ``(B, 1, T, n)``."""
+    w = mask.to(x.dtype)[:, :, None, None]  # (B, N, 1, 1)
+    return (x * w).sum(1, keepdim=True) / w.sum(1, keepdim=True).clamp(min=1.0)
+
+
+def first_differences(pos: torch.Tensor) -> torch.Tensor:
+    """``v_t = c_t - c_{t-1}`` along the time axis, with ``v`` at the first step = 0; shape kept."""
+    return torch.cat([torch.zeros_like(pos[:, :, :1]), pos[:, :, 1:] - pos[:, :, :-1]], 2)
+
+
+def mean_velocity(pos: torch.Tensor) -> torch.Tensor:
+    """``v̄ = (c_{t-1} - c_{t-T}) / (T - 1)`` per agent: ``(B, N, T, 2)`` -> ``(B, N, 2)``."""
+    return (pos[:, :, -1] - pos[:, :, 0]) / max(pos.shape[2] - 1, 1)
+
+
+@functools.lru_cache(maxsize=16)
+def _kalman_anchor(history: int, horizon: int) -> torch.Tensor:
+    return torch.tensor(kalman_weights(history, horizon), dtype=torch.float64)  # (P, T); callers cast
+
+
+def anchor_forecast(pos: torch.Tensor, horizon: int, anchor: str) -> torch.Tensor:
+    """The forecast a model's displacement output is added to: ``(B, N, T, 2)`` -> ``(B, N, P, 2)``.
+
+    ``last``: the last observed position repeated; ``cv``: the mean-velocity extrapolation
+    ``c_{t-1} + k (c_{t-1} - c_{t-T}) / (T - 1)``; ``kalman``: the Kalman filter's forecast
+    (:func:`~sctmot.motion.kalman.kalman_weights`).
+    """
+    last = pos[:, :, -1:, :]
+    if anchor == "last":
+        return last.expand(-1, -1, horizon, -1)
+    if anchor == "cv":
+        v = mean_velocity(pos)  # (B, N, 2)
+        steps = torch.arange(1, horizon + 1, dtype=pos.dtype, device=pos.device)[:, None]
+        return last + steps * v[:, :, None]
+    if anchor == "kalman":
+        w = _kalman_anchor(pos.shape[2], horizon).to(pos)  # (P, T)
+        return torch.einsum("pt,bntc->bnpc", w, pos)
+    raise ValueError(f"unknown anchor {anchor!r}; use 'cv', 'kalman' or 'last'")
