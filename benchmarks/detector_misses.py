@@ -79,8 +79,11 @@ def classify_misses(root: str, weights: str, max_frames: int, low: float = 0.1) 
             if k != "found":
                 clustered.append(dist[j].min() < size[j])
     total = max(sum(counts.values()), 1)
-    return {"gt_ge8": total, **{k: v / total for k, v in counts.items()},
-            "missed_in_cluster": float(np.mean(clustered)) if clustered else float("nan")}
+    return {
+        "gt_ge8": total,
+        **{k: v / total for k, v in counts.items()},
+        "missed_in_cluster": float(np.mean(clustered)) if clustered else float("nan"),
+    }
 
 
 def main() -> None:
@@ -96,13 +99,18 @@ def main() -> None:
     for root in args.roots:
         row = {"ceiling": ceiling(root, args.nms_iou)}
         c = row["ceiling"]
-        print(f"{root}: NMS@{args.nms_iou:g} ceiling >=8 px {c['ceiling_ge8']:.3f}, all {c['ceiling_all']:.3f}"
-              f" ({c['gt_ge8']} UAVs >= 8 px)")
+        print(
+            f"{root}: NMS@{args.nms_iou:g} ceiling >=8 px {c['ceiling_ge8']:.3f}, all {c['ceiling_all']:.3f}"
+            f" ({c['gt_ge8']} UAVs >= 8 px)"
+        )
         if args.weights:
             row["misses"] = m = classify_misses(root, args.weights, args.max_frames)
-            print("  " + "  ".join(f"{k} {m[k]:.3f}" for k in CLASSES)
-                  + f"  | missed with a neighbour within one size: {m['missed_in_cluster']:.2f}"
-                  + f" ({m['gt_ge8']} UAVs >= 8 px, {args.max_frames} frames)")
+            print(
+                "  "
+                + "  ".join(f"{k} {m[k]:.3f}" for k in CLASSES)
+                + f"  | missed with a neighbour within one size: {m['missed_in_cluster']:.2f}"
+                + f" ({m['gt_ge8']} UAVs >= 8 px, {args.max_frames} frames)"
+            )
         out[root] = row
     if args.json:
         args.json.write_text(json.dumps({"weights": args.weights, "nms_iou": args.nms_iou, "roots": out}, indent=2))

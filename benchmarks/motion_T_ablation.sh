@@ -9,22 +9,22 @@
 # Environment: DATA (training roots, default ../shared/data/uavswarm/train,data/synthswarm/train),
 #              GT (scored root, default ../shared/data/uavswarm/train), OUT (runs/motion/ablation),
 #              EPOCHS (4), MINUTES (25: wall-clock cap per run),
-#              RECIPE (the shipped smtp.safetensors recipe's other flags, default below).
+#              RECIPE (recipe YAML, default train-motion-smtp: the shipped smtp.safetensors recipe; the T-ablation
+#              figures in docs/log were trained with its flags before it was a file, without --keep-epochs).
 set -euo pipefail
 DATA=${DATA:-../shared/data/uavswarm/train,data/synthswarm/train}
 GT=${GT:-../shared/data/uavswarm/train}
 OUT=${OUT:-runs/motion/ablation}
 EPOCHS=${EPOCHS:-4}
 MINUTES=${MINUTES:-25}
-RECIPE=${RECIPE:---batch-size 32 --lr 0.0005 --patience 4 --duplicate 0.5 --balance 1 --select sequence}
+RECIPE=${RECIPE:-train-motion-smtp}  # a recipe YAML or bundled name; EPOCHS / MINUTES override its length
 mkdir -p "$OUT"
 case "${1:-}" in
   train)
     shift
     for T in "$@"; do
-      # shellcheck disable=SC2086
-      OMP_NUM_THREADS=1 sctmot train motion --data "$DATA" --split uavswarm-train --predictor smtp --history "$T" \
-        --epochs "$EPOCHS" --max-minutes "$MINUTES" --threads 1 $RECIPE --out "$OUT/smtp_T$T.safetensors" \
+      OMP_NUM_THREADS=1 sctmot train motion --config "$RECIPE" --data "$DATA" --split uavswarm-train --history "$T" \
+        --epochs "$EPOCHS" --max-minutes "$MINUTES" --threads 1 --out "$OUT/smtp_T$T.safetensors" \
         > "$OUT/train_T$T.log" 2>&1 &
     done
     wait

@@ -21,11 +21,7 @@ OUT=${OUT:-runs/motion/cv}
 FOLDS=${FOLDS:-4}
 JOBS=${JOBS:-2}
 PREDICTORS=${PREDICTORS:-smtp eqmotion}
-COMMON="--batch-size 32 --lr 0.0005 --patience 4 --threads 1 --duplicate 0.5 --balance 1 --select sequence"
-declare -A RECIPE=(
-  [smtp]="--epochs 10 --max-minutes 45 --model decode=flatten"
-  [eqmotion]="--epochs 6 --max-minutes 40 --model anchor=kalman"
-)
+# each predictor's recipe is src/sctmot/configs/train-motion-<predictor>.yaml (the shipped weights' own)
 
 make_folds() {
   python - "$GT" "$OUT" "$FOLDS" <<'EOF'
@@ -60,9 +56,8 @@ case "${1:-}" in
     for K in "$@"; do
       for P in $PREDICTORS; do
         while [ "$(jobs -rp | wc -l)" -ge "$JOBS" ]; do sleep 5; done
-        # shellcheck disable=SC2086
-        OMP_NUM_THREADS=1 sctmot train motion --data "$OUT/fold$K/train,$SYNTH" --split all --predictor "$P" \
-          $COMMON ${RECIPE[$P]} --out "$OUT/fold$K/$P.safetensors" > "$OUT/fold$K/train_$P.log" 2>&1 &
+        OMP_NUM_THREADS=1 sctmot train motion --config "train-motion-$P" --data "$OUT/fold$K/train,$SYNTH" \
+          --split all --threads 1 --out "$OUT/fold$K/$P.safetensors" > "$OUT/fold$K/train_$P.log" 2>&1 &
       done
     done
     wait

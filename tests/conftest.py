@@ -57,4 +57,3 @@ def write_mot_seq(tmp_path: Path) -> WriteSeq:
         return seq
 
     return write
-

@@ -40,3 +40,49 @@ def test_forecast_cli_takes_a_bundled_weights_name(tmp_path):
           "--json", str(out)])  # fmt: skip
     data = json.loads(out.read_text())["predictors"]
     assert data["t12"]["windows"] == data["cv"]["windows"] > 0
+
+
+def test_weights_files_share_one_schema_and_one_error_policy(tmp_path):
+    import torch
+
+    from sctmot.io.weights import load_weights, save_weights
+
+    p = save_weights(tmp_path / "m.safetensors", {"w": torch.arange(3.0)}, "smtp", {"f": 16}, {"command": "x"})
+    w = load_weights(p, kinds=("smtp",))
+    assert (w.kind, w.config, w.info, w.tensors["w"].tolist()) == ("smtp", {"f": 16}, {"command": "x"}, [0, 1, 2])
+    with pytest.raises(SctmotError, match=r"m\.safetensors: holds 'smtp' weights, expected detector$"):
+        load_weights(p, kinds=("detector",))
+    cut = tmp_path / "cut.safetensors"
+    cut.write_bytes(p.read_bytes()[:-5])  # a truncated download
+    with pytest.raises(SctmotError, match=r"cut\.safetensors: not a readable safetensors file") as err:
+        load_weights(cut)
+    assert "\n" not in str(err.value)
+
+
+def test_files_written_by_sctmot_0_1_still_load(tmp_path):
+    """The two schemas before the common one: detector (format + sidecar JSON) and motion (kind/extra)."""
+    import json
+
+    import torch
+    from safetensors.torch import save_file
+
+    from sctmot.io.weights import load_weights
+
+    det = tmp_path / "det.safetensors"
+    save_file({"w": torch.zeros(1)}, str(det), metadata={"format": "sctmot-detector", "config": '{"width": 0.25}'})
+    det.with_suffix(".json").write_text(json.dumps({"config": {"width": 0.25}, "step": 7}))
+    w = load_weights(det, kinds=("detector",))
+    assert (w.kind, w.config, w.info) == ("detector", {"width": 0.25}, {"step": 7})
+    mot = tmp_path / "mot.safetensors"
+    save_file({"w": torch.zeros(1)}, str(mot), metadata={"kind": "smtp", "config": "{}", "extra": '{"epoch": 3}'})
+    assert load_weights(mot).info == {"epoch": 3}
+
+
+def test_forecast_rejects_weights_of_another_kind_under_a_registered_name(tmp_path):
+    from sctmot.motion.specs import build_predictors
+
+    with pytest.raises(SctmotError, match="holds 'smtp' weights, expected eqmotion"):
+        build_predictors([], {"eqmotion": "smtp"}, 8, 12)
+    with pytest.raises(SctmotError, match="analytic and takes no weights"):
+        build_predictors([], {"kalman": "smtp"}, 8, 12)
+    assert build_predictors([], {"mine": "smtp"}, 8, 12)["mine"].kind == "smtp"  # a new label takes any kind

@@ -341,10 +341,16 @@ def _literal_forward(model: SMTP, positions, mask, embeddings=None):
 
 @pytest.mark.parametrize(
     ("overrides", "n", "with_embeddings"),
-    [({}, 5, False), ({"motion_queries": True}, 5, False), ({}, 5, True), ({"decode": "last"}, 4, False),
-     ({"swarm_frame": "first", "neighbours": 3, "radius": 2.0}, 6, True), ({}, 1, False),
-     ({"swarm_frame": "image", "anchor": "cv-gain", "causal_attention": False}, 5, False),
-     ({"kernel": 2, "dilation": 1, "anchor": "last", "motion_queries": True}, 4, True)],
+    [
+        ({}, 5, False),
+        ({"motion_queries": True}, 5, False),
+        ({}, 5, True),
+        ({"decode": "last"}, 4, False),
+        ({"swarm_frame": "first", "neighbours": 3, "radius": 2.0}, 6, True),
+        ({}, 1, False),
+        ({"swarm_frame": "image", "anchor": "cv-gain", "causal_attention": False}, 5, False),
+        ({"kernel": 2, "dilation": 1, "anchor": "last", "motion_queries": True}, 4, True),
+    ],
 )
 def test_folded_forward_equals_the_literal_equations(overrides, n, with_embeddings):
     """The forward folds Eq. 2-6's linear maps into the attention projections and computes shared queries

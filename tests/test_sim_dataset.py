@@ -19,8 +19,11 @@ from sctmot.sim.replay import ReplayConfig, prepare, render_replay_frame, replay
 
 
 def _digest(root: Path) -> dict[str, str]:
-    return {str(p.relative_to(root)): hashlib.sha256(p.read_bytes()).hexdigest()
-            for p in sorted(root.rglob("*")) if p.is_file()}
+    return {
+        str(p.relative_to(root)): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(root.rglob("*"))
+        if p.is_file()
+    }
 
 
 @pytest.fixture(scope="module")
@@ -92,12 +95,29 @@ def test_synthswarm_preset_layout(tmp_path: Path) -> None:
     assert load_preset("paper").scene.size == (1920, 1080)
     out = simulate_dataset(tmp_path, "synthswarm", seed=0, sequences=1, frames=2)
     assert [q.relative_to(tmp_path).as_posix() for q in out] == [
-        "train/SynthSwarm-train-001", "val/SynthSwarm-val-001", "test/SynthSwarm-test-001"]
+        "train/SynthSwarm-train-001",
+        "val/SynthSwarm-val-001",
+        "test/SynthSwarm-test-001",
+    ]
 
 
 def test_cli_simulate_with_preview(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
-    main(["simulate", "--out", str(tmp_path), "--preset", "mini", "--sequences", "1", "--frames", "3",
-          "--size", "160x96", "--preview"])
+    main(
+        [
+            "simulate",
+            "--out",
+            str(tmp_path),
+            "--preset",
+            "mini",
+            "--sequences",
+            "1",
+            "--frames",
+            "3",
+            "--size",
+            "160x96",
+            "--preview",
+        ]
+    )
     assert "wrote 1 sequence(s)" in capsys.readouterr().out
     seq = discover_sequences(tmp_path)[0]
     assert (seq.info.im_width, seq.info.im_height, seq.info.seq_length) == (160, 96, 3)
@@ -106,12 +126,18 @@ def test_cli_simulate_with_preview(tmp_path: Path, capsys: pytest.CaptureFixture
 
 @pytest.mark.parametrize(
     "args,msg",
-    [(["--preset", "nope"], "unknown simulator preset"), (["--size", "64"], "expected WIDTHxHEIGHT"),
-     (["--replay", "/nonexistent/gt"], "no such directory")],
+    [
+        (["--preset", "nope"], "unknown simulator preset"),
+        (["--size", "64"], "expected WIDTHxHEIGHT"),
+        (["--replay", "/nonexistent/gt"], "no such directory"),
+    ],
 )
 def test_cli_simulate_user_errors_are_one_line(tmp_path: Path, args: list[str], msg: str) -> None:
-    r = subprocess.run([sys.executable, "-m", "sctmot", "simulate", "--out", str(tmp_path / "o"), *args],
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        [sys.executable, "-m", "sctmot", "simulate", "--out", str(tmp_path / "o"), *args],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 2
     assert msg in r.stderr and "Traceback" not in r.stderr
 
@@ -175,8 +201,9 @@ def test_replay_posture_follows_track_acceleration() -> None:
     # a box accelerating to the right, annotated in 3-frame steps (held boxes, as in real gt)
     f = np.arange(1, 41)
     x = 10 + 0.05 * ((f - 1) // 3 * 3) ** 2
-    table = MotTable.from_arrays(f, np.ones(40), np.stack([x, np.full(40, 20.0), np.full(40, 12.0),
-                                                           np.full(40, 10.0)], axis=1))
+    table = MotTable.from_arrays(
+        f, np.ones(40), np.stack([x, np.full(40, 20.0), np.full(40, 12.0), np.full(40, 10.0)], axis=1)
+    )
     vel, acc = track_motion(table, 1, 40, 30.0, smooth=7)
     assert (vel[8:-8, 0] > 0).all()  # smoothing removes the zero-velocity steps of held boxes
     assert (acc[8:-8, 0] > 0).all() and np.abs(acc[8:-8, 1]).max() < 1e-6

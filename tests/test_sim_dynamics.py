@@ -105,8 +105,9 @@ def test_background_warp_matches_the_projection_of_directions() -> None:
     """Clouds (background canvas) and UAVs (projected directions) move together under pan/tilt/zoom/roll."""
     cfg = _steady(n_frames=60)
     traj = simulate_swarm(cfg, np.random.default_rng(8), n_uav=4, range_m=60.0)
-    cam = make_camera(CameraConfig(shake=(0.002, 0.003)), np.random.default_rng(1), 640, 384, traj.pos.mean(1), 30.0,
-                      "zoom")
+    cam = make_camera(
+        CameraConfig(shake=(0.002, 0.003)), np.random.default_rng(1), 640, 384, traj.pos.mean(1), 30.0, "zoom"
+    )
     az = np.array([-0.2, 0.0, 0.15])
     el = np.array([0.05, 0.2, 0.3])
     cx, cy = 700.0, 400.0  # canvas pixel of az = el = 0

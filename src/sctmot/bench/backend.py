@@ -164,9 +164,7 @@ class RunResult:
         return 1000.0 * self.seconds / max(self.frames, 1)
 
 
-def run_tracker(
-    make: Callable[[SeqInfo], Tracker], frames: dict[str, tuple[list[np.ndarray], SeqInfo]]
-) -> RunResult:
+def run_tracker(make: Callable[[SeqInfo], Tracker], frames: dict[str, tuple[list[np.ndarray], SeqInfo]]) -> RunResult:
     """Run a fresh tracker per sequence; time only the ``update`` calls.
 
     Args:

@@ -170,4 +170,3 @@ def format_rows(rows: list[dict[str, Any]]) -> str:
         Column("fraction", "frac", 7),
     ]
     return format_table(rows, cols)
-

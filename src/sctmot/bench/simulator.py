@@ -85,5 +85,5 @@ def bench_simulator(
         "ms_per_frame": {"render": t_render * per, "jpeg": t_jpeg * per, "scene_setup": t_scene * per},
         "wall_fps": n_frames / max(wall.seconds, 1e-9),
         "machine": f"{platform.machine()} {os.cpu_count()} logical cores, {platform.python_implementation()} "
-                   f"{platform.python_version()}, OpenCV {cv2.__version__} (1 thread)",
+        f"{platform.python_version()}, OpenCV {cv2.__version__} (1 thread)",
     }

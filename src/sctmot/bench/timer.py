@@ -47,9 +47,7 @@ class Stopwatch:
         self.count += 1
 
 
-def median_time(
-    fn: Callable[[], Any], repeats: int, warmup: int = 0, sync: Callable[[], Any] | None = None
-) -> float:
+def median_time(fn: Callable[[], Any], repeats: int, warmup: int = 0, sync: Callable[[], Any] | None = None) -> float:
     """Median seconds of ``repeats`` calls of ``fn`` after ``warmup`` untimed ones (``sync`` after each, e.g.
     ``torch.cuda.synchronize``, so asynchronous work is inside the time)."""
     sync = sync or (lambda: None)

@@ -52,8 +52,6 @@ def train() -> None:
     """Train a model: ``sctmot train motion`` (SMTP/EqMotion) or ``sctmot train detector``."""
 
 
-
-
 @click.group(
     cls=LazyGroup,
     lazy={

@@ -14,10 +14,19 @@ import click
 @click.option("--frames", type=click.IntRange(min=1), default=150, show_default=True, help="Frames per sequence.")
 @click.option("--sequences", type=click.IntRange(min=1), default=8, show_default=True, help="Sequences drawn.")
 @click.option("--seed", type=int, default=0, show_default=True, help="Seed of the benchmark scenes.")
-@click.option("--uavs", type=click.IntRange(min=1), default=None,
-              help="Force this many UAVs per sequence (default: the preset's 2-40 range).")
-@click.option("--json", "json_path", type=click.Path(dir_okay=False, path_type=Path), default=None,
-              help="Also write the result as JSON to this file.")
+@click.option(
+    "--uavs",
+    type=click.IntRange(min=1),
+    default=None,
+    help="Force this many UAVs per sequence (default: the preset's 2-40 range).",
+)
+@click.option(
+    "--json",
+    "json_path",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="Also write the result as JSON to this file.",
+)
 def bench_simulator(
     preset: str, size: str, frames: int, sequences: int, seed: int, uavs: int | None, json_path: Path | None
 ) -> None:

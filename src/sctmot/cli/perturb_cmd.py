@@ -34,27 +34,13 @@ def perturb(gt_root: Path, out_dir: Path, seed: int, preset: str, split: str) ->
     Example:
       sctmot perturb --gt ../shared/data/uavswarm/train --out runs/det-medium --seed 0 --preset medium
     """
-    from tqdm import tqdm
+    from sctmot.detections.perturb import perturb_sequences
+    from sctmot.io.splits import discover_roots
 
-    from sctmot.detections.perturb import perturb_with_sources, resolve_perturb_config
-    from sctmot.io.mot import discover_sequences, write_det
-    from sctmot.io.splits import select_split
-
-    cfg = resolve_perturb_config(preset)
-    seqs = select_split(discover_sequences(gt_root), split)
-    gts = [seq.load_gt() for seq in seqs]  # validate every file before writing anything
-    n_gt = n_true = n_fp = n_low = 0
-    for seq, gt in tqdm(list(zip(seqs, gts, strict=True)), desc="perturb", unit="seq"):
-        det, source = perturb_with_sources(gt, seq.info, cfg, seed)
-        write_det(det, out_dir / f"{seq.name}.txt")
-        n_gt += int((gt.score != 0).sum())
-        n_true += int((source >= 0).sum())
-        n_fp += int((source < 0).sum())
-        n_low += int((det.score[source >= 0] < 0.5).sum())
-    miss = 1 - n_true / n_gt if n_gt else 0.0
-    low = n_low / n_true if n_true else 0.0
+    stats = perturb_sequences(discover_roots([gt_root], split, "--gt"), out_dir, preset, seed)
     click.echo(
-        f"wrote {len(seqs)} detection files to {out_dir} (preset {preset}, seed {seed}): "
-        f"{n_true + n_fp} detections, miss rate {100 * miss:.1f}% of {n_gt} gt boxes, {n_fp} false positives, "
-        f"{100 * low:.1f}% of true detections scored < 0.5"
+        f"wrote {stats['sequences']} detection files to {out_dir} (preset {preset}, seed {seed}): "
+        f"{stats['detections']} detections, miss rate {100 * stats['miss_rate']:.1f}% of {stats['gt_boxes']} gt "
+        f"boxes, {stats['false_positives']} false positives, {100 * stats['low_share']:.1f}% of true detections "
+        "scored < 0.5"
     )

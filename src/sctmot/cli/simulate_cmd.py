@@ -11,24 +11,52 @@ from sctmot.errors import SctmotError
 
 
 @click.command("simulate")
-@click.option("--out", "out", required=True, type=click.Path(file_okay=False, path_type=Path),
-              help="Output root: OUT/SEQ (flat presets) or OUT/{train,val,test}/SEQ (presets with splits).")
-@click.option("--preset", default="mini", show_default=True,
-              help="mini (3 x 40 frames, 320x192), synthswarm (benchmark, 24/6/10 sequences at 640x384), "
-                   "paper (1920x1080, 12/8), or a YAML file with SimPreset fields.")
+@click.option(
+    "--out",
+    "out",
+    required=True,
+    type=click.Path(file_okay=False, path_type=Path),
+    help="Output root: OUT/SEQ (flat presets) or OUT/{train,val,test}/SEQ (presets with splits).",
+)
+@click.option(
+    "--preset",
+    default="mini",
+    show_default=True,
+    help="mini (3 x 40 frames, 320x192), synthswarm (benchmark, 24/6/10 sequences at 640x384), "
+    "paper (1920x1080, 12/8), or a YAML file with SimPreset fields.",
+)
 @click.option("--seed", default=0, show_default=True, type=int, help="Dataset seed: same seed, identical files.")
-@click.option("--sequences", type=click.IntRange(min=1), default=None,
-              help="Sequences per split (overrides the preset).")
-@click.option("--frames", type=click.IntRange(min=1), default=None,
-              help="Frames per sequence (overrides the preset's length range).")
+@click.option(
+    "--sequences", type=click.IntRange(min=1), default=None, help="Sequences per split (overrides the preset)."
+)
+@click.option(
+    "--frames",
+    type=click.IntRange(min=1),
+    default=None,
+    help="Frames per sequence (overrides the preset's length range).",
+)
 @click.option("--size", default=None, metavar="WxH", help="Frame size, e.g. 640x384 (overrides the preset).")
 @click.option("--preview", is_flag=True, help="Also write OUT/preview.png: frames with gt boxes and ids.")
-@click.option("--replay", "replay", type=click.Path(path_type=Path), default=None,
-              help="Render the trajectories of an existing MOT gt root (e.g. UAVSwarm/train) instead: same "
-                   "frames, image sizes, boxes and ids; --preset/--sequences/--frames/--size are ignored.")
+@click.option(
+    "--replay",
+    "replay",
+    type=click.Path(path_type=Path),
+    default=None,
+    help="Render the trajectories of an existing MOT gt root (e.g. UAVSwarm/train) instead: same "
+    "frames, image sizes, boxes and ids; --preset/--sequences/--frames/--size are ignored.",
+)
 @split_option("With --replay: the named split of the replayed gt root.")
-def simulate(out: Path, preset: str, seed: int, sequences: int | None, frames: int | None, size: str | None,
-             preview: bool, replay: Path | None, split: str) -> None:
+def simulate(
+    out: Path,
+    preset: str,
+    seed: int,
+    sequences: int | None,
+    frames: int | None,
+    size: str | None,
+    preview: bool,
+    replay: Path | None,
+    split: str,
+) -> None:
     """Render swarm video with ground truth (MOTChallenge: img1/*.jpg, gt/gt.txt, seqinfo.ini).
 
     Example: sctmot simulate --out data/synthswarm --preset synthswarm --seed 0 --preview
@@ -44,8 +72,15 @@ def simulate(out: Path, preset: str, seed: int, sequences: int | None, frames: i
             raise SctmotError(f"--replay {replay}: no such directory")
         written = replay_dataset(replay, out, seed=seed, split=split, progress=True)
     else:
-        written = simulate_dataset(out, preset, seed=seed, sequences=sequences, frames=frames,
-                                   size=parse_size(size) if size else None, progress=True)
+        written = simulate_dataset(
+            out,
+            preset,
+            seed=seed,
+            sequences=sequences,
+            frames=frames,
+            size=parse_size(size) if size else None,
+            progress=True,
+        )
     if preview:
         write_preview(written, out / "preview.png")
     note = f"; preview: {out / 'preview.png'}" if preview else ""

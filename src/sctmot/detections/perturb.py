@@ -42,13 +42,14 @@ import numpy as np
 
 from sctmot.config import load_config
 from sctmot.errors import SctmotError
-from sctmot.io.mot import MotTable, SeqInfo
+from sctmot.io.mot import MotTable, SeqInfo, Sequence, write_det
 
 __all__ = [
     "PERTURB_PRESETS",
     "PerturbConfig",
     "expected_stats",
     "perturb_detections",
+    "perturb_sequences",
     "perturb_with_sources",
     "resolve_perturb_config",
 ]
@@ -253,3 +254,37 @@ def perturb_detections(gt: MotTable, info: SeqInfo, preset: str | Path | Perturb
         1
     """
     return perturb_with_sources(gt, info, preset, seed)[0]
+
+
+def perturb_sequences(
+    seqs: list[Sequence], out_dir: str | Path, preset: str | Path | PerturbConfig, seed: int, progress: bool = True
+) -> dict[str, float | int]:
+    """Write ``out_dir/<SEQ>.txt`` perturbed detections for every sequence (``sctmot perturb``).
+
+    Every gt file is read and validated before anything is written.
+
+    Returns:
+        Counts over all sequences: ``sequences``, ``gt_boxes`` (considered, ``conf != 0``), ``detections``,
+        ``false_positives``, ``miss_rate`` (share of gt boxes without a detection) and ``low_share`` (share of
+        true detections scored below 0.5).
+    """
+    from tqdm import tqdm
+
+    cfg = resolve_perturb_config(preset)
+    gts = [seq.load_gt() for seq in seqs]
+    n_gt = n_true = n_fp = n_low = 0
+    for seq, gt in tqdm(list(zip(seqs, gts, strict=True)), desc="perturb", unit="seq", disable=not progress):
+        det, source = perturb_with_sources(gt, seq.info, cfg, seed)
+        write_det(det, Path(out_dir) / f"{seq.name}.txt")
+        n_gt += int((gt.score != 0).sum())
+        n_true += int((source >= 0).sum())
+        n_fp += int((source < 0).sum())
+        n_low += int((det.score[source >= 0] < 0.5).sum())
+    return {
+        "sequences": len(seqs),
+        "gt_boxes": n_gt,
+        "detections": n_true + n_fp,
+        "false_positives": n_fp,
+        "miss_rate": 1 - n_true / n_gt if n_gt else 0.0,
+        "low_share": n_low / n_true if n_true else 0.0,
+    }

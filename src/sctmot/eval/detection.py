@@ -224,4 +224,3 @@ def format_report(report: DetectorReport, sequences: int, input_size: tuple[int,
             *table[1:],
         ]
     )
-

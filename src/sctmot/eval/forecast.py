@@ -9,7 +9,7 @@ least two scored agents, the group's mean error vector at each step is the share
 the mean of its norm over those windows and steps), and ``ADE_own_px`` the mean norm of each agent's error less
 it: the error in each UAV's motion relative to the others. The shared part is (mostly) the common motion nobody
 forecast, the camera's or the whole swarm's change of course; on UAVSwarm it is the larger part of every
-predictor's error (BENCHMARKS.md). Windows of single-agent groups are left out of both (NaN when there are none).
+predictor's error. Windows of single-agent groups are left out of both (NaN when there are none).
 
 Example:
     >>> import numpy as np
@@ -192,4 +192,3 @@ def format_forecast(stats: dict[str, ForecastStats], title: str) -> str:
         Column("ade_shared_px", "shared", 8, ".3f"),
     ]
     return title + "\n" + format_table([{"name": k, **vars(s)} for k, s in stats.items()], cols)
-

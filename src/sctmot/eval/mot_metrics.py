@@ -264,4 +264,3 @@ def format_scores(scores: Mapping[str, Any]) -> str:
     cols = [Column("sequence", width=width, fmt="", align="<")]
     cols += [Column(k, width=6, fmt="d") if k in ("IDSW", "FP", "FN") else Column(k) for k in METRIC_KEYS]
     return format_table(rows, cols)
-

@@ -210,4 +210,3 @@ def parse_size(text: str, flag: str = "--size", multiple: int = 2, minimum: int 
     if w < minimum or h < minimum or w % multiple or h % multiple:
         raise SctmotError(f"{flag} {text!r}: width and height must be multiples of {multiple} and >= {minimum}")
     return w, h
-

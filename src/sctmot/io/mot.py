@@ -482,4 +482,3 @@ def read_sequence_detections(seqs: SequenceABC[Sequence], det_dir: str | Path | 
             raise SctmotError(f"{path}: no detection file for sequence {seq.name}")
         out[seq.name] = read_det(path, seq.info)
     return out
-

@@ -5,13 +5,12 @@ Coordinates are box centres normalised by image width/height (DESIGN §2). The n
 (Eq. 10's output space, re-anchored: ``C^pred = c_{t-1} + out / disp_scale``), which trains far
 better than absolute positions and is the same output space. The decoder's output is read
 according to ``anchor`` (its last layer starts at zero, so training starts from the anchor's
-forecast and the network learns corrections; a learned model that must rediscover the velocity scale of
-every sequence generalises poorly to slow sequences, see BENCHMARKS.md):
+forecast and the network learns corrections: a learned model that must rediscover the velocity scale of
+every sequence generalises poorly to slow sequences):
 
 - ``"kalman"`` (default): ``C^pred_k = KF_k(c_{t-T} … c_{t-1}) + out_k / disp_scale``, the forecast of the
   constant-velocity Kalman filter of :mod:`sctmot.motion.kalman` (a fixed linear map of the history,
-  see :func:`~sctmot.motion.kalman.kalman_weights`): SMTP learns what the filter misses instead of re-learning it (on
-  held-out UAVSwarm this beats every cv-anchored variant, BENCHMARKS.md);
+  see :func:`~sctmot.motion.kalman.kalman_weights`): SMTP learns what the filter misses instead of re-learning it;
 - ``"cv-gain"``: per step k a speed gain ``g_k`` and a residual ``r_k``,
   ``C^pred_k = c_{t-1} + (Σ_{j<=k} (1 + g_j)) v̄ + r_k / disp_scale`` with ``v̄ = (c_{t-1} - c_{t-T}) / (T-1)``:
   the gains let the model reproduce the frames where annotations hold a box (frame-rate
@@ -35,8 +34,8 @@ Reading of the paper (DESIGN §2 reading notes), each a config field where it is
     ``asinh``, which keeps a spread-out or hovering swarm's layout in range), and the decoder's residual read
     in the frame, in units of ``s``. The model is then translation, rotation and (above the floor)
     scale equivariant, like a Kalman filter: it cannot tie its forecast to how fast or where on the
-    screen the few training swarms flew (with 28 training sequences a model that can do so learns
-    "fast swarms slow down" and overshoots the other way on a held-out swarm that keeps going);
+    screen the few training swarms flew (a model that can learns "fast swarms slow down" from a few
+    recordings and overshoots on a swarm that keeps going);
   - ``"first"``: translation only (origin as above, image axes, velocities times ``vel_scale``,
     residual divided by ``disp_scale``);
   - ``"image"``: absolute image coordinates (centred at 0.5), with which the model can memorise where on
@@ -58,7 +57,7 @@ Reading of the paper (DESIGN §2 reading notes), each a config field where it is
   agent-frame (:class:`Affine`) and the following projections fold into those maps (cached at inference); Σ_j A_ij is
   computed from neighbour sums instead of one ``W_ne_fuse`` per pair; with E = 0 and the paper's queries,
   Eq. 7's query and output are one vector per frame, computed once for the swarm; the causal convolution is a
-  matmul over shifted copies. The tracker runs SMTP every frame, so this is its hot path (BENCHMARKS.md);
+  matmul over shifted copies. The tracker runs SMTP every frame, so this is its hot path;
 - Eq. 10 "extends O_st along the temporal axis" before the two-layer MLP (``decode``): ``"flatten"`` (the
   default) decodes from all T steps concatenated, ``(T · d_out)`` features, so W_0 sees each step's
   features directly; ``"last"`` from the last history step's ``d_out`` features only (the causal
@@ -307,7 +306,8 @@ class SMTP(nn.Module):
         self.out_dim = 3 if c.anchor == "cv-gain" else 2
         self.decoder = nn.Sequential(
             nn.Linear(c.d_out * (c.history if c.decode == "flatten" else 1), c.decoder_hidden),
-            nn.SiLU(), nn.Linear(c.decoder_hidden, c.horizon * self.out_dim)
+            nn.SiLU(),
+            nn.Linear(c.decoder_hidden, c.horizon * self.out_dim),
         )
         if c.anchor in ("cv", "cv-gain", "kalman"):  # start from the constant-velocity / Kalman forecast
             nn.init.zeros_(self.decoder[-1].weight)

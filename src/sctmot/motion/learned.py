@@ -52,9 +52,7 @@ class LearnedModel:
             file loads as.
     """
 
-    def __init__(
-        self, kind: str, model: type[nn.Module], config: type, legacy: dict[str, Any] | None = None
-    ) -> None:
+    def __init__(self, kind: str, model: type[nn.Module], config: type, legacy: dict[str, Any] | None = None) -> None:
         self.kind, self.model, self.config, self.legacy = kind, model, config, dict(legacy or {})
 
     def build(self, config: Any | None = None) -> nn.Module:

@@ -1,6 +1,6 @@
 """Forecast windows from MOTChallenge ground truth (the protocol of ``sctmot forecast``).
 
-Protocol (issue 4, item 5): for every object and every frame ``t`` such that frames
+Protocol: for every object and every frame ``t`` such that frames
 ``t-T … t+P-1`` are all observed (consecutive frame numbers), the history is the box centres at
 ``t-T … t-1`` and the target the centres at ``t … t+P-1``. The swarm context of a window is every
 object observed over all T history frames. Windows that share ``t`` are grouped into one

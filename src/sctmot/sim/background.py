@@ -177,8 +177,9 @@ def make_background(
     return Background(under, composite, fg_alpha, fg_colour, float(cx), float(cy), style, has_ground)
 
 
-def _draw_ground(img: np.ndarray, rng: np.random.Generator, cfg: BackgroundConfig, cy: float, f0: float,
-                 horizon: np.ndarray) -> None:
+def _draw_ground(
+    img: np.ndarray, rng: np.random.Generator, cfg: BackgroundConfig, cy: float, f0: float, horizon: np.ndarray
+) -> None:
     """Fill the canvas below row ``cy`` with textured ground and a skyline of buildings or trees (in place)."""
     height, width = img.shape[:2]
     y0 = int(np.ceil(cy))

@@ -177,8 +177,9 @@ def make_camera(
         pitch = el[0] + 0.3 * pan * np.sin(2 * np.pi * t / max(t[-1], 1e-6))
     else:
         yaw, pitch = np.full(n, az[0]), np.full(n, el[0])
-    return CameraPath(width, height, focal(width, cfg.hfov_deg), yaw + shake[0], pitch + shake[1],
-                      shake[2] * 0.5, zoom, mode)
+    return CameraPath(
+        width, height, focal(width, cfg.hfov_deg), yaw + shake[0], pitch + shake[1], shake[2] * 0.5, zoom, mode
+    )
 
 
 def _lowpass(x: np.ndarray, tau: float, fps: float) -> np.ndarray:

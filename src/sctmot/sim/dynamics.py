@@ -38,8 +38,12 @@ FORMATIONS: tuple[str, ...] = ("line", "column", "vee", "echelon", "grid", "ring
 MAX_CHAIN = 10
 """Chain formations longer than this split into parallel chains."""
 # offset (in spacings; right, up, forward) between successive parallel chains
-_CHAIN_STEP = {"line": (0.5, -0.3, -1.6), "column": (1.6, -0.2, 0.5), "vee": (0.0, -0.4, -1.4),
-               "echelon": (-1.4, -0.2, 0.3)}
+_CHAIN_STEP = {
+    "line": (0.5, -0.3, -1.6),
+    "column": (1.6, -0.2, 0.5),
+    "vee": (0.0, -0.4, -1.4),
+    "echelon": (-1.4, -0.2, 0.3),
+}
 
 
 @dataclass
@@ -178,8 +182,10 @@ def formation_offsets(name: str, n: int, spacing: float, rng: np.random.Generato
     if name in _CHAIN_STEP and n > MAX_CHAIN:
         m = int(np.ceil(n / MAX_CHAIN))
         step = np.asarray(_CHAIN_STEP[name]) * spacing
-        parts = [formation_offsets(name, len(c), spacing, rng) + step * j
-                 for j, c in enumerate(np.array_split(np.arange(n), m))]
+        parts = [
+            formation_offsets(name, len(c), spacing, rng) + step * j
+            for j, c in enumerate(np.array_split(np.arange(n), m))
+        ]
         return np.concatenate(parts)
     k = np.arange(n)
     side = np.where(k % 2 == 1, 1.0, -1.0)
@@ -368,7 +374,7 @@ def simulate_swarm(
     def new_group(members: list[int], leader: int, prof: int, t: int) -> _Group:
         name = cfg.formations[form_draws[next(fd) % 64]]
         offs = formation_offsets(name, len(members), spacing, cluster_rng)
-        g = _Group(leader, members, name, offs, offs.copy(), -10**9, t + int(trans_draws[next(fd) % 64] / dt), prof)
+        g = _Group(leader, members, name, offs, offs.copy(), -(10**9), t + int(trans_draws[next(fd) % 64] / dt), prof)
         g.since = t
         return g
 

@@ -75,8 +75,10 @@ def render_frame(scene: Scene, f: int, uavs: bool = True, noise: bool = True) ->
     annotations: list[Annotation] = []
     if uavs:
         sprites = _draw_uavs(scene, f, under)
-        fg = [_fg_patch(scene, M, c) if has_fg and c is not None else None
-              for c in (_clip(spr, W, H) for _, spr, _ in sprites)]
+        fg = [
+            _fg_patch(scene, M, c) if has_fg and c is not None else None
+            for c in (_clip(spr, W, H) for _, spr, _ in sprites)
+        ]
         if has_fg:
             _overlay_fg(scene, frame, under, sprites, fg)
         annotations = _visibility(scene, sprites, fg)
@@ -100,8 +102,15 @@ def _draw_uavs(scene: Scene, f: int, under: np.ndarray) -> list[_Drawn]:
         if u < -reach or u > W + reach or v < -reach or v > H + reach:
             continue
         spr = render_sprite(
-            scene.models[i], scene.axes[f, i], scene.right[f, i], scene.down[f, i], scene.view[f, i], size,
-            float(scene.camera.roll[f]), centre=(float(u), float(v)), blur=tuple(scene.blur[f, i]),
+            scene.models[i],
+            scene.axes[f, i],
+            scene.right[f, i],
+            scene.down[f, i],
+            scene.view[f, i],
+            size,
+            float(scene.camera.roll[f]),
+            centre=(float(u), float(v)),
+            blur=tuple(scene.blur[f, i]),
         )
         composite_sprite(under, spr)
         out.append((i, spr, float(rng_m[i])))
@@ -133,8 +142,13 @@ def _fg_patch(scene: Scene, M: np.ndarray, clip: tuple[slice, slice, slice, slic
     ry, rx = clip[0], clip[1]
     Mp = M.copy()
     Mp[:, 2] -= (rx.start, ry.start)
-    a = cv2.warpAffine(scene.background.fg_alpha, Mp, (rx.stop - rx.start, ry.stop - ry.start),
-                       flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT_101)
+    a = cv2.warpAffine(
+        scene.background.fg_alpha,
+        Mp,
+        (rx.stop - rx.start, ry.stop - ry.start),
+        flags=cv2.INTER_LINEAR,
+        borderMode=cv2.BORDER_REFLECT_101,
+    )
     return a.astype(np.float32) / 255.0
 
 

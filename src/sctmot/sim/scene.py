@@ -88,13 +88,28 @@ class Distractors:
         for u0, v0, du, dv, size, phase in self.birds.tolist():
             u, v = u0 + du * f, v0 + dv * f + 0.3 * size * np.sin(0.05 * f + phase)
             flap = 0.45 * size * np.sin(0.6 * f + phase)
-            pts = np.array([[u - size, v - flap], [u - 0.3 * size, v - 0.1 * size], [u, v + 0.15 * size],
-                            [u + 0.3 * size, v - 0.1 * size], [u + size, v - flap]])
-            cv2.polylines(img, [np.round(pts * 16).astype(np.int32)], False, (35, 35, 40),
-                          max(1, int(size / 5)), cv2.LINE_AA, 4)
+            pts = np.array(
+                [
+                    [u - size, v - flap],
+                    [u - 0.3 * size, v - 0.1 * size],
+                    [u, v + 0.15 * size],
+                    [u + 0.3 * size, v - 0.1 * size],
+                    [u + size, v - flap],
+                ]
+            )
+            cv2.polylines(
+                img, [np.round(pts * 16).astype(np.int32)], False, (35, 35, 40), max(1, int(size / 5)), cv2.LINE_AA, 4
+            )
         for u0, v0, du, dv, grey in self.specks.tolist():
-            cv2.circle(img, (int(round((u0 + du * f) * 16)), int(round((v0 + dv * f) * 16))), 12,
-                       (grey, grey, grey), -1, cv2.LINE_AA, 4)
+            cv2.circle(
+                img,
+                (int(round((u0 + du * f) * 16)), int(round((v0 + dv * f) * 16))),
+                12,
+                (grey, grey, grey),
+                -1,
+                cv2.LINE_AA,
+                4,
+            )
 
 
 @dataclass
@@ -180,8 +195,9 @@ def make_scene(
         dyn.speed = (dyn.speed[0] * cfg.fixedwing_speedup, dyn.speed[1] * cfg.fixedwing_speedup)
     span_max = max(m.span_m for m in models)
     spacing = span_max * _draw(rng, cfg.spacing_spans) * float(np.clip((6.0 / n) ** 0.25, 0.6, 1.0))
-    traj = simulate_swarm(dyn, rng, perturb=perturb, n_uav=n, range_m=f0 * span_mean / size_mean, spacing=spacing,
-                          elevation=elevation)
+    traj = simulate_swarm(
+        dyn, rng, perturb=perturb, n_uav=n, range_m=f0 * span_mean / size_mean, spacing=spacing, elevation=elevation
+    )
 
     main = traj.group == 0  # (F, N)
     centroid = (traj.pos * main[..., None]).sum(1) / np.maximum(main.sum(1, keepdims=True), 1)
@@ -192,8 +208,9 @@ def make_scene(
     az0, az1 = camera.yaw.min() - half_w, camera.yaw.max() + half_w
     el0, el1 = camera.pitch.min() - half_h, camera.pitch.max() + half_h
     cw, ch = int(np.ceil((az1 - az0) * f0)), int(np.ceil((el1 - el0) * f0))
-    background = make_background(cfg.background, rng, cw, ch, cx=-az0 * f0, cy=el1 * f0, f0=f0, style=style,
-                                 ground=ground)
+    background = make_background(
+        cfg.background, rng, cw, ch, cx=-az0 * f0, cy=el1 * f0, f0=f0, style=style, ground=ground
+    )
 
     uv, rng_m = camera.project(traj.pos)
     right, down = camera.view_axes(traj.pos)
@@ -214,8 +231,30 @@ def make_scene(
     sigma = _draw(rng, cfg.noise_sigma)
     noise = make_noise_bank(rng, W, H, sigma)
     quality = int(rng.integers(cfg.jpeg_quality[0], cfg.jpeg_quality[1] + 1))
-    return Scene(W, H, cfg.fps, traj, camera, background, models, types, uv, rng_m, px, axes, right, down, view,
-                 blur, distractors, noise, quality, cfg.min_visibility, exposure, sigma)
+    return Scene(
+        W,
+        H,
+        cfg.fps,
+        traj,
+        camera,
+        background,
+        models,
+        types,
+        uv,
+        rng_m,
+        px,
+        axes,
+        right,
+        down,
+        view,
+        blur,
+        distractors,
+        noise,
+        quality,
+        cfg.min_visibility,
+        exposure,
+        sigma,
+    )
 
 
 def scene_summary(scene: Scene) -> dict[str, object]:
@@ -252,10 +291,25 @@ def make_distractors(
     """Draw bird and speck distractors (counts in the inclusive ranges) moving across a frame."""
     nb = int(rng.integers(birds[0], birds[1] + 1))
     ns = int(rng.integers(specks[0], specks[1] + 1))
-    b = np.column_stack([rng.uniform(0, width, nb), rng.uniform(0, height * 0.8, nb), rng.uniform(-2.5, 2.5, nb),
-                         rng.uniform(-0.6, 0.6, nb), rng.uniform(2.0, 7.0, nb), rng.uniform(0, 6.3, nb)])
-    s = np.column_stack([rng.uniform(0, width, ns), rng.uniform(0, height, ns), rng.uniform(-4, 4, ns),
-                         rng.uniform(-3, 3, ns), rng.uniform(20, 90, ns)])
+    b = np.column_stack(
+        [
+            rng.uniform(0, width, nb),
+            rng.uniform(0, height * 0.8, nb),
+            rng.uniform(-2.5, 2.5, nb),
+            rng.uniform(-0.6, 0.6, nb),
+            rng.uniform(2.0, 7.0, nb),
+            rng.uniform(0, 6.3, nb),
+        ]
+    )
+    s = np.column_stack(
+        [
+            rng.uniform(0, width, ns),
+            rng.uniform(0, height, ns),
+            rng.uniform(-4, 4, ns),
+            rng.uniform(-3, 3, ns),
+            rng.uniform(20, 90, ns),
+        ]
+    )
     return Distractors(b, s)
 
 

@@ -38,11 +38,22 @@ G = 9.81
 _UP = np.array([0.0, 1.0, 0.0])
 
 # BGR body colours seen on small UAVs, and rotor-disc shades
-_BODY_COLOURS = np.array(
-    [[30, 30, 32], [18, 18, 20], [60, 60, 66], [215, 215, 215], [165, 165, 170], [40, 60, 200], [40, 110, 230],
-     [50, 80, 70]],
-    np.float32,
-) / 255.0
+_BODY_COLOURS = (
+    np.array(
+        [
+            [30, 30, 32],
+            [18, 18, 20],
+            [60, 60, 66],
+            [215, 215, 215],
+            [165, 165, 170],
+            [40, 60, 200],
+            [40, 110, 230],
+            [50, 80, 70],
+        ],
+        np.float32,
+    )
+    / 255.0
+)
 _DISC_COLOURS = np.array([[50, 50, 50], [90, 90, 95], [25, 25, 25]], np.float32) / 255.0
 
 # typical tip-to-tip span (metres) per type
@@ -123,8 +134,18 @@ class SpriteModel:
                 pts = np.arange(self.slices[idx[0]].start, self.slices[idx[0]].stop)
             else:
                 pts = np.array([[self.slices[i].start, self.slices[i].start + (first.kind == "seg")] for i in idx])
-            self.batches.append(_Batch(first.kind, np.array(idx), pts, (*first.colour.tolist(), 1.0), first.width,
-                                       first.detail, first.alpha, first.colour))
+            self.batches.append(
+                _Batch(
+                    first.kind,
+                    np.array(idx),
+                    pts,
+                    (*first.colour.tolist(), 1.0),
+                    first.width,
+                    first.detail,
+                    first.alpha,
+                    first.colour,
+                )
+            )
         self.batch_centroids = np.array([self.centroids[b.parts].mean(0) for b in self.batches]).reshape(-1, 3)
         self.batch_widths = np.array([b.width for b in self.batches])
 
@@ -183,15 +204,22 @@ def make_model(kind: str, rng: np.random.Generator) -> SpriteModel:
         length = rng.uniform(0.6, 0.8)
         x_wing = length * 0.12
         wing = np.array(
-            [[-0.5, 0, x_wing - sweep], [0, 0, x_wing + chord_root / 2], [0.5, 0, x_wing - sweep],
-             [0.5, 0, x_wing - sweep - chord_tip], [0, 0, x_wing - chord_root / 2],
-             [-0.5, 0, x_wing - sweep - chord_tip]]
+            [
+                [-0.5, 0, x_wing - sweep],
+                [0, 0, x_wing + chord_root / 2],
+                [0.5, 0, x_wing - sweep],
+                [0.5, 0, x_wing - sweep - chord_tip],
+                [0, 0, x_wing - chord_root / 2],
+                [-0.5, 0, x_wing - sweep - chord_tip],
+            ]
         )
         tail_z = -length * 0.5
-        htail = np.array([[-0.17, 0, tail_z + 0.06], [0.17, 0, tail_z + 0.02], [0.17, 0, tail_z - 0.04],
-                          [-0.17, 0, tail_z - 0.04]])
-        fin = np.array([[0, 0, tail_z + 0.08], [0, 0.14, tail_z - 0.02], [0, 0.14, tail_z - 0.07],
-                        [0, 0, tail_z - 0.05]])
+        htail = np.array(
+            [[-0.17, 0, tail_z + 0.06], [0.17, 0, tail_z + 0.02], [0.17, 0, tail_z - 0.04], [-0.17, 0, tail_z - 0.04]]
+        )
+        fin = np.array(
+            [[0, 0, tail_z + 0.08], [0, 0.14, tail_z - 0.02], [0, 0.14, tail_z - 0.07], [0, 0, tail_z - 0.05]]
+        )
         parts.append(Part("seg", np.array([[0, 0, length * 0.5], [0, 0.0, tail_z]]), body, width=0.07))
         parts.append(Part("poly", wing, body if rng.random() < 0.7 else accent, width=0.015))
         parts.append(Part("poly", htail, body, width=0.012))
@@ -328,8 +356,13 @@ def render_sprite(
         kern = np.zeros((k, k), np.float32)
         m = k // 2
         d = np.asarray(blur) / 2
-        cv2.line(kern, (int(round(m - d[0])), int(round(m - d[1]))), (int(round(m + d[0])), int(round(m + d[1]))),
-                 1.0, 1, cv2.LINE_AA)
+        cv2.line(
+            kern,
+            (int(round(m - d[0])), int(round(m - d[1]))),
+            (int(round(m + d[0])), int(round(m + d[1]))),
+            1.0,
+            1,
+            cv2.LINE_AA,
+        )
         small = cv2.filter2D(small, -1, kern / kern.sum(), borderType=cv2.BORDER_CONSTANT)
-    return Sprite(colour=small[..., :3], alpha=small[..., 3],
-                  x0=int(lo[0]), y0=int(lo[1]))
+    return Sprite(colour=small[..., :3], alpha=small[..., 3], x0=int(lo[0]), y0=int(lo[1]))

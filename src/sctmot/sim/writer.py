@@ -107,8 +107,10 @@ def simulate_dataset(
     out = Path(out)
     cv2.setNumThreads(1)
     scenes_lengths = {
-        split: [frames or int(sequence_rng(seed, split, i).integers(cfg.scene.frames[0], cfg.scene.frames[1] + 1))
-                for i in range(k)]
+        split: [
+            frames or int(sequence_rng(seed, split, i).integers(cfg.scene.frames[0], cfg.scene.frames[1] + 1))
+            for i in range(k)
+        ]
         for split, k in layout.items()
     }
     total = sum(sum(v) for v in scenes_lengths.values())
@@ -123,5 +125,3 @@ def simulate_dataset(
                 write_sequence(scene, seq_dir, bar, {"preset": cfg.name, "seed": seed, "split": split, "index": i})
                 written.append(seq_dir)
     return written
-
-

@@ -84,4 +84,3 @@ def track_sequences(
             res = track_frames(tracker, frame_arrays(detections[seq.name], seq.info.seq_length), bar.update)
             write_results(res, Path(out_dir) / f"{seq.name}.txt")
     return total
-

@@ -37,9 +37,8 @@ import numpy as np
 class SpatialParams:
     """Parameters of M_S (see module docstring).
 
-    ``sigma`` = 0.6 box sizes was chosen on perturbed uavswarm-train gt (mean HOTA over easy/medium/hard, perturb
-    seeds 0-1: 0.5 / 0.6 / 1.0 gave 76.31 / 76.41 / 75.77); a looser gate lets false positives next to a missed UAV
-    take over its tracklet (BENCHMARKS.md "Tracking back-end").
+    ``sigma`` is the similarity's width in box sizes: too wide, and a false positive next to a missed UAV takes
+    over its tracklet; too narrow, and a fast turn breaks it. The default was picked on training sequences only.
     """
 
     sigma: float = 0.6

@@ -78,8 +78,7 @@ class TrackerConfig:
         min_hits: consecutive detections that confirm a tentative tracklet.
         smoothing: reported boxes are pulled towards the prediction by this weight (0: detection boxes).
         smooth_history: the motion predictor sees the smoothed (reported) centres instead of the raw detection
-            centres: less detector jitter in the histories it extrapolates (chosen on perturbed uavswarm-train gt,
-            where it helps most on the noisy presets; BENCHMARKS "Tracking back-end").
+            centres: less detector jitter in the histories it extrapolates.
         report_lost: confirmed tracklets missed for at most this many frames are still reported, at
             their predicted position while it is inside the image (0: only tracklets detected in the frame).
         spatial: M_S parameters (:class:`~sctmot.tracking.similarity.SpatialParams`).

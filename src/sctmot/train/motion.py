@@ -479,9 +479,7 @@ def train_motion(
     return {
         "epochs": state["epoch"],
         "best_epoch": state["best_epoch"],
-        "best_val_ade_px": next(
-            (h["ade_px"] for h in state["history"] if h["epoch"] == state["best_epoch"]), math.inf
-        ),
+        "best_val_ade_px": next((h["ade_px"] for h in state["history"] if h["epoch"] == state["best_epoch"]), math.inf),
         "history": state["history"],
     }
 

@@ -73,7 +73,8 @@ def _preview_tile(seq, frame: int, tile_width: int) -> np.ndarray:
         side = int(max(w, h) * 1.6) + 8
         cx, cy = int(x + w / 2), int(y + h / 2)
         crop = cv2.copyMakeBorder(img, side, side, side, side, cv2.BORDER_CONSTANT, value=(128, 128, 128))[
-            cy - side // 2 + side : cy + side - side // 2 + side, cx - side // 2 + side : cx + side - side // 2 + side]
+            cy - side // 2 + side : cy + side - side // 2 + side, cx - side // 2 + side : cx + side - side // 2 + side
+        ]
         inset = cv2.resize(crop, (tile_width // 4, tile_width // 4), interpolation=cv2.INTER_NEAREST)
     out = cv2.resize(img, (tile_width, int(round(img.shape[0] * scale))), interpolation=cv2.INTER_AREA)
     for (x, y, w, h), i in zip(gt.boxes.tolist(), gt.ids.tolist(), strict=True):

@@ -41,9 +41,7 @@ class DetectionLoss:
         l1_weight: weight of the optional L1 term (0 = the paper's loss).
     """
 
-    def __init__(
-        self, reg_weight: float = 5.0, assigner: SimOTAAssigner | None = None, l1_weight: float = 0.0
-    ) -> None:
+    def __init__(self, reg_weight: float = 5.0, assigner: SimOTAAssigner | None = None, l1_weight: float = 0.0) -> None:
         self.reg_weight = reg_weight
         self.assigner = assigner or SimOTAAssigner()
         self.l1_weight = l1_weight

@@ -1,0 +1,133 @@
+"""Registries build by name and reject typos; every recipe and preset is written once, as YAML."""
+
+from __future__ import annotations
+
+import pytest
+
+from sctmot.config import CONFIG_DIR, load_config, load_yaml, to_dict, with_overrides
+from sctmot.errors import SctmotError
+from sctmot.registry import Registry
+
+
+def test_build_rejects_an_unknown_keyword_naming_it():
+    from sctmot.motion import build_predictor
+
+    with pytest.raises(SctmotError, match=r"motion predictor 'kalman': unknown argument\(s\) \['horizn'\]"):
+        build_predictor("kalman", horizn=3)
+    with pytest.raises(SctmotError, match=r"unknown argument\(s\) \['horizn'\]"):
+        build_predictor("smtp", horizn=3)
+    assert build_predictor("kalman", horizon=3).horizon == 3
+
+
+def test_fusion_factory_rejects_unknown_keywords():
+    from sctmot.models.fusion import build_fusion
+
+    with pytest.raises(SctmotError, match=r"fusion 'identity': unknown argument\(s\) \['gain'\]"):
+        build_fusion("identity", (8, 16, 32), gain=2.0)
+
+
+def test_plugins_fill_a_registry_on_first_lookup():
+    reg: Registry = Registry("thing", plugins=("sctmot.motion.cv",))
+    assert reg.names() == []  # sctmot.motion.cv registers into PREDICTORS, not here: loading ran, found nothing
+    from sctmot.motion import PREDICTORS
+
+    assert {"cv", "cv-last", "kalman", "smtp", "eqmotion"} <= set(PREDICTORS.names())
+
+
+def test_learned_models_are_predictor_registry_entries():
+    from sctmot.motion import PREDICTORS
+    from sctmot.motion.learned import LearnedModel, is_learned
+
+    assert isinstance(PREDICTORS.get("smtp"), LearnedModel) and is_learned("eqmotion") and not is_learned("cv")
+
+
+def test_every_tracker_is_built_by_name_with_its_grid():
+    from sctmot.tracking import TRACKERS, SCTTracker
+
+    assert "sctmot" in TRACKERS and TRACKERS.get("sctmot") is SCTTracker
+    for name in ("bytetrack", "ocsort", "hybridsort", "botsort", "deepocsort", "rf-sort", "rf-bytetrack", "rf-ocsort"):
+        cls = TRACKERS.get(name)
+        assert cls.search_space and not cls.motion_swappable
+    trk = SCTTracker.from_params((320, 240), {"predictor": "cv", "spatial.sigma": 0.8})
+    assert trk.config.spatial.sigma == 0.8 and trk.image_size == (320, 240)
+
+
+@pytest.mark.parametrize(
+    "overrides, field",
+    [({"spatial.sigmaa": 1.0}, "sigmaa"), ({"windw": 3}, "windw")],
+)
+def test_a_typo_in_an_override_is_an_error_naming_the_field(overrides, field):
+    from sctmot.tracking import TrackerConfig
+
+    with pytest.raises(SctmotError, match=field):
+        with_overrides(TrackerConfig(), overrides, "--set")
+
+
+def test_a_typo_in_a_yaml_is_an_error_naming_the_file_and_field(tmp_path):
+    from sctmot.tracking import TrackerConfig
+
+    bad = tmp_path / "t.yaml"
+    bad.write_text("high_tresh: 0.4\n")
+    with pytest.raises(SctmotError, match=r"t\.yaml: unknown field\(s\) \['high_tresh'\]"):
+        load_config(TrackerConfig, bad)
+
+
+def test_a_typo_in_a_model_override_is_an_error():
+    from sctmot.train.motion import recipe_config, train_motion
+
+    cfg = recipe_config(None, {"epochs": 1}, ["ancor=kalman"])
+    with pytest.raises(SctmotError, match="ancor"):
+        train_motion([], "unused.safetensors", cfg)
+
+
+# --- every preset written once ------------------------------------------------------------------------------
+
+
+def _defaults_written_out():
+    from sctmot.detections import PerturbConfig
+    from sctmot.models.detector import DetectorConfig
+    from sctmot.tracking import TrackerConfig
+
+    return [
+        ("tracker", TrackerConfig, None),
+        ("perturb-medium", PerturbConfig, None),
+        ("detector-tiny", DetectorConfig, "model"),
+    ]
+
+
+@pytest.mark.parametrize("name, cls, section", _defaults_written_out(), ids=lambda x: getattr(x, "__name__", x))
+def test_a_yaml_that_writes_out_the_defaults_equals_them(name, cls, section):
+    from sctmot.config import from_dict
+
+    data = load_yaml(CONFIG_DIR / f"{name}.yaml")
+    assert from_dict(cls, data[section] if section else data, name) == cls()
+
+
+def test_perturb_presets_are_the_yaml_files():
+    from sctmot.detections import PERTURB_PRESETS, PerturbConfig
+
+    assert PERTURB_PRESETS["medium"] == PerturbConfig()
+    assert PERTURB_PRESETS["hard"].miss_rate == load_yaml(CONFIG_DIR / "perturb-hard.yaml")["miss_rate"]
+
+
+def test_detector_presets_are_read_from_their_yaml():
+    from sctmot.models.detector import DetectorConfig
+
+    for name in ("nano", "tiny", "s"):
+        model = load_yaml(CONFIG_DIR / f"detector-{name}.yaml")["model"]
+        cfg = DetectorConfig.preset(name)
+        assert (cfg.depth, cfg.width, cfg.depthwise) == (model["depth"], model["width"], model["depthwise"])
+    with pytest.raises(SctmotError, match="unknown detector preset 'huge'"):
+        DetectorConfig.preset("huge")
+
+
+@pytest.mark.parametrize("kind", ["smtp", "eqmotion"])
+def test_the_shipped_weights_were_trained_with_their_recipe_file(kind):
+    """The recipe YAML is the one copy of the training settings: it must equal what the weights record."""
+    from sctmot.io.weights import load_weights
+    from sctmot.train.motion import TrainMotionConfig
+
+    stored = load_weights(kind).info
+    recipe = to_dict(load_config(TrainMotionConfig, f"train-motion-{kind}"))
+    assert stored["recipe"] == f"train-motion-{kind}"
+    assert recipe == {**to_dict(TrainMotionConfig()), **stored["train_config"]}  # fields added since: defaults
