@@ -9,8 +9,8 @@ import pytest
 
 from _eval_helpers import linear_tracks
 from sctmot.cli import main
-from sctmot.errors import SctmotError
 from sctmot.detections import PERTURB_PRESETS, PerturbConfig, expected_stats, perturb_detections, perturb_with_sources
+from sctmot.errors import SctmotError
 from sctmot.io import MotTable, SeqInfo, discover_sequences, read_det
 
 INFO = SeqInfo("SYN-01", 400, 1280, 720)

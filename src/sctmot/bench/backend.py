@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from sctmot.bench import DEFAULT_TRACKERS
 from sctmot.bench.timer import Stopwatch
 from sctmot.detections.perturb import perturb_detections
 from sctmot.errors import SctmotError
@@ -43,8 +44,6 @@ from sctmot.io.splits import select_split
 from sctmot.motion import MotionPredictor
 from sctmot.tracking import TRACKERS, Tracker, TrackerConfig
 from sctmot.tracking.sequence import frame_arrays, track_frames
-
-DEFAULT_TRACKERS = "sctmot,sctmot+kalman,sctmot+cv,sctmot+eqmotion,bytetrack,ocsort,hybridsort,botsort,deepocsort"
 
 NOTES = (
     "Baselines run with their library defaults unless marked tuned: boxmot 25.0.0 ByteTrack, OcSort, HybridSort, "

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import click
 
-from sctmot.bench.backend import DEFAULT_TRACKERS
+from sctmot.bench import DEFAULT_TRACKERS
 from sctmot.cli.options import set_option, split_option
 
 

@@ -48,7 +48,6 @@ from sctmot.config import with_overrides
 from sctmot.errors import SctmotError
 from sctmot.io.weights import bundled_weights, resolve_weights
 from sctmot.motion import MotionPredictor, build_predictor
-from sctmot.motion.learned import is_learned
 from sctmot.tracking.association import assign
 from sctmot.tracking.base import TRACKERS
 from sctmot.tracking.similarity import (
@@ -115,6 +114,8 @@ def shared_predictor(name: str, weights: str | Path | None = None) -> MotionPred
         >>> shared_predictor("kalman") is shared_predictor("kalman")
         True
     """
+    from sctmot.motion.learned import is_learned  # torch is imported only when a predictor is built
+
     if weights is None and is_learned(name):
         weights = bundled_weights(name)
     path = None if weights is None else resolve_weights(weights)
