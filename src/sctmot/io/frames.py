@@ -35,6 +35,7 @@ __all__ = [
     "VideoSource",
     "letterbox",
     "letterbox_boxes",
+    "letterbox_params",
     "open_frames",
     "read_image",
     "unletterbox_boxes",
@@ -164,6 +165,16 @@ def open_frames(path: str | Path) -> FrameSource:
     raise SctmotError(f"{path}: no such video file or image folder")
 
 
+def letterbox_params(
+    image_size: tuple[int, int], size: tuple[int, int]
+) -> tuple[float, tuple[int, int], tuple[int, int]]:
+    """``(scale, (pad_x, pad_y), (new_w, new_h))`` that fit a ``(W, H)`` image into ``size``, centred."""
+    (w, h), (w_out, h_out) = image_size, size
+    scale = min(w_out / w, h_out / h)
+    nw, nh = max(1, round(w * scale)), max(1, round(h * scale))
+    return scale, ((w_out - nw) // 2, (h_out - nh) // 2), (nw, nh)
+
+
 def letterbox(
     img: np.ndarray, size: tuple[int, int], pad_value: int = 114
 ) -> tuple[np.ndarray, float, tuple[int, int]]:
@@ -174,11 +185,8 @@ def letterbox(
         ``(x, y)`` lands at ``(x·scale + pad_x, y·scale + pad_y)``.
     """
     w_out, h_out = size
-    h, w = img.shape[:2]
-    scale = min(w_out / w, h_out / h)
-    nw, nh = max(1, round(w * scale)), max(1, round(h * scale))
+    scale, (pad_x, pad_y), (nw, nh) = letterbox_params((img.shape[1], img.shape[0]), size)
     resized = cv2.resize(img, (nw, nh), interpolation=cv2.INTER_AREA if scale < 1 else cv2.INTER_LINEAR)
-    pad_x, pad_y = (w_out - nw) // 2, (h_out - nh) // 2
     out = np.full((h_out, w_out, *img.shape[2:]), pad_value, dtype=img.dtype)
     out[pad_y : pad_y + nh, pad_x : pad_x + nw] = resized.reshape(nh, nw, *img.shape[2:])
     return out, scale, (pad_x, pad_y)

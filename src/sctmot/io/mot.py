@@ -345,12 +345,17 @@ def _fmt(v: float) -> str:
     return str(int(v)) if float(v).is_integer() else f"{v:.2f}"
 
 
+def _rows_text(cols: list[np.ndarray], fmts: list[str | None]) -> list[str]:
+    return [
+        ",".join(_fmt(v) if f is None else f % v for v, f in zip(row, fmts, strict=True))
+        for row in zip(*cols, strict=True)
+    ]
+
+
 def _write_rows(path: str | Path, cols: list[np.ndarray], fmts: list[str | None]) -> None:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    out = []
-    for row in zip(*cols, strict=True):
-        out.append(",".join(_fmt(v) if f is None else f % v for v, f in zip(row, fmts, strict=True)))
+    out = _rows_text(cols, fmts)
     path.write_text("\n".join(out) + ("\n" if out else ""))
 
 
@@ -376,15 +381,52 @@ def write_det(table: MotTable, path: str | Path) -> None:
     )
 
 
-def write_results(table: MotTable, path: str | Path) -> None:
-    """Write tracker results ``frame,id,x,y,w,h,score,-1,-1,-1`` sorted by (frame, id)."""
+_RESULT_FMTS: list[str | None] = ["%d", "%d", None, None, None, None, "%.4f", "%d", "%d", "%d"]
+
+
+def _result_cols(table: MotTable) -> list[np.ndarray]:
     t = table.sorted()
     b, m1 = t.boxes, np.full(len(t), -1)
-    _write_rows(
-        path,
-        [t.frame, t.ids, b[:, 0], b[:, 1], b[:, 2], b[:, 3], t.score, m1, m1, m1],
-        ["%d", "%d", None, None, None, None, "%.4f", "%d", "%d", "%d"],
-    )
+    return [t.frame, t.ids, b[:, 0], b[:, 1], b[:, 2], b[:, 3], t.score, m1, m1, m1]
+
+
+def write_results(table: MotTable, path: str | Path) -> None:
+    """Write tracker results ``frame,id,x,y,w,h,score,-1,-1,-1`` sorted by (frame, id)."""
+    _write_rows(path, _result_cols(table), _RESULT_FMTS)
+
+
+class ResultsWriter:
+    """Tracker results written as they come (frame by frame), flushed each time: an interrupted run leaves a valid
+    file for the frames done. Writing frames in order gives the same text as :func:`write_results`.
+
+    Example:
+        >>> import tempfile, pathlib
+        >>> p = pathlib.Path(tempfile.mkdtemp()) / "r.txt"
+        >>> with ResultsWriter(p) as w:
+        ...     w.write(MotTable.from_arrays([1], [1], [[0.5, 1, 10, 10]], score=[0.9]))
+        >>> p.read_text()
+        '1,1,0.50,1,10,10,0.9000,-1,-1,-1\\n'
+    """
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._fh = self.path.open("w")
+
+    def write(self, table: MotTable) -> None:
+        """Append ``table``'s rows (sorted by frame, id) and flush."""
+        for line in _rows_text(_result_cols(table), _RESULT_FMTS):
+            self._fh.write(line + "\n")
+        self._fh.flush()
+
+    def close(self) -> None:
+        self._fh.close()
+
+    def __enter__(self) -> ResultsWriter:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
 
 
 # --------------------------------------------------------------------------- sequences

@@ -47,6 +47,9 @@ class TrackPriors:
 class FusionModule(nn.Module):
     """Base class of fusion hooks. Subclasses take ``channels`` (per level) and ``strides`` keywords."""
 
+    #: Whether ``forward`` reads the priors; the pipeline builds them (a forecast per frame) only for such modules.
+    uses_priors: bool = True
+
     def __init__(self, channels: tuple[int, ...] = (), strides: tuple[int, ...] = (8, 16, 32)) -> None:
         super().__init__()
         self.channels = tuple(channels)
@@ -59,6 +62,8 @@ class FusionModule(nn.Module):
 @FUSIONS.register("identity")
 class IdentityFusion(FusionModule):
     """No fusion: returns the features unchanged (the detector without TG-STFF / IMA)."""
+
+    uses_priors = False
 
     def forward(self, features: list[torch.Tensor], priors: TrackPriors | None) -> list[torch.Tensor]:
         return features

@@ -113,8 +113,13 @@ def load_model(path: str | Path, kind: str | None = None) -> tuple[nn.Module, st
 class LearnedPredictor(MotionPredictor):
     """Wraps a normalised-coordinate motion model as a pixel-space :class:`MotionPredictor`.
 
-    ``predict`` runs under ``torch.inference_mode`` on the whole batch at once.
+    ``predict`` runs under ``torch.inference_mode`` on the whole batch at once, with ``threads`` torch intra-op
+    threads (default 1; the process's setting is restored after): a swarm is a small batch, and with torch's
+    default pool the tracker's SMTP slows several-fold as soon as anything else runs on the machine. ``threads=0``
+    keeps the process's setting.
     """
+
+    threads: int = 1
 
     fixed_history = True
 
@@ -142,11 +147,18 @@ class LearnedPredictor(MotionPredictor):
         if pos.shape[-2] != self.history:
             raise SctmotError(f"{self.kind} expects T={self.history} history frames, got {pos.shape[-2]}")
         scale = np.asarray(image_size, dtype=np.float32)
-        with torch.inference_mode():
-            x = torch.from_numpy(pos / scale)
-            m = torch.from_numpy(np.asarray(mask, bool))
-            e = None if embeddings is None else torch.as_tensor(np.asarray(embeddings, np.float32))
-            out = self.model(x, m, e).numpy() * scale  # (B, N, P, 2) px
+        outer = torch.get_num_threads()
+        if self.threads and self.threads != outer:
+            torch.set_num_threads(self.threads)
+        try:
+            with torch.inference_mode():
+                x = torch.from_numpy(pos / scale)
+                m = torch.from_numpy(np.asarray(mask, bool))
+                e = None if embeddings is None else torch.as_tensor(np.asarray(embeddings, np.float32))
+                out = self.model(x, m, e).numpy() * scale  # (B, N, P, 2) px
+        finally:
+            if self.threads and self.threads != outer:
+                torch.set_num_threads(outer)
         return np.where(np.asarray(mask, bool)[..., None, None], out, 0.0).astype(np.float64)
 
 

@@ -5,7 +5,7 @@ Example:
     >>> from sctmot.io import MotTable
     >>> from sctmot.tracking import SCTTracker, TrackerConfig
     >>> dets = MotTable.from_arrays([1, 2], [-1, -1], [[10, 10, 8, 8], [11, 10, 8, 8]], score=[0.9, 0.9])
-    >>> res = track_frames(SCTTracker(TrackerConfig("cv", smoothing=0)), frame_arrays(dets, 2))
+    >>> res = track_frames(SCTTracker(TrackerConfig("cv", smoothing=0), (64, 48)), frame_arrays(dets, 2))
     >>> res.frame.tolist(), res.ids.tolist(), res.boxes[1].tolist()
     ([1, 2], [1, 1], [11.0, 10.0, 8.0, 8.0])
 """

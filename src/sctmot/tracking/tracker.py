@@ -164,8 +164,8 @@ class SCTTracker:
 
     Args:
         config: settings; defaults to :class:`TrackerConfig` ().
-        image_size: ``(width, height)`` in pixels (learned predictors normalise by it);
-            ``None`` uses 1920x1080.
+        image_size: ``(width, height)`` of the frames in pixels (learned predictors normalise by it, coasting
+            tracks are reported while inside it); required before the first update (here or in :meth:`reset`).
         predictor: an already built main predictor (overrides ``config.predictor``/``weights``); by default the
             process-wide :func:`shared_predictor` of the config's predictor and weights.
     """
@@ -204,13 +204,37 @@ class SCTTracker:
         self.reset(image_size)
 
     def reset(self, image_size: tuple[int, int] | None = None) -> None:
-        """Forget every tracklet (ids restart at 1), e.g. before a new sequence."""
+        """Forget every tracklet (ids restart at 1), e.g. before a new sequence; ``image_size`` sets the frame size
+        of the next sequence (kept when ``None``)."""
         if image_size is not None:
-            self.image_size = (int(image_size[0]), int(image_size[1]))
+            w, h = (int(v) for v in image_size)
+            if w <= 0 or h <= 0:
+                raise SctmotError(f"tracker image_size must be positive (width, height), got {tuple(image_size)}")
+            self.image_size: tuple[int, int] | None = (w, h)
         elif not hasattr(self, "image_size"):
-            self.image_size = (1920, 1080)
+            self.image_size = None
         self.bank: TrackletBank | None = None
         self.frame = 0
+        #: For the rows of the last :meth:`update`: True where a tracklet missed in that frame is reported at its
+        #: predicted position (``report_lost``), False where it was detected.
+        self.coasting = np.zeros(0, bool)
+        self._futures: tuple[int, np.ndarray] | None = None
+
+    def predict(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Where every tracklet is expected in the next frame: ``ids`` ``(K,)``, centres ``(K, 2)``, box sizes
+        ``(K, 2)`` in pixels (what the detector's fusion hook reads before that frame is detected).
+
+        The forecast is kept and reused by the next :meth:`update`, so asking costs no second prediction.
+        """
+        if self.bank is None or not len(self.bank):
+            return np.zeros(0, np.int64), np.zeros((0, 2)), np.zeros((0, 2))
+        return self.bank.ids.copy(), self._forecast(self.frame + 1)[:, 0], self.bank.last_size()
+
+    def _forecast(self, frame: int) -> np.ndarray:
+        """``(K, P, 2)`` forecast from the histories ending at ``frame - 1`` (cached per frame)."""
+        if self._futures is None or self._futures[0] != frame:
+            self._futures = (frame, self.motion.predict(self.bank, self.image_size))
+        return self._futures[1]
 
     # ------------------------------------------------------------------ public API
     def update(
@@ -232,6 +256,11 @@ class SCTTracker:
                 or a frame number that does not increase; the message names the frame.
         """
         frame = self.frame + 1 if frame is None else int(frame)
+        if self.image_size is None:
+            raise SctmotError(
+                f"frame {frame}: the tracker needs the frames' size: SCTTracker(config, image_size=(W, H)) or "
+                "tracker.reset(image_size=(W, H))"
+            )
         if frame <= self.frame:
             raise SctmotError(f"frame {frame}: frames must increase (last was {self.frame})")
         boxes, scores = self._check_dets(dets, frame)
@@ -258,7 +287,7 @@ class SCTTracker:
         bank = self.bank
         if embeds is not None and (bank.embed_dim, bank.parts) != (embeds.shape[2], embeds.shape[1]):
             raise SctmotError(f"frame {frame}: embeddings changed shape to {embeds.shape[1:]}")
-        futures = self.motion.predict(bank, self.image_size)  # (K, P, 2)
+        futures = self._forecast(frame)  # (K, P, 2)
         bank.push_futures(futures)
         bank.advance(futures[:, 0])
         high = scores >= c.high_thresh
@@ -331,6 +360,7 @@ class SCTTracker:
         boxes = bank.out_box[sel].copy()
         coasting = lost[sel] > 0  # missed this frame: its last box, moved to the predicted centre
         boxes[coasting] = self._predicted_boxes(sel[coasting])
+        self.coasting = coasting
         return np.concatenate([boxes, bank.ids[sel, None].astype(np.float64), bank.score[sel, None]], 1)
 
     # ------------------------------------------------------------------ validation

@@ -19,7 +19,7 @@ import numpy as np
 import torch
 import torchvision
 
-from sctmot.io.frames import letterbox, letterbox_boxes, unletterbox_boxes
+from sctmot.io.frames import letterbox, letterbox_boxes, letterbox_params, unletterbox_boxes
 from sctmot.models.detector.boxes import cxcywh_to_xyxy
 from sctmot.models.detector.head import HeadOutput
 
@@ -40,10 +40,8 @@ class Letterbox:
 
     @classmethod
     def fit(cls, image_size: tuple[int, int], input_size: tuple[int, int]) -> Letterbox:
-        w, h = image_size
-        wi, hi = input_size
-        s = min(wi / w, hi / h)
-        return cls(s, ((wi - max(1, round(w * s))) // 2, (hi - max(1, round(h * s))) // 2), (wi, hi))
+        scale, pad, _ = letterbox_params(image_size, input_size)
+        return cls(scale, pad, tuple(input_size))
 
     def apply(self, image: np.ndarray) -> np.ndarray:
         """``(H, W, 3)`` uint8 image -> ``(H_in, W_in, 3)`` letterboxed uint8."""

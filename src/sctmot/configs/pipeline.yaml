@@ -1,0 +1,26 @@
+# The online SCT-MOT pipeline (sctmot.pipeline.PipelineConfig): the defaults, written out.
+# sctmot track SOURCE --config pipeline.yaml; `tracker:` holds sctmot.tracking.TrackerConfig fields (configs/tracker.yaml).
+detector: detector-nano-synthswarm   # bundled weights (a path works too); fusion hook: the weights' own (identity)
+input_size: null                     # the weights' own network input (704x416 for the bundled detector)
+min_score: 0.05                      # detections below are dropped before tracking
+threads: 0                           # torch threads for the detector (0: the process's setting)
+tracker:
+  predictor: smtp
+  fallback: cv
+  window: 16
+  max_lost: 50
+  high_thresh: 0.5
+  low_thresh: 0.1
+  new_track_thresh: 0.6
+  min_similarity: 0.1
+  low_iou: 0.2
+  min_hits: 2
+  smoothing: 0.3
+  report_lost: 3
+  smooth_history: true
+  spatial:
+    sigma: 0.6
+    gate: 3.0
+    recency: 0.5
+    lost_growth: 0.05
+    min_size: 4.0
