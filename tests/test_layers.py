@@ -9,7 +9,7 @@ Layers, bottom to top (a module belongs to the layer of its longest matching pre
     motion.learned/specs, eval           learned-model adapters; every score
     tracking                             the trackers
     train, viz, pipeline                 training, figures, the image pipeline
-    bench                                every comparison and speed figure
+    bench, demo                          every comparison and speed figure; the demo
     cli                                  thin command-line wrappers
 
 Imports inside functions count too: a lazy import is still a dependency.
@@ -32,7 +32,7 @@ LAYERS: list[tuple[str, ...]] = [
     ("sctmot.motion.learned", "sctmot.motion.specs", "sctmot.eval"),
     ("sctmot.tracking",),
     ("sctmot.train", "sctmot.viz", "sctmot.pipeline"),
-    ("sctmot.bench",),
+    ("sctmot.bench", "sctmot.demo"),
     ("sctmot.cli", "sctmot.__main__"),
 ]
 

@@ -143,11 +143,17 @@ def parse_overrides(items: tuple[str, ...] | list[str], flag: str) -> dict[str, 
     return out
 
 
+def config_path(preset_or_path: str | Path) -> Path:
+    """A bundled preset's file (``sctmot/configs/<name>.yaml``) for a bare name, else the path itself."""
+    p = Path(preset_or_path)
+    if not p.suffix and (CONFIG_DIR / f"{preset_or_path}.yaml").is_file():
+        return CONFIG_DIR / f"{preset_or_path}.yaml"
+    return p
+
+
 def load_config(cls: type[C], preset_or_path: str | Path | None = None) -> C:
     """Load ``cls`` from a bundled preset name (``sctmot/configs/<name>.yaml``) or a YAML path."""
     if preset_or_path is None:
         return cls()
-    p = Path(preset_or_path)
-    if not p.suffix and (CONFIG_DIR / f"{preset_or_path}.yaml").is_file():
-        p = CONFIG_DIR / f"{preset_or_path}.yaml"
+    p = config_path(preset_or_path)
     return from_dict(cls, load_yaml(p), str(p))

@@ -24,14 +24,13 @@ Example:
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from sctmot.config import load_config
 from sctmot.errors import SctmotError
 from sctmot.io.frames import FrameSource, MotSequenceSource, open_frames
 from sctmot.io.mot import MotTable, Sequence, _fmt, write_det
@@ -40,7 +39,18 @@ from sctmot.tracking.tracker import SCTTracker, TrackerConfig
 if TYPE_CHECKING:
     from sctmot.models.detector import Detector
 
-__all__ = ["DEFAULT_DETECTOR", "FrameTracks", "Pipeline", "PipelineConfig", "detect_frames", "detect_sequences"]
+__all__ = [
+    "DEFAULT_DETECTOR",
+    "FrameTracks",
+    "Pipeline",
+    "PipelineConfig",
+    "TrackSummary",
+    "detect_frames",
+    "detect_sequences",
+    "resolve_sources",
+    "run_track",
+    "track_source",
+]
 
 #: The bundled detector every verb uses unless told otherwise.
 DEFAULT_DETECTOR = "detector-nano-synthswarm"
@@ -90,6 +100,35 @@ class FrameTracks:
         return MotTable.from_arrays(np.full(len(t), self.frame), t[:, 4], xywh, t[:, 5])
 
 
+def load_pipeline_config(
+    preset_or_path: str | Path | None = None, overrides: dict[str, Any] | None = None
+) -> PipelineConfig:
+    """A :class:`PipelineConfig` from a pipeline YAML (``configs/pipeline.yaml``) or a tracker YAML (the
+    ``tracker*`` presets: its fields become ``tracker:``), then dotted ``overrides``; an override whose first part
+    is not a pipeline field is the tracker's (``spatial.sigma=0.8`` is ``tracker.spatial.sigma``).
+
+    Example:
+        >>> cfg = load_pipeline_config("tracker-kalman", {"min_score": 0.1, "spatial.sigma": 0.8})
+        >>> cfg.tracker.predictor, cfg.tracker.spatial.sigma, cfg.min_score
+        ('kalman', 0.8, 0.1)
+    """
+    from dataclasses import fields
+
+    from sctmot.config import config_path, from_dict, load_yaml, with_overrides
+
+    cfg = PipelineConfig()
+    if preset_or_path is not None:
+        path = config_path(preset_or_path)
+        data = load_yaml(path)
+        if set(data) <= {f.name for f in fields(TrackerConfig)}:
+            cfg = PipelineConfig(tracker=from_dict(TrackerConfig, data, str(path)))
+        else:
+            cfg = from_dict(PipelineConfig, data, str(path))
+    own = {f.name for f in fields(PipelineConfig)}
+    params = {(k if k.split(".")[0] in own else f"tracker.{k}"): v for k, v in (overrides or {}).items()}
+    return with_overrides(cfg, params, "--set")
+
+
 def file_precision(xyxy: np.ndarray, scores: np.ndarray) -> np.ndarray:
     """``(N, 5)`` ``[x1, y1, x2, y2, score]`` as a MOT detection file holds them and reading it gives them back:
     ``x, y, w, h`` to 0.01 px and scores to 1e-4, corners recomputed as ``x + w``, ``y + h``."""
@@ -131,13 +170,6 @@ class Pipeline:
         self.tracker = tracker if tracker is not None else SCTTracker(c.tracker)
         self.reset()
 
-    @classmethod
-    def from_yaml(cls, preset_or_path: str | Path | None = None, **overrides: Any) -> Pipeline:
-        """A pipeline from ``configs/<name>.yaml`` or a YAML path (default: ``pipeline``)."""
-        from dataclasses import replace
-
-        return cls(replace(load_config(PipelineConfig, preset_or_path or "pipeline"), **overrides))
-
     def reset(self, image_size: tuple[int, int] | None = None) -> None:
         """Start a new video: the tracker forgets every track (ids restart at 1); frame numbers restart at 1."""
         self.tracker.reset(image_size)
@@ -164,10 +196,15 @@ class Pipeline:
     def run(self, source: str | Path | FrameSource) -> Iterator[FrameTracks]:
         """:meth:`step` over every frame of ``source`` (a video file, image folder or MOT sequence), after
         :meth:`reset`."""
+        for out, _ in self.frames(source):
+            yield out
+
+    def frames(self, source: str | Path | FrameSource) -> Iterator[tuple[FrameTracks, np.ndarray]]:
+        """:meth:`run` with each frame's image next to its result (for drawing)."""
         frames = source if isinstance(source, FrameSource) else open_frames(source)
         self.reset()
         for f, image in frames:
-            yield self.step(image, f)
+            yield self.step(image, f), image
 
     def _priors(self, image_size: tuple[int, int]):
         """The tracker's forecast for the frame about to be detected, in the detector's input pixels."""
@@ -251,3 +288,195 @@ def _counting(source: Iterable[tuple[int, np.ndarray]], bar) -> Iterable[tuple[i
     for item in source:
         yield item
         bar.update(1)
+
+
+def resolve_sources(items: Iterable[str | Path]) -> list[tuple[str, FrameSource]]:
+    """``(name, frame source)`` for every SOURCE: a video file, an image folder, a MOT sequence folder, or a root
+    of MOT sequences (each sequence one source). Names are sequence names, video stems or folder names; two
+    sources with one name are an error (their results would overwrite each other).
+    """
+    out: list[tuple[str, FrameSource]] = []
+    for item in items:
+        path = Path(item)
+        if path.is_dir() and not (path / "seqinfo.ini").is_file() and any(path.glob("*/seqinfo.ini")):
+            from sctmot.io.mot import discover_sequences
+
+            out += [(s.name, MotSequenceSource(s.path)) for s in discover_sequences(path)]
+        else:
+            src = open_frames(path)
+            name = (
+                src.sequence.name
+                if isinstance(src, MotSequenceSource)
+                else (path.stem if path.is_file() else path.name)
+            )
+            out.append((name, src))
+    names = [n for n, _ in out]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise SctmotError(f"two sources would write the same results file: {', '.join(dup)}")
+    if not out:
+        raise SctmotError("no source given: pass a video, an image folder or a MOT sequence (root)")
+    return out
+
+
+@dataclass
+class TrackSummary:
+    """What :func:`track_source` did: frames, seconds, tracks (distinct ids) and the files written."""
+
+    name: str
+    frames: int
+    seconds: float
+    tracks: int
+    results: Path
+    video: Path | None = None
+
+    @property
+    def fps(self) -> float:
+        return self.frames / max(self.seconds, 1e-9)
+
+
+def track_source(
+    pipe: Pipeline,
+    source: FrameSource,
+    name: str,
+    out_dir: str | Path,
+    save_video: bool = False,
+    progress: bool = True,
+    on_frame: Callable[[FrameTracks, np.ndarray], None] | None = None,
+) -> TrackSummary:
+    """Run ``pipe`` over ``source`` and write ``out_dir/<name>.txt`` (MOT results) and, with ``save_video``,
+    ``out_dir/<name>.mp4`` (:class:`~sctmot.viz.annotate.TrackVideoWriter`).
+
+    Both files are written frame by frame: when the run is interrupted (Ctrl-C) or fails mid-video, they hold the
+    frames done. The progress bar shows the pipeline's frame rate. ``on_frame`` is called after each frame with
+    its result and its image (annotated when the video is written).
+    """
+    import time
+
+    from tqdm import tqdm
+
+    from sctmot.io.mot import ResultsWriter
+
+    out_dir = Path(out_dir)
+    results = out_dir / f"{name}.txt"
+    video_path = out_dir / f"{name}.mp4" if save_video else None
+    video = None
+    ids: set[int] = set()
+    frames, start = 0, time.perf_counter()
+    with (
+        ResultsWriter(results) as writer,
+        tqdm(total=len(source) or None, desc=name, unit="frame", disable=not progress) as bar,
+    ):
+        try:
+            for out, image in pipe.frames(source):
+                writer.write(out.table())
+                ids.update(out.tracks[:, 4].astype(int).tolist())
+                frames += 1
+                fps = frames / max(time.perf_counter() - start, 1e-9)
+                if video_path is not None:
+                    if video is None:
+                        from sctmot.viz.annotate import TrackVideoWriter
+
+                        video = TrackVideoWriter(video_path, (image.shape[1], image.shape[0]), _source_fps(source))
+                    image = video.write(image, out, fps)
+                if on_frame is not None:
+                    on_frame(out, image)
+                bar.update(1)
+                bar.set_postfix(tracks=len(ids), refresh=False)
+        finally:
+            if video is not None:
+                video.close()
+    return TrackSummary(name, frames, time.perf_counter() - start, len(ids), results, video_path)
+
+
+def _source_fps(source: FrameSource) -> float:
+    """The source's frame rate: the video's, the sequence's ``frameRate``, else 30."""
+    fps = getattr(source, "fps", None)
+    if fps is None and isinstance(source, MotSequenceSource):
+        fps = source.sequence.info.frame_rate
+    return float(fps or 30.0)
+
+
+@dataclass
+class TrackReport:
+    """What :func:`run_track` did, per source (live) or in total (public detections)."""
+
+    out: Path
+    live: list[TrackSummary] = field(default_factory=list)
+    public_sequences: int = 0
+    public_frames: int = 0
+    predictor: str = ""
+
+    def format(self) -> str:
+        """The closing line(s) of ``sctmot track``."""
+        lines = [
+            f"{s.name}: {s.frames} frames, {s.fps:.1f} fps, {s.tracks} tracks -> {s.results}"
+            + (f", {s.video}" if s.video else "")
+            for s in self.live
+        ]
+        if self.public_sequences:
+            lines.append(
+                f"tracked {self.public_sequences} sequence(s) on their detections, {self.public_frames} frames"
+            )
+        frames = sum(s.frames for s in self.live) + self.public_frames
+        lines.append(f"tracked {len(self.live) + self.public_sequences} source(s), {frames} frames, "
+                     f"predictor {self.predictor}; results in {self.out}")  # fmt: skip
+        return "\n".join(lines)
+
+
+def run_track(
+    items: list[str | Path],
+    out_dir: str | Path,
+    config: PipelineConfig | None = None,
+    detections: str | Path | None = None,
+    save_video: bool = False,
+    split: str = "all",
+    progress: bool = True,
+) -> TrackReport:
+    """``sctmot track``: every source tracked live (detector + tracker) or, with ``detections`` (a folder of
+    ``<SEQ>.txt`` files, or ``"public"`` for each sequence's ``det/det.txt``), on given detections.
+
+    Without ``detections``, a MOT sequence that has no images (ground-truth-only data such as the UAVSwarm
+    annotations) is tracked on its own ``det/det.txt``. Every input is checked before the first frame is read.
+    """
+    from sctmot.io.mot import Sequence as MotSequence
+    from sctmot.io.mot import discover_sequences, read_sequence_detections
+    from sctmot.io.splits import select_split
+    from sctmot.tracking.sequence import track_sequences
+    from sctmot.tracking.tracker import shared_predictor
+
+    cfg = config or PipelineConfig()
+    out_dir = Path(out_dir)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise SctmotError(f"--out {out_dir}: exists and is not a folder")
+    if not items:
+        raise SctmotError("no source given: pass a video, an image folder or a MOT sequence (root)")
+    shared_predictor(cfg.tracker.predictor, cfg.tracker.weights)  # a bad predictor or weights file fails first
+    seq_items = [Path(i) for i in items if Path(i).is_dir() and _is_mot(Path(i))]
+    other = [i for i in items if Path(i) not in seq_items]
+    seqs: list[MotSequence] = [s for root in seq_items for s in select_split(discover_sequences(root), split)]
+    if detections is not None:
+        if other:
+            raise SctmotError(f"--detections tracks MOT sequences only; not one: {other[0]}")
+        det_dir = None if str(detections) == "public" else Path(detections)
+        public, live_seqs = seqs, []
+    else:
+        det_dir = None
+        public = [s for s in seqs if not s.has_images]
+        live_seqs = [s for s in seqs if s.has_images]
+    dets = read_sequence_detections(public, det_dir)
+    sources = resolve_sources([*(s.path for s in live_seqs), *other]) if live_seqs or other else []
+    report = TrackReport(out_dir, predictor=cfg.tracker.predictor)
+    if public:
+        report.public_frames = track_sequences(public, dets, cfg.tracker, out_dir, progress)
+        report.public_sequences = len(public)
+    if sources:
+        pipe = Pipeline(cfg)
+        for name, src in sources:
+            report.live.append(track_source(pipe, src, name, out_dir, save_video, progress))
+    return report
+
+
+def _is_mot(path: Path) -> bool:
+    """A MOT sequence folder or a folder of them."""
+    return (path / "seqinfo.ini").is_file() or any(path.glob("*/seqinfo.ini"))

@@ -74,6 +74,7 @@ def bench() -> None:
         "detect": "sctmot.cli.detect_cmd:detect",
         "track": "sctmot.cli.track_cmd:track",
         "eval-detector": "sctmot.cli.eval_detector_cmd:eval_detector",
+        "demo": "sctmot.cli.demo_cmd:demo",
     },
     context_settings={"help_option_names": ["-h", "--help"]},
 )

@@ -1,80 +1,89 @@
-"""``sctmot track``: run the SCT-MOT tracker on detection files, write MOT results.
+"""``sctmot track``: track UAVs in videos, image folders and MOT sequences; MOT results and annotated video out.
 
-Example:
-    sctmot track --seqs ../shared/data/uavswarm/train --split uavswarm-val \\
-        --detections runs/det-medium --out runs/res-medium
+Examples:
+    sctmot track flight.mp4 --out runs/flight --save-video
+    sctmot track data/synthswarm/test --out runs/test
+    sctmot track ../shared/data/uavswarm/train --split uavswarm-val --detections runs/det-medium --out runs/res
 """
 
 from __future__ import annotations
 
-from dataclasses import replace
 from pathlib import Path
 
 import click
 
-from sctmot.cli.options import dataset_root_option, set_option, split_option
+from sctmot.cli.options import input_size_option, set_option, split_option
 
 
 @click.command("track")
-@dataset_root_option(
+@click.argument("sources", nargs=-1, type=click.Path(path_type=Path))
+@click.option(
     "--seqs",
     "seqs_root",
-    "Dataset root: a folder of MOTChallenge sequence folders (SEQ/seqinfo.ini), or one sequence.",
-)
-@click.option(
-    "--detections",
     type=click.Path(path_type=Path),
     default=None,
-    help="Folder of detection files DET/<SEQ>.txt (frame,-1,x,y,w,h,score,...). "
-    "Default: each sequence's own SEQ/det/det.txt.",
+    help="A dataset root (folder of MOT sequences) or one sequence: the same as giving it as SOURCE.",
 )
-@click.option("--out", required=True, type=click.Path(path_type=Path), help="Output folder; writes OUT/<SEQ>.txt.")
+@click.option("--out", required=True, type=click.Path(path_type=Path), help="Output folder: OUT/<name>.txt (+ .mp4).")
 @click.option(
-    "--predictor",
+    "--detections",
     default=None,
-    help="Motion predictor: smtp (default, bundled weights), eqmotion, kalman, cv. Overrides --config.",
+    help="Track these detections instead of running the detector: a folder of DET/<SEQ>.txt files "
+    "(frame,-1,x,y,w,h,score,...), or 'public' for each sequence's own SEQ/det/det.txt. MOT sequences only. "
+    "Default: the detector runs live on the frames; a sequence without images uses its det/det.txt.",
 )
-@click.option(
-    "--weights",
-    default=None,
-    help="Weights file, or a bundled file's name (e.g. smtp-T12), for a learned predictor (default: the "
-    "bundled weights/<predictor>.safetensors).",
-)
+@click.option("--save-video", is_flag=True, help="Also write OUT/<name>.mp4: boxes, ids, trails, coasting tracks.")
 @click.option(
     "--config",
     "config",
     default=None,
-    help="TrackerConfig YAML, or a bundled preset name (tracker, tracker-kalman). Default: built-in defaults.",
+    help="A pipeline YAML (bundled: pipeline) or a tracker YAML (tracker, tracker-raw, tracker-kalman). "
+    "Default: the built-in defaults.",
 )
-@set_option()
-@split_option("Track only this named split of the sequences.")
+@set_option("the pipeline config (tracker fields need no prefix, e.g. --set spatial.sigma=0.8 --set min_score=0.1)")
+@click.option("--predictor", default=None, help="Motion predictor: smtp (default), eqmotion, kalman, cv.")
+@click.option(
+    "--weights",
+    default=None,
+    help="Weights file or bundled name (e.g. smtp-T12) for a learned predictor (default: weights/<predictor>).",
+)
+@click.option("--detector", default=None, help="Detector weights, a path or a bundled name (default: the pipeline's).")
+@input_size_option()
+@click.option("--min-score", type=click.FloatRange(0.0, 1.0), default=None, help="Drop detections below (0.05).")
+@click.option(
+    "--threads", type=click.IntRange(min=0), default=None, help="torch threads for the detector (0: torch's own)."
+)
+@split_option("With a dataset root: track only this named split of its sequences.")
 def track(
-    seqs_root: Path,
-    detections: Path | None,
+    sources: tuple[Path, ...],
+    seqs_root: Path | None,
     out: Path,
-    predictor: str | None,
-    weights: str | None,
+    detections: str | None,
+    save_video: bool,
     config: str | None,
     overrides: tuple[str, ...],
+    predictor: str | None,
+    weights: str | None,
+    detector: str | None,
+    input_size: tuple[int, int] | None,
+    min_score: float | None,
+    threads: int | None,
     split: str,
 ) -> None:
-    """Track every sequence of --seqs on its detections with SCT-MOT (paper Sec. III-E).
+    """Track every SOURCE (a video file, an image folder, a MOT sequence or a folder of them) with SCT-MOT.
 
-    Writes OUT/<SEQ>.txt as frame,id,x,y,w,h,score,-1,-1,-1 (score it with ``sctmot eval``).
+    Writes OUT/<name>.txt as frame,id,x,y,w,h,score,-1,-1,-1 (score it with `sctmot eval`), <name> being the
+    sequence name or the video's stem, frame by frame: an interrupted run keeps the frames done. With
+    --detections, the given detection files are tracked instead of running the detector (public detections).
     """
-    from sctmot.config import load_config, parse_overrides, with_overrides
-    from sctmot.io.mot import read_sequence_detections
-    from sctmot.io.splits import discover_roots
-    from sctmot.io.weights import resolve_weights
-    from sctmot.tracking import TrackerConfig, shared_predictor
-    from sctmot.tracking.sequence import track_sequences
+    from sctmot.config import parse_overrides
+    from sctmot.pipeline import load_pipeline_config, run_track
 
-    cfg = with_overrides(load_config(TrackerConfig, config), parse_overrides(overrides, "--set"), "--set")
-    if predictor is not None:
-        cfg = replace(cfg, predictor=predictor, weights=None)
-    if weights is not None:
-        cfg = replace(cfg, weights=str(resolve_weights(weights)))
-    shared_predictor(cfg.predictor, cfg.weights)  # a bad predictor or weights file fails before any work
-    seqs = discover_roots([seqs_root], split, "--seqs")
-    frames = track_sequences(seqs, read_sequence_detections(seqs, detections), cfg, out)
-    click.echo(f"tracked {len(seqs)} sequence(s), {frames} frames, predictor {cfg.predictor}; results in {out}")
+    items = [*sources, *([seqs_root] if seqs_root is not None else [])]
+    given = {"detector": detector, "input_size": input_size, "min_score": min_score, "threads": threads}
+    given |= {"tracker.predictor": predictor, "tracker.weights": weights}
+    params = parse_overrides(overrides, "--set") | {k: v for k, v in given.items() if v is not None}
+    if predictor is not None and weights is None:
+        params["tracker.weights"] = None  # a swapped predictor does not inherit the config's weights file
+    cfg = load_pipeline_config(config, params)
+    click.echo(run_track(items, out, cfg, detections, save_video, split).format())

@@ -81,6 +81,7 @@ def simulate_dataset(
     frames: int | None = None,
     size: tuple[int, int] | None = None,
     progress: bool = False,
+    splits: tuple[str, ...] | None = None,
 ) -> list[Path]:
     """Generate a SynthSwarm dataset.
 
@@ -91,6 +92,8 @@ def simulate_dataset(
         sequences: sequences per split (overrides the preset).
         frames: frames per sequence (overrides the preset's range).
         size: ``(width, height)`` (overrides the preset).
+        splits: render only these splits of a preset with splits (each sequence is drawn from ``(seed, split,
+            index)``, so a split's clips are the same whether or not the others are rendered).
         progress: show a tqdm progress bar.
 
     Returns:
@@ -104,6 +107,11 @@ def simulate_dataset(
     if sequences is not None and sequences < 1:
         raise SctmotError(f"--sequences must be >= 1, got {sequences}")
     layout = cfg.layout(sequences)
+    if splits is not None:
+        unknown = sorted(set(splits) - set(layout))
+        if unknown:
+            raise SctmotError(f"preset {cfg.name!r} has no split(s) {unknown}; it has {sorted(layout)}")
+        layout = {k: v for k, v in layout.items() if k in splits}
     out = Path(out)
     cv2.setNumThreads(1)
     scenes_lengths = {

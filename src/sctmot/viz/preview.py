@@ -19,7 +19,7 @@ import numpy as np
 from sctmot.errors import SctmotError
 from sctmot.io import discover_sequences, read_gt
 
-__all__ = ["write_preview"]
+__all__ = ["write_preview", "write_sheet"]
 
 
 def write_preview(seq_dirs: list[Path], path: str | Path, tiles: int = 6, tile_width: int = 480) -> Path:
@@ -46,12 +46,23 @@ def write_preview(seq_dirs: list[Path], path: str | Path, tiles: int = 6, tile_w
             else:
                 picks.append((s, (lo + hi) // 2))
     picks = picks[:tiles]
-    images = [_preview_tile(s, f, tile_width) for s, f in picks]
-    cols = min(3, len(images))
-    rows = int(np.ceil(len(images) / cols))
-    th = max(im.shape[0] for im in images)
+    return write_sheet([_preview_tile(s, f, tile_width) for s, f in picks], path, tile_width)
+
+
+def write_sheet(images: list[np.ndarray], path: str | Path, tile_width: int = 480, cols: int = 3) -> Path:
+    """A PNG contact sheet of ``images`` (BGR), ``cols`` per row, each resized to ``tile_width`` wide."""
+    if not images:
+        raise SctmotError(f"{path}: no image for the contact sheet")
+    tiles = [
+        im if im.shape[1] == tile_width
+        else cv2.resize(im, (tile_width, round(im.shape[0] * tile_width / im.shape[1])), interpolation=cv2.INTER_AREA)
+        for im in images
+    ]  # fmt: skip
+    cols = min(cols, len(tiles))
+    rows = int(np.ceil(len(tiles) / cols))
+    th = max(im.shape[0] for im in tiles)
     sheet = np.full((rows * th, cols * tile_width, 3), 255, np.uint8)
-    for k, im in enumerate(images):
+    for k, im in enumerate(tiles):
         r, c = divmod(k, cols)
         sheet[r * th : r * th + im.shape[0], c * tile_width : c * tile_width + im.shape[1]] = im
     path = Path(path)

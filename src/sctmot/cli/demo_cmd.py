@@ -1,0 +1,31 @@
+"""``sctmot demo``: simulate a swarm clip, track it with the bundled weights, score it, draw it."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+
+@click.command("demo")
+@click.option("--out", type=click.Path(path_type=Path), default=Path("runs/demo"), show_default=True,
+              help="Output folder (clip, results, video, metrics, contact sheet).")  # fmt: skip
+@click.option("--replay", type=click.Path(path_type=Path), default=None,
+              help="Render this ground-truth MOT sequence (or the first of a root) as the clip instead of a "
+              "simulated swarm, e.g. ../shared/data/uavswarm/train/UAVSwarm-03.")  # fmt: skip
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True, help="Simulation seed.")
+@click.option("--frames", type=click.IntRange(min=2), default=150, show_default=True, help="Frames to simulate.")
+def demo(out: Path, replay: Path | None, seed: int, frames: int) -> None:
+    """Run the whole job on one clip with the bundled weights: simulate (or replay) -> detect -> track -> score.
+
+    Writes OUT/data/<SEQ>/ (the clip), OUT/<SEQ>.txt (MOT results), OUT/<SEQ>.mp4 (annotated video),
+    OUT/metrics.json and OUT/sheet.png (six annotated frames), and prints the scores.
+
+    Example: sctmot demo --out runs/demo
+    """
+    from sctmot.demo import run_demo
+    from sctmot.eval.mot_metrics import format_scores
+
+    r = run_demo(out, replay, seed, frames)
+    click.echo(format_scores(r.scores))
+    click.echo(f"{r.frames} frames at {r.fps:.1f} fps; wrote {r.results}, {r.video}, {r.metrics}, {r.sheet}")

@@ -1,0 +1,156 @@
+"""The online pipeline: live tracking equals detect + track on files, every source kind, video out, demo."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from sctmot.cli import main
+from sctmot.errors import SctmotError
+from sctmot.io import discover_sequences, read_results
+from sctmot.io.frames import FrameSource, ImageFolderSource, MotSequenceSource, VideoSource
+from sctmot.pipeline import Pipeline, PipelineConfig, load_pipeline_config, track_source
+from sctmot.sim import simulate_dataset
+from sctmot.tracking import SCTTracker, TrackerConfig
+
+CV = PipelineConfig(tracker=TrackerConfig(predictor="cv"))  # no weights file needed for the tracker
+
+
+@pytest.fixture(scope="module")
+def clip(tmp_path_factory) -> Path:
+    """One 24-frame mini clip (320x192) with images and gt."""
+    root = tmp_path_factory.mktemp("clip")
+    return simulate_dataset(root, "mini", seed=4, sequences=1, frames=24)[0]
+
+
+@pytest.fixture(scope="module")
+def pipe() -> Pipeline:
+    return Pipeline(CV)
+
+
+def _video_and_pngs(clip: Path, out: Path) -> tuple[Path, Path]:
+    """The clip as an mp4 and, decoded from that mp4, as a folder of lossless PNGs (the same pixels)."""
+    src = MotSequenceSource(clip)
+    first = next(iter(src))[1]
+    video = out / "clip.mp4"
+    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"mp4v"), 30, (first.shape[1], first.shape[0]))
+    for _, img in src:
+        writer.write(img)
+    writer.release()
+    folder = out / "pngs"
+    folder.mkdir()
+    for f, img in VideoSource(video):
+        cv2.imwrite(str(folder / f"{f:06d}.png"), img)
+    return video, folder
+
+
+def test_a_video_and_its_frames_as_images_give_identical_tracks(clip, pipe, tmp_path):
+    video, folder = _video_and_pngs(clip, tmp_path)
+    a = [o.tracks for o in pipe.run(video)]
+    b = [o.tracks for o in pipe.run(folder)]  # run() resets: ids restart at 1
+    assert len(a) == len(b) == 24 and any(len(t) for t in a)
+    assert all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))
+
+
+def test_live_tracking_equals_detect_then_track_on_the_files(clip, tmp_path):
+    root = clip.parent
+    common = ["--predictor", "cv"]
+    main(["track", str(root), "--out", str(tmp_path / "live"), *common])
+    main(["detect", "--seqs", str(root), "--out", str(tmp_path / "det"), "--batch", "1"])
+    main(["track", "--seqs", str(root), "--detections", str(tmp_path / "det"), "--out", str(tmp_path / "pub"), *common])
+    live = (tmp_path / "live" / f"{clip.name}.txt").read_text()
+    assert live and live == (tmp_path / "pub" / f"{clip.name}.txt").read_text()
+
+
+def test_save_video_writes_every_frame_and_the_results(clip, pipe, tmp_path):
+    s = track_source(pipe, MotSequenceSource(clip), "c", tmp_path, save_video=True, progress=False)
+    cap = cv2.VideoCapture(str(s.video))
+    n = 0
+    while cap.read()[0]:
+        n += 1
+    assert n == s.frames == 24
+    info = discover_sequences(clip)[0].info
+    assert len(read_results(s.results, info)) > 0 and s.tracks > 0
+
+
+class _Breaks(FrameSource):
+    """A source whose decoder fails after ``k`` frames."""
+
+    def __init__(self, inner: FrameSource, k: int) -> None:
+        self.inner, self.k, self.path = inner, k, inner.path
+
+    def __len__(self) -> int:
+        return len(self.inner)
+
+    def __iter__(self):
+        for f, img in self.inner:
+            if f > self.k:
+                raise SctmotError(f"frame {f}: cannot decode")
+            yield f, img
+
+
+def test_a_failure_mid_video_leaves_the_results_of_the_frames_done(clip, pipe, tmp_path):
+    with pytest.raises(SctmotError, match="frame 11"):
+        track_source(pipe, _Breaks(MotSequenceSource(clip), 10), "c", tmp_path, progress=False)
+    info = discover_sequences(clip)[0].info
+    res = read_results(tmp_path / "c.txt", info)  # a valid file
+    assert len(res) and res.frame.max() <= 10
+
+
+def test_reset_between_sources_restarts_ids(clip, pipe):
+    first = [o.tracks for o in pipe.run(clip)]
+    again = [o.tracks for o in pipe.run(ImageFolderSource(clip / "img1"))]
+    assert all(np.array_equal(x, y) for x, y in zip(first, again, strict=True))
+
+
+def test_a_frame_of_another_size_is_an_error(pipe):
+    pipe.reset()
+    pipe.step(np.zeros((96, 160, 3), np.uint8))
+    with pytest.raises(SctmotError, match="frame 2: size 128x96 differs"):
+        pipe.step(np.zeros((96, 128, 3), np.uint8))
+
+
+def test_the_tracker_requires_the_frame_size():
+    trk = SCTTracker(TrackerConfig(predictor="cv"))
+    with pytest.raises(SctmotError, match="needs the frames' size"):
+        trk.update(np.array([[1.0, 1, 5, 5, 0.9]]))
+    with pytest.raises(SctmotError, match="must be positive"):
+        trk.reset((0, 0))
+    trk.reset((64, 48))
+    assert trk.update(np.array([[1.0, 1, 5, 5, 0.9]])).shape == (1, 6)
+
+
+def test_tracker_predict_is_the_forecast_the_next_update_uses():
+    trk = SCTTracker(TrackerConfig(predictor="cv", min_hits=1, smoothing=0.0), (200, 200))
+    for f in range(3):
+        trk.update(np.array([[10.0 + 4 * f, 10, 20 + 4 * f, 20, 0.9]]))
+    ids, centres, sizes = trk.predict()
+    assert ids.tolist() == [1] and centres.tolist() == [[27.0, 15.0]] and sizes.tolist() == [[10.0, 10.0]]
+    out = trk.update(np.zeros((0, 5)))  # missed: reported at the predicted position, coasting
+    assert out[:, :4].tolist() == [[22.0, 10.0, 32.0, 20.0]] and trk.coasting.tolist() == [True]
+
+
+def test_pipeline_yaml_and_tracker_yaml_both_configure_track():
+    assert load_pipeline_config("pipeline") == PipelineConfig()
+    cfg = load_pipeline_config("tracker-raw", {"min_score": 0.2})
+    assert cfg.tracker.smoothing == 0.0 and cfg.min_score == 0.2
+    with pytest.raises(SctmotError, match="nope"):
+        load_pipeline_config(None, {"nope": 1})
+
+
+def test_demo_writes_every_file_it_promises(tmp_path, capsys):
+    main(["demo", "--out", str(tmp_path / "d"), "--frames", "12"])
+    out = tmp_path / "d"
+    names = {p.name for p in out.iterdir()}
+    assert {"SynthSwarm-test-001.txt", "SynthSwarm-test-001.mp4", "metrics.json", "sheet.png", "data"} <= names
+    assert "COMBINED" in capsys.readouterr().out
+    assert cv2.imread(str(out / "sheet.png")) is not None
+
+
+def test_track_with_no_source_is_one_line_error(tmp_path, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["track", "--out", str(tmp_path / "o")])
+    assert exc.value.code == 2 and "no source given" in capsys.readouterr().err
