@@ -52,7 +52,7 @@ def test_track_writes_results_for_every_sequence(dataset, tmp_path, capsys):
               "--config", "tracker-raw"])  # fmt: skip
     except SystemExit as exc:
         assert exc.code == 0
-    assert "tracked 2 sequence(s), 55 frames" in capsys.readouterr().out
+    assert "tracked 2 sequence(s) on their detections, 55 frames" in capsys.readouterr().out
     for name, gt in scenes.items():
         res = read_results(out / f"{name}.txt")
         assert len(res) == len(gt)  # every object present from frame 1: all reported
