@@ -6,9 +6,10 @@ Layers, bottom to top (a module belongs to the layer of its longest matching pre
     io                                   files, sequences, frames, weights, reports
     sim, detections, motion core         simulator; public detections; predictor interface and analytic models
     models                               nn.Modules only
-    motion.learned/specs, eval           learned-model adapters; every score
+    motion.learned/specs, eval,          learned-model adapters; every score; the detectors the
+      detectors                            pipeline can run
     tracking                             the trackers
-    train, viz, pipeline                 training, figures, the image pipeline
+    train, viz, pipeline, export         training, figures, the image pipeline, deployment
     bench, demo                          every comparison and speed figure; the demo
     cli                                  thin command-line wrappers
 
@@ -29,9 +30,9 @@ LAYERS: list[tuple[str, ...]] = [
     ("sctmot.io",),
     ("sctmot.sim", "sctmot.detections", "sctmot.motion"),
     ("sctmot.models",),
-    ("sctmot.motion.learned", "sctmot.motion.specs", "sctmot.eval"),
+    ("sctmot.motion.learned", "sctmot.motion.specs", "sctmot.eval", "sctmot.detectors"),
     ("sctmot.tracking",),
-    ("sctmot.train", "sctmot.viz", "sctmot.pipeline"),
+    ("sctmot.train", "sctmot.viz", "sctmot.pipeline", "sctmot.export"),
     ("sctmot.bench", "sctmot.demo"),
     ("sctmot.cli", "sctmot.__main__"),
 ]

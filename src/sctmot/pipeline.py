@@ -37,7 +37,7 @@ from sctmot.io.mot import MotTable, Sequence, _fmt, write_det
 from sctmot.tracking.tracker import SCTTracker, TrackerConfig
 
 if TYPE_CHECKING:
-    from sctmot.models.detector import Detector
+    pass
 
 __all__ = [
     "DEFAULT_DETECTOR",
@@ -61,7 +61,8 @@ class PipelineConfig:
     """Every setting of :class:`Pipeline` (preset ``configs/pipeline.yaml`` writes out these defaults).
 
     Attributes:
-        detector: detector weights, a path or a bundled name.
+        detector: the detector: our weights (a path or a bundled name), an ``.onnx`` file or an ultralytics
+            ``.pt`` file (:func:`sctmot.detectors.build_detector`).
         input_size: the detector's network input ``(W, H)`` (``None``: the weights' own).
         min_score: detections scored below it are dropped (the detector keeps >= 0.01; the tracker ignores
             detections below its ``low_thresh``).
@@ -144,7 +145,9 @@ class Pipeline:
 
     Args:
         config: settings (default: :class:`PipelineConfig` ()).
-        detector: an already built detector (overrides ``config.detector`` / ``input_size``).
+        detector: a detector to use instead of ``config.detector``: our :class:`~sctmot.models.detector.Detector`,
+            any :class:`~sctmot.detectors.FrameDetector` (ONNX, ultralytics) or a function ``image -> (boxes,
+            scores)`` (see :mod:`sctmot.detectors`).
         tracker: an already built tracker (overrides ``config.tracker``).
 
     Example (three lines, bundled weights)::
@@ -155,18 +158,16 @@ class Pipeline:
     """
 
     def __init__(
-        self, config: PipelineConfig | None = None, detector: Detector | None = None, tracker: SCTTracker | None = None
+        self, config: PipelineConfig | None = None, detector: Any = None, tracker: SCTTracker | None = None
     ) -> None:
         import torch
 
-        from sctmot.models.detector import load_detector
+        from sctmot.detectors import build_detector
 
         self.config = c = config or PipelineConfig()
         if c.threads:
             torch.set_num_threads(c.threads)
-        if detector is None:
-            detector = load_detector(c.detector, input_size=c.input_size).fuse_for_inference()
-        self.detector = detector
+        self.detector = build_detector(detector if detector is not None else c.detector, c.input_size)
         self.tracker = tracker if tracker is not None else SCTTracker(c.tracker)
         self.reset()
 
@@ -185,10 +186,10 @@ class Pipeline:
             self.tracker.reset(size)
         elif size != self._size:
             raise SctmotError(f"frame {frame}: size {size[0]}x{size[1]} differs from the video's {self._size}")
-        priors = self._priors(size) if getattr(self.detector.fusion, "uses_priors", False) else None
-        det = self.detector.detect([image], priors)[0]
-        keep = det.scores.numpy() >= self.config.min_score
-        dets = file_precision(det.boxes.numpy()[keep], det.scores.numpy()[keep])
+        priors = self._priors(size) if self.detector.uses_priors else None
+        boxes, scores = self.detector.detect(image, priors)
+        keep = scores >= self.config.min_score
+        dets = file_precision(boxes[keep], scores[keep])
         tracks = self.tracker.update(dets, frame=frame)
         self.frame = frame
         return FrameTracks(frame, tracks, self.tracker.coasting.copy(), dets)
@@ -213,39 +214,47 @@ class Pipeline:
         from sctmot.models.detector import Letterbox
         from sctmot.models.fusion import TrackPriors
 
+        cfg = self.detector.model.cfg  # only our detector has a fusion hook
         _, centres, sizes = self.tracker.predict()
-        lb = Letterbox.fit(image_size, tuple(self.detector.cfg.input_size))
+        lb = Letterbox.fit(image_size, tuple(cfg.input_size))
         pos = torch.tensor(centres * lb.scale + np.asarray(lb.pad), dtype=torch.float32)[None]  # (1, K, 2)
         wh = torch.tensor(sizes * lb.scale, dtype=torch.float32)[None]
-        return TrackPriors(pos, wh, torch.ones(pos.shape[:2], dtype=torch.bool), None, tuple(self.detector.cfg.strides))
+        return TrackPriors(pos, wh, torch.ones(pos.shape[:2], dtype=torch.bool), None, tuple(cfg.strides))
 
 
-def detect_frames(
-    detector: Detector, source: Iterable[tuple[int, np.ndarray]], batch: int, min_score: float
-) -> MotTable:
+def detect_frames(detector: Any, source: Iterable[tuple[int, np.ndarray]], batch: int, min_score: float) -> MotTable:
     """Detections of every ``(frame, BGR image)`` of ``source`` as a MOT table (ids ``-1``, boxes xywh).
 
     Args:
-        detector: a :class:`~sctmot.models.detector.Detector`.
+        detector: our :class:`~sctmot.models.detector.Detector` (run on ``batch`` frames at a time) or any
+            :class:`~sctmot.detectors.FrameDetector` (one frame at a time).
         source: ``(frame number, (H, W, 3) uint8 BGR)`` pairs.
-        batch: frames per forward pass.
+        batch: frames per forward pass of our detector.
         min_score: detections scored below it are dropped.
     """
+    from sctmot.models.detector import Detector
+
     frames: list[int] = []
     boxes: list[np.ndarray] = []
     scores: list[np.ndarray] = []
     pending: list[tuple[int, np.ndarray]] = []
 
+    def add(f: int, xyxy: np.ndarray, sc: np.ndarray) -> None:
+        keep = sc >= min_score
+        xyxy = xyxy[keep].astype(np.float64)
+        frames.extend([f] * int(keep.sum()))
+        boxes.append(np.concatenate([xyxy[:, :2], xyxy[:, 2:] - xyxy[:, :2]], 1))  # (K, 4) xywh
+        scores.append(sc[keep].astype(np.float64))
+
     def flush() -> None:
         for (f, _), d in zip(pending, detector.detect([img for _, img in pending]), strict=True):
-            keep = d.scores.numpy() >= min_score
-            xyxy = d.boxes.numpy()[keep].astype(np.float64)
-            frames.extend([f] * int(keep.sum()))
-            boxes.append(np.concatenate([xyxy[:, :2], xyxy[:, 2:] - xyxy[:, :2]], 1))  # (K, 4) xywh
-            scores.append(d.scores.numpy()[keep].astype(np.float64))
+            add(f, d.boxes.numpy(), d.scores.numpy())
         pending.clear()
 
     for f, img in source:
+        if not isinstance(detector, Detector):
+            add(f, *detector.detect(img))
+            continue
         pending.append((f, img))
         if len(pending) == batch:
             flush()
@@ -257,7 +266,7 @@ def detect_frames(
 
 
 def detect_sequences(
-    detector: Detector,
+    detector: Any,
     seqs: list[Sequence],
     out_dir: str | Path,
     batch: int = 4,

@@ -75,6 +75,7 @@ def bench() -> None:
         "track": "sctmot.cli.track_cmd:track",
         "eval-detector": "sctmot.cli.eval_detector_cmd:eval_detector",
         "demo": "sctmot.cli.demo_cmd:demo",
+        "export": "sctmot.cli.export_cmd:export",
     },
     context_settings={"help_option_names": ["-h", "--help"]},
 )

@@ -31,6 +31,12 @@ from sctmot.pipeline import DEFAULT_DETECTOR
     help="Detector safetensors file, or the name of a bundled one in sctmot/weights.",
 )
 @click.option(
+    "--detector",
+    default=None,
+    help="Another detector instead of --weights: an .onnx file (YOLO-style output, onnxruntime) or an ultralytics "
+    ".pt file.",
+)
+@click.option(
     "--min-score",
     type=float,
     default=0.05,
@@ -45,6 +51,7 @@ def detect(
     seqs_root: Path,
     out: Path,
     weights: str,
+    detector: str | None,
     min_score: float,
     input_size: tuple[int, int] | None,
     batch: int,
@@ -58,6 +65,7 @@ def detect(
     """
     import torch
 
+    from sctmot.detectors import build_detector
     from sctmot.io.splits import discover_roots
     from sctmot.models.detector import load_detector
     from sctmot.pipeline import detect_sequences
@@ -65,6 +73,9 @@ def detect(
     if threads:
         torch.set_num_threads(threads)
     seqs = discover_roots([seqs_root], split, "--seqs")
-    detector = load_detector(weights, input_size=input_size).fuse_for_inference()
-    n_det, total = detect_sequences(detector, seqs, out, batch, min_score)
+    if detector is None:
+        model = load_detector(weights, input_size=input_size).fuse_for_inference()
+    else:
+        model = build_detector(detector, input_size)
+    n_det, total = detect_sequences(model, seqs, out, batch, min_score)
     click.echo(f"wrote {len(seqs)} detection file(s) to {out} ({n_det} detections, {total} frames)")

@@ -78,11 +78,24 @@ def postprocess(
     """
     cls_prob, cls_idx = out.cls_logits.sigmoid().max(-1)  # (B,A)
     scores = out.obj_logits.sigmoid() * cls_prob
-    boxes = cxcywh_to_xyxy(out.boxes)
+    return select(cxcywh_to_xyxy(out.boxes), scores, cls_idx, conf_thresh, nms_iou, max_det, pre_nms)
+
+
+def select(
+    boxes: torch.Tensor,
+    scores: torch.Tensor,
+    classes: torch.Tensor,
+    conf_thresh: float,
+    nms_iou: float,
+    max_det: int = 300,
+    pre_nms: int = 1000,
+) -> list[Detections]:
+    """Per image: candidates scored above ``conf_thresh`` (at most ``pre_nms``, the best), class-agnostic NMS,
+    at most ``max_det`` kept. ``boxes`` ``(B, A, 4)`` xyxy, ``scores`` and ``classes`` ``(B, A)``."""
     results = []
     for b in range(scores.shape[0]):
         keep = scores[b] > conf_thresh
-        bx, sc, cl = boxes[b, keep].float(), scores[b, keep].float(), cls_idx[b, keep]
+        bx, sc, cl = boxes[b, keep].float(), scores[b, keep].float(), classes[b, keep]
         if sc.numel() > pre_nms:
             top = sc.topk(pre_nms).indices
             bx, sc, cl = bx[top], sc[top], cl[top]
