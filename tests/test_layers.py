@@ -8,7 +8,7 @@ Layers, bottom to top (a module belongs to the layer of its longest matching pre
     models                               nn.Modules only
     motion.learned/specs, eval,          learned-model adapters; every score; the detectors the
       detectors                            pipeline can run
-    tracking                             the trackers
+    tracking, integrations               the trackers; supervision Detections in and out
     train, viz, pipeline, export         training, figures, the image pipeline, deployment
     bench, demo                          every comparison and speed figure; the demo
     cli                                  thin command-line wrappers
@@ -31,7 +31,7 @@ LAYERS: list[tuple[str, ...]] = [
     ("sctmot.sim", "sctmot.detections", "sctmot.motion"),
     ("sctmot.models",),
     ("sctmot.motion.learned", "sctmot.motion.specs", "sctmot.eval", "sctmot.detectors"),
-    ("sctmot.tracking",),
+    ("sctmot.tracking", "sctmot.integrations"),
     ("sctmot.train", "sctmot.viz", "sctmot.pipeline", "sctmot.export"),
     ("sctmot.bench", "sctmot.demo"),
     ("sctmot.cli", "sctmot.__main__"),

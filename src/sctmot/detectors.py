@@ -22,7 +22,7 @@ Example:
     >>> fn = lambda img: np.array([[10.0, 10, 20, 20, 0.9]])
     >>> boxes, scores = CallableDetector(fn).detect(np.zeros((48, 64, 3), np.uint8))
     >>> boxes.tolist(), scores.tolist()
-    [[[10.0, 10.0, 20.0, 20.0]], [0.9]]
+    ([[10.0, 10.0, 20.0, 20.0]], [0.9])
     >>> detector_kind("runs/yolo.onnx"), detector_kind("detector-nano-synthswarm")
     ('onnx', 'sctmot')
 """

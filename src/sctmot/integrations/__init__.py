@@ -1,0 +1,1 @@
+"""Interop with the libraries tracking users already hold: :mod:`sctmot.integrations.supervision`."""

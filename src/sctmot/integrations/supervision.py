@@ -1,0 +1,55 @@
+"""supervision ``Detections`` in and out, so sctmot drops into code written for roboflow ``trackers``.
+
+Example:
+    >>> import numpy as np
+    >>> import supervision as sv
+    >>> from sctmot.tracking import SCTTracker, TrackerConfig
+    >>> tracker = SCTTracker(TrackerConfig(predictor="cv", min_hits=1), image_size=(640, 480))
+    >>> dets = sv.Detections(xyxy=np.array([[10.0, 10, 30, 30]]), confidence=np.array([0.9]))
+    >>> update_with_detections(tracker, dets).tracker_id.tolist()
+    [1]
+    >>> to_array(dets).tolist()
+    [[10.0, 10.0, 30.0, 30.0, 0.9]]
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from sctmot.errors import SctmotError
+
+if TYPE_CHECKING:
+    import supervision as sv
+
+    from sctmot.tracking.base import Tracker
+
+__all__ = ["to_array", "to_detections", "update_with_detections"]
+
+
+def to_array(detections: sv.Detections) -> np.ndarray:
+    """``(N, 5)`` ``[x1, y1, x2, y2, score]`` of a ``Detections`` (score 1 where it has no confidence)."""
+    xyxy = np.asarray(detections.xyxy, np.float64).reshape(-1, 4)
+    conf = detections.confidence
+    score = np.ones(len(xyxy)) if conf is None else np.asarray(conf, np.float64).reshape(-1)
+    if len(score) != len(xyxy):
+        raise SctmotError(f"Detections: {len(xyxy)} boxes but {len(score)} confidences")
+    return np.concatenate([xyxy, score[:, None]], 1)
+
+
+def to_detections(tracks: np.ndarray, coasting: np.ndarray | None = None) -> sv.Detections:
+    """Tracker output ``(M, 6)`` ``[x1, y1, x2, y2, id, score]`` as ``Detections`` with ``tracker_id`` (and, when
+    given, ``data["coasting"]``: tracks reported at their predicted position)."""
+    import supervision as sv
+
+    t = np.asarray(tracks, np.float64).reshape(-1, 6)
+    data = {} if coasting is None else {"coasting": np.asarray(coasting, bool)}
+    return sv.Detections(xyxy=t[:, :4].astype(np.float32), confidence=t[:, 5].astype(np.float32),
+                         class_id=np.zeros(len(t), int), tracker_id=t[:, 4].astype(int), data=data)  # fmt: skip
+
+
+def update_with_detections(tracker: Tracker, detections: sv.Detections) -> sv.Detections:
+    """One frame: ``detections`` in, the tracks (``tracker_id`` set) out — supervision's tracker call shape."""
+    tracks = tracker.update(to_array(detections))
+    return to_detections(tracks, getattr(tracker, "coasting", None))
