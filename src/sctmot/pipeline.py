@@ -34,6 +34,7 @@ import numpy as np
 from sctmot.errors import SctmotError
 from sctmot.io.frames import FrameSource, MotSequenceSource, open_frames
 from sctmot.io.mot import MotTable, Sequence, _fmt, write_det
+from sctmot.tracking.cmc import CameraMotion, CMCConfig
 from sctmot.tracking.tracker import SCTTracker, TrackerConfig
 
 if TYPE_CHECKING:
@@ -68,6 +69,7 @@ class PipelineConfig:
             detections below its ``low_thresh``).
         threads: torch CPU threads for the detector (0: leave the process's setting). The tracker's learned
             predictor runs with one thread whatever this is.
+        cmc: camera-motion compensation (:mod:`sctmot.tracking.cmc`; ``method: none`` turns it off).
         tracker: the tracker's settings.
     """
 
@@ -75,6 +77,7 @@ class PipelineConfig:
     input_size: tuple[int, int] | None = None
     min_score: float = 0.05
     threads: int = 0
+    cmc: CMCConfig = field(default_factory=lambda: CMCConfig("none"))
     tracker: TrackerConfig = field(default_factory=TrackerConfig)
 
 
@@ -169,11 +172,13 @@ class Pipeline:
             torch.set_num_threads(c.threads)
         self.detector = build_detector(detector if detector is not None else c.detector, c.input_size)
         self.tracker = tracker if tracker is not None else SCTTracker(c.tracker)
+        self.cmc = CameraMotion(c.cmc)
         self.reset()
 
     def reset(self, image_size: tuple[int, int] | None = None) -> None:
         """Start a new video: the tracker forgets every track (ids restart at 1); frame numbers restart at 1."""
         self.tracker.reset(image_size)
+        self.cmc.reset()
         self.frame = 0
         self._size: tuple[int, int] | None = None if image_size is None else tuple(image_size)
 
@@ -186,11 +191,15 @@ class Pipeline:
             self.tracker.reset(size)
         elif size != self._size:
             raise SctmotError(f"frame {frame}: size {size[0]}x{size[1]} differs from the video's {self._size}")
+        if self.cmc.config.method != "none":
+            self.tracker.apply_camera_motion(self.cmc.estimate(image))
         priors = self._priors(size) if self.detector.uses_priors else None
         boxes, scores = self.detector.detect(image, priors)
         keep = scores >= self.config.min_score
         dets = file_precision(boxes[keep], scores[keep])
         tracks = self.tracker.update(dets, frame=frame)
+        if self.cmc.config.method != "none":
+            self.cmc.mask_boxes(tracks[:, :4])
         self.frame = frame
         return FrameTracks(frame, tracks, self.tracker.coasting.copy(), dets)
 

@@ -230,6 +230,15 @@ class SCTTracker:
             return np.zeros(0, np.int64), np.zeros((0, 2)), np.zeros((0, 2))
         return self.bank.ids.copy(), self._forecast(self.frame + 1)[:, 0], self.bank.last_size()
 
+    def apply_camera_motion(self, a: np.ndarray) -> None:
+        """Warp every tracklet into the coming frame's pixels by the camera motion ``a`` ``(2, 3)`` (previous
+        frame -> this frame, :class:`~sctmot.tracking.cmc.CameraMotion`); call it before :meth:`predict` and
+        :meth:`update` of that frame. Histories then hold the UAVs' own motion, which is what the predictor
+        extrapolates."""
+        if self.bank is not None and len(self.bank):
+            self.bank.warp(np.asarray(a, np.float64))
+        self._futures = None
+
     def _forecast(self, frame: int) -> np.ndarray:
         """``(K, P, 2)`` forecast from the histories ending at ``frame - 1`` (cached per frame)."""
         if self._futures is None or self._futures[0] != frame:

@@ -128,6 +128,19 @@ class TrackletBank:
             setattr(self, name, getattr(self, name)[mask])
 
     # ------------------------------------------------------------------ per frame
+    def warp(self, a: np.ndarray) -> None:
+        """Move every stored position into the next frame's pixels by the camera motion ``a`` ``(2, 3)``
+        (``p -> a[:, :2] p + a[:, 2]``, a similarity): centres, forecasts and boxes move, sizes scale."""
+        lin, t = a[:, :2], a[:, 2]
+        scale = float(np.sqrt(abs(np.linalg.det(lin))))
+        self.centers = self.centers @ lin.T + t
+        self.futures = self.futures @ lin.T + t
+        self.sizes = self.sizes * scale
+        for name in ("box", "out_box"):
+            b = getattr(self, name)
+            c, half = ((b[:, :2] + b[:, 2:]) / 2) @ lin.T + t, (b[:, 2:] - b[:, :2]) * scale / 2
+            setattr(self, name, np.concatenate([c - half, c + half], 1))
+
     def advance(self, predicted: np.ndarray) -> None:
         """Open a new frame: every history shifts by one and gets its predicted centre ``(K, 2)``.
 

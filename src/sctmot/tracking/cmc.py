@@ -1,0 +1,167 @@
+"""Camera-motion compensation: the image motion between consecutive frames of an airborne camera.
+
+An airborne camera pans, tilts, zooms and shakes, and all of it moves every UAV in the image at once: most of a
+motion predictor's remaining error on real swarm footage is this shared motion. :class:`CameraMotion` estimates a
+similarity transform (rotation, uniform scale, translation) ``A`` ``(2, 3)`` that maps pixel ``p`` of the previous
+frame to ``A[:, :2] p + A[:, 2]`` in the current one; the tracker warps its histories and forecasts by it before
+predicting and matching (:meth:`sctmot.tracking.SCTTracker.apply_camera_motion`), so SMTP extrapolates the UAVs'
+own motion.
+
+Methods (``CMCConfig.method``):
+
+- ``sparse`` (default when on): corners of the previous frame away from the tracked boxes (UAVs move on their
+  own), followed into the current frame by pyramidal Lucas-Kanade optical flow, a RANSAC similarity fit (the
+  global-motion compensation of BoT-SORT);
+- ``ecc``: OpenCV's enhanced-correlation-coefficient alignment of the two (downscaled) frames, an affine motion
+  model: slower, and it needs no corners (a clear sky has few);
+- ``none``: the identity.
+
+Frames are converted to grey and downscaled by ``downscale`` first; a failed estimate (too few corners, no
+convergence) is the identity, counted in :attr:`CameraMotion.failures`.
+
+Example:
+    >>> import numpy as np, cv2
+    >>> rng = np.random.default_rng(0)
+    >>> img = cv2.GaussianBlur((rng.random((240, 320)) * 255).astype(np.uint8), (0, 0), 2)
+    >>> img = cv2.cvtColor(img, cv2.COLOR_GRAY2BGR)
+    >>> shifted = cv2.warpAffine(img, np.float32([[1, 0, 6.0], [0, 1, -4.0]]), (320, 240))
+    >>> cmc = CameraMotion(CMCConfig("sparse"))
+    >>> _ = cmc.estimate(img)
+    >>> np.round(cmc.estimate(shifted)[:, 2]).tolist()
+    [6.0, -4.0]
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from sctmot.errors import SctmotError
+
+__all__ = ["CMC_METHODS", "CMCConfig", "CameraMotion", "apply_affine"]
+
+CMC_METHODS = ("none", "sparse", "ecc")
+IDENTITY = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+
+
+@dataclass
+class CMCConfig:
+    """Settings of :class:`CameraMotion`.
+
+    Attributes:
+        method: ``none``, ``sparse`` or ``ecc`` (module docstring).
+        downscale: frames are shrunk by this factor before estimating (speed; the transform is scaled back).
+        max_corners, quality, min_distance: ``cv2.goodFeaturesToTrack`` settings (``sparse``).
+        box_margin: tracked boxes are masked out grown by this factor of their size (``sparse``).
+        ransac_px: RANSAC reprojection threshold in (downscaled) pixels (``sparse``).
+        min_inliers: fewer inlier corners than this and the estimate is the identity (``sparse``).
+        ecc_iterations, ecc_eps: ECC's stopping criteria (``ecc``).
+    """
+
+    method: str = "sparse"
+    downscale: float = 2.0
+    max_corners: int = 400
+    quality: float = 0.01
+    min_distance: int = 8
+    box_margin: float = 0.5
+    ransac_px: float = 1.5
+    min_inliers: int = 12
+    ecc_iterations: int = 50
+    ecc_eps: float = 1e-4
+
+    def __post_init__(self) -> None:
+        if self.method not in CMC_METHODS:
+            raise SctmotError(f"cmc method must be one of {', '.join(CMC_METHODS)}, got {self.method!r}")
+        if not self.downscale >= 1:
+            raise SctmotError(f"cmc downscale must be >= 1, got {self.downscale}")
+
+
+def apply_affine(a: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """``points`` ``(..., 2)`` mapped by the ``(2, 3)`` affine ``a``."""
+    return points @ a[:, :2].T + a[:, 2]
+
+
+class CameraMotion:
+    """Frame-to-frame camera motion, one :meth:`estimate` per frame (see the module docstring)."""
+
+    def __init__(self, config: CMCConfig | None = None) -> None:
+        self.config = config or CMCConfig()
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the previous frame (the next estimate is the identity)."""
+        self._prev: np.ndarray | None = None
+        self._prev_mask: np.ndarray | None = None
+        self.failures = 0
+        self.frames = 0
+
+    def estimate(self, image: np.ndarray, boxes: np.ndarray | None = None) -> np.ndarray:
+        """The ``(2, 3)`` transform from the previous frame's pixels to ``image``'s (identity for the first frame).
+
+        Args:
+            image: ``(H, W, 3)`` uint8 BGR (or ``(H, W)`` grey).
+            boxes: ``(N, 4)`` xyxy boxes of moving objects in ``image``, kept out of the corners used for the next
+                estimate (or give them later, once tracked, with :meth:`mask_boxes`).
+        """
+        c = self.config
+        self.frames += 1
+        if c.method == "none":
+            return IDENTITY.copy()
+        grey = image if image.ndim == 2 else cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
+        s = c.downscale
+        small = cv2.resize(grey, (round(grey.shape[1] / s), round(grey.shape[0] / s)), interpolation=cv2.INTER_AREA)
+        mask = self._mask(small.shape, boxes, s)
+        prev, prev_mask = self._prev, self._prev_mask
+        self._prev, self._prev_mask = small, mask
+        if prev is None or prev.shape != small.shape:
+            return IDENTITY.copy()
+        a = self._sparse(prev, small, prev_mask) if c.method == "sparse" else self._ecc(prev, small)
+        if a is None:
+            self.failures += 1
+            return IDENTITY.copy()
+        a = a.astype(np.float64)
+        a[:, 2] *= s  # translation back to full-resolution pixels (rotation and scale are resolution-free)
+        return a
+
+    def mask_boxes(self, boxes: np.ndarray) -> None:
+        """Keep ``boxes`` ``(N, 4)`` (the objects tracked in the last estimated frame) out of the next estimate."""
+        if self._prev is not None:
+            self._prev_mask = self._mask(self._prev.shape, boxes, self.config.downscale)
+
+    def _mask(self, shape: tuple[int, ...], boxes: np.ndarray | None, s: float) -> np.ndarray:
+        mask = np.full(shape, 255, np.uint8)
+        if boxes is None or not len(boxes):
+            return mask
+        b = np.asarray(boxes, np.float64) / s
+        wh = (b[:, 2:] - b[:, :2]) * self.config.box_margin
+        lo = np.floor(b[:, :2] - wh).astype(int).clip(0)
+        hi = np.ceil(b[:, 2:] + wh).astype(int)
+        for (x1, y1), (x2, y2) in zip(lo, hi, strict=True):
+            mask[y1:y2, x1:x2] = 0
+        return mask
+
+    def _sparse(self, prev: np.ndarray, cur: np.ndarray, mask: np.ndarray | None) -> np.ndarray | None:
+        c = self.config
+        pts = cv2.goodFeaturesToTrack(prev, c.max_corners, c.quality, c.min_distance, mask=mask)
+        if pts is None or len(pts) < c.min_inliers:
+            return None
+        nxt, status, _ = cv2.calcOpticalFlowPyrLK(prev, cur, pts, None, winSize=(21, 21), maxLevel=3)
+        ok = status.reshape(-1) == 1
+        if ok.sum() < c.min_inliers:
+            return None
+        a, inliers = cv2.estimateAffinePartial2D(pts[ok], nxt[ok], method=cv2.RANSAC, ransacReprojThreshold=c.ransac_px)
+        if a is None or inliers is None or int(inliers.sum()) < c.min_inliers:
+            return None
+        return a
+
+    def _ecc(self, prev: np.ndarray, cur: np.ndarray) -> np.ndarray | None:
+        c = self.config
+        warp = np.eye(2, 3, dtype=np.float32)
+        criteria = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, c.ecc_iterations, c.ecc_eps)
+        try:
+            _, warp = cv2.findTransformECC(prev, cur, warp, cv2.MOTION_AFFINE, criteria, None, 1)
+        except cv2.error:
+            return None
+        return warp  # cur(warp(p)) ~ prev(p): warp maps previous-frame pixels into the current frame
