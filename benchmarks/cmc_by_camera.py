@@ -16,8 +16,7 @@ import argparse
 import json
 from collections import defaultdict
 
-import numpy as np
-
+from sctmot.bench.backend import TimedTracker
 from sctmot.bench.timer import Stopwatch
 from sctmot.config import load_config
 from sctmot.eval.mot_metrics import evaluate_tables
@@ -26,26 +25,19 @@ from sctmot.io.mot import discover_sequences, read_sequence_detections
 from sctmot.io.report import Column, format_table, write_json
 from sctmot.tracking import SCTTracker, TrackerConfig
 from sctmot.tracking.cmc import CameraMotion, CMCConfig
-from sctmot.tracking.sequence import frame_arrays, tracks_to_table
+from sctmot.tracking.sequence import frame_arrays, track_frames
 
 
-def track_with_cmc(seq, dets, images, cfg: TrackerConfig, method: str, sw_cmc: Stopwatch, sw_trk: Stopwatch):
-    """One sequence tracked with camera-motion compensation ``method``; its results table."""
-    tracker = SCTTracker(cfg, (seq.info.im_width, seq.info.im_height))
-    cmc = CameraMotion(CMCConfig(method))
-    rows = []
-    for f, (d, img) in enumerate(zip(frame_arrays(dets, seq.info.seq_length), images, strict=True), 1):
-        if method != "none":
-            with sw_cmc:
-                a = cmc.estimate(img)
-            tracker.apply_camera_motion(a)
-        with sw_trk:
-            out = tracker.update(d)
-        if method != "none":
-            cmc.mask_boxes(out[:, :4])
-        if len(out):
-            rows.append(np.concatenate([np.full((len(out), 1), f), out], 1))
-    return tracks_to_table(np.concatenate(rows) if rows else np.zeros((0, 7))), cmc.failures
+class TimedCMC(CameraMotion):
+    """Camera motion whose estimates are timed by ``stopwatch``."""
+
+    def __init__(self, config: CMCConfig, stopwatch: Stopwatch) -> None:
+        super().__init__(config)
+        self.stopwatch = stopwatch
+
+    def estimate(self, image, boxes=None):
+        with self.stopwatch:
+            return super().estimate(image, boxes)
 
 
 def main() -> None:
@@ -68,9 +60,11 @@ def main() -> None:
     for s in seqs:
         images = [img for _, img in MotSequenceSource(s.path)]
         for m in methods:
-            res, fails = track_with_cmc(s, dets[s.name], images, cfg, m, timing[m]["cmc"], timing[m]["tracker"])
-            results[m][s.name] = res
-            failures[m] += fails
+            tracker = TimedTracker(SCTTracker(cfg, (s.info.im_width, s.info.im_height)), timing[m]["tracker"])
+            cmc = TimedCMC(CMCConfig(m), timing[m]["cmc"]) if m != "none" else None
+            per_frame = frame_arrays(dets[s.name], s.info.seq_length)
+            results[m][s.name] = track_frames(tracker, per_frame, images=images, cmc=cmc)
+            failures[m] += cmc.failures if cmc is not None else 0
     groups = defaultdict(list)
     for s in seqs:
         groups[mode[s.name]].append(s.name)

@@ -486,7 +486,9 @@ def run_track(
     sources = resolve_sources([*(s.path for s in live_seqs), *other]) if live_seqs or other else []
     report = TrackReport(out_dir, predictor=cfg.tracker.predictor)
     if public:
-        report.public_frames = track_sequences(public, dets, cfg.tracker, out_dir, progress)
+        if cfg.cmc.method != "none" and any(not s.has_images for s in public):
+            raise SctmotError("camera-motion compensation needs the frames; a sequence without images has none")
+        report.public_frames = track_sequences(public, dets, cfg.tracker, out_dir, progress, cfg.cmc)
         report.public_sequences = len(public)
     if sources:
         pipe = Pipeline(cfg)

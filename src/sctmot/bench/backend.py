@@ -149,6 +149,9 @@ class TimedTracker:
     def reset(self) -> None:
         self.tracker.reset()
 
+    def __getattr__(self, name: str) -> Any:  # the wrapped tracker's other methods (apply_camera_motion, ...)
+        return getattr(self.tracker, name)
+
 
 @dataclass
 class RunResult:

@@ -49,6 +49,12 @@ from sctmot.cli.options import input_size_option, set_option, split_option
 )
 @click.option("--detector", default=None, help="Detector weights, a path or a bundled name (default: the pipeline's).")
 @input_size_option()
+@click.option(
+    "--cmc",
+    type=click.Choice(["none", "sparse", "ecc"]),
+    default=None,
+    help="Camera-motion compensation (needs frames): sparse optical flow + RANSAC, or ECC. Default: the config's.",
+)
 @click.option("--min-score", type=click.FloatRange(0.0, 1.0), default=None, help="Drop detections below (0.05).")
 @click.option(
     "--threads", type=click.IntRange(min=0), default=None, help="torch threads for the detector (0: torch's own)."
@@ -67,6 +73,7 @@ def track(
     detector: str | None,
     input_size: tuple[int, int] | None,
     min_score: float | None,
+    cmc: str | None,
     threads: int | None,
     split: str,
 ) -> None:
@@ -81,7 +88,7 @@ def track(
 
     items = [*sources, *([seqs_root] if seqs_root is not None else [])]
     given = {"detector": detector, "input_size": input_size, "min_score": min_score, "threads": threads}
-    given |= {"tracker.predictor": predictor, "tracker.weights": weights}
+    given |= {"tracker.predictor": predictor, "tracker.weights": weights, "cmc.method": cmc}
     params = parse_overrides(overrides, "--set") | {k: v for k, v in given.items() if v is not None}
     if predictor is not None and weights is None:
         params["tracker.weights"] = None  # a swapped predictor does not inherit the config's weights file

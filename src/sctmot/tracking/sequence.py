@@ -12,14 +12,16 @@ Example:
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from sctmot.errors import SctmotError
 from sctmot.io.mot import MotTable, Sequence
 from sctmot.tracking.base import Tracker
+from sctmot.tracking.cmc import CameraMotion, CMCConfig
 
 if TYPE_CHECKING:
     from sctmot.tracking.tracker import TrackerConfig
@@ -41,7 +43,11 @@ def tracks_to_table(rows: np.ndarray) -> MotTable:
 
 
 def track_frames(
-    tracker: Tracker, per_frame: list[np.ndarray], on_frame: Callable[[int], Any] | None = None
+    tracker: Tracker,
+    per_frame: list[np.ndarray],
+    on_frame: Callable[[int], Any] | None = None,
+    images: Iterable[np.ndarray] | None = None,
+    cmc: CameraMotion | None = None,
 ) -> MotTable:
     """Feed frames 1..len(per_frame) to ``tracker.update`` and collect the results as a MOT table.
 
@@ -49,10 +55,20 @@ def track_frames(
         tracker: a :class:`~sctmot.tracking.Tracker`.
         per_frame: detections per frame, from :func:`frame_arrays`.
         on_frame: optional callback after each frame (e.g. a progress bar's ``update``).
+        images: the frames, one per entry of ``per_frame`` (needed by ``cmc``).
+        cmc: camera-motion compensation: each frame's camera motion is applied to the tracker
+            (``apply_camera_motion``) before its update.
     """
+    if cmc is not None and images is None:
+        raise SctmotError("camera-motion compensation needs the frames (images)")
+    frames = iter(images) if images is not None else None
     rows = []
     for f, dets in enumerate(per_frame, 1):
+        if cmc is not None:
+            tracker.apply_camera_motion(cmc.estimate(next(frames)))
         out = tracker.update(dets)
+        if cmc is not None:
+            cmc.mask_boxes(out[:, :4])
         if len(out):
             rows.append(np.concatenate([np.full((len(out), 1), f), out], 1))
         if on_frame is not None:
@@ -66,14 +82,17 @@ def track_sequences(
     config: TrackerConfig,
     out_dir: str | Path,
     progress: bool = True,
+    cmc: CMCConfig | None = None,
 ) -> int:
     """Track every sequence on its detections with :class:`~sctmot.tracking.SCTTracker` and write
     ``out_dir/<SEQ>.txt`` (MOTChallenge results); returns the number of frames tracked.
 
-    One tracker per sequence, sized to its frames; the motion predictor is loaded once for all of them.
+    One tracker per sequence, sized to its frames; the motion predictor is loaded once for all of them. With
+    ``cmc`` (method other than ``none``) the sequences' frames are read for camera-motion compensation.
     """
     from tqdm import tqdm
 
+    from sctmot.io.frames import MotSequenceSource
     from sctmot.io.mot import write_results
     from sctmot.tracking.tracker import SCTTracker
 
@@ -81,6 +100,11 @@ def track_sequences(
     with tqdm(total=total, desc="track", unit="frame", leave=False, disable=not progress) as bar:
         for seq in seqs:
             tracker = SCTTracker(config, (seq.info.im_width, seq.info.im_height))
-            res = track_frames(tracker, frame_arrays(detections[seq.name], seq.info.seq_length), bar.update)
+            per_frame = frame_arrays(detections[seq.name], seq.info.seq_length)
+            if cmc is not None and cmc.method != "none":
+                images = (img for _, img in MotSequenceSource(seq.path))
+                res = track_frames(tracker, per_frame, bar.update, images, CameraMotion(cmc))
+            else:
+                res = track_frames(tracker, per_frame, bar.update)
             write_results(res, Path(out_dir) / f"{seq.name}.txt")
     return total
