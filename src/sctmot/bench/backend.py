@@ -56,8 +56,8 @@ NOTES = (
 REFERENCE = "bytetrack"
 
 NOTES_TUNED = (
-    "Tuned rows: each tracker's search_space (sctmot.tracking.TRACKERS) searched for the best mean HOTA over perturb "
-    "presets (seed 0) of uavswarm-train sequences (never the scored ones):"
+    "Tuned rows: each tracker's search_space (sctmot.tracking.TRACKERS) searched for the best mean HOTA on training "
+    "sequences (never the scored ones), on the perturb presets (seed 0) or detector output listed here:"
 )
 
 
@@ -191,15 +191,20 @@ def load_bench_inputs(
         split: a named split (:func:`~sctmot.io.splits.select_split`).
         limit: keep this many sequences, evenly spread over the sorted names.
     """
-    seqs = select_split(discover_sequences(gt_root), split)
-    if limit is not None and limit < len(seqs):
-        seqs = [seqs[i] for i in np.linspace(0, len(seqs) - 1, max(limit, 1)).round().astype(int)]
+    seqs = pick_sequences(select_split(discover_sequences(gt_root), split), limit)
     gts = {s.name: (s.load_gt(), s.info) for s in seqs}
     frames = {}
     if det_dir is not None:
         dets = read_sequence_detections(seqs, det_dir)
         frames = {s.name: (frame_arrays(dets[s.name], s.info.seq_length), s.info) for s in seqs}
     return gts, frames
+
+
+def pick_sequences(seqs: list, limit: int | None) -> list:
+    """``limit`` of ``seqs`` evenly spread over their (sorted) order; all of them when ``limit`` is ``None``."""
+    if limit is None or limit >= len(seqs):
+        return list(seqs)
+    return [seqs[i] for i in np.linspace(0, len(seqs) - 1, max(limit, 1)).round().astype(int)]
 
 
 def grid(name: str) -> list[dict[str, Any]]:
@@ -226,13 +231,17 @@ def tune(
     presets: Iterable[str],
     seed: int = 0,
     progress: Callable[[str], None] | None = None,
+    frame_sets: dict[str, dict[str, tuple[list[np.ndarray], SeqInfo]]] | None = None,
 ) -> tuple[dict[str, Any], list[tuple[dict[str, Any], float]]]:
     """Grid-search ``spec``'s main thresholds for the best mean HOTA over ``presets`` of ``gts``.
+
+    ``frame_sets`` (name -> :func:`run_tracker` input) replaces the perturbed presets, e.g. with a detector's
+    output on training sequences.
 
     Returns:
         The best parameters and every ``(params, mean HOTA)`` tried.
     """
-    per_preset = {p: perturbed_frames(gts, p, seed) for p in presets}
+    per_preset = frame_sets if frame_sets is not None else {p: perturbed_frames(gts, p, seed) for p in presets}
     tried = []
     for params in grid(spec.name):
         trial = replace(spec, params={**spec.params, **params})
@@ -329,6 +338,7 @@ def run_backend(
     tune_seqs: int = 8,
     tuned: dict[str, dict[str, Any]] | None = None,
     progress: bool = True,
+    tune_detections: Path | None = None,
 ) -> BackendReport:
     """Every tracker of ``trackers`` on the same detections, scored with TrackEval, timed in one process.
 
@@ -343,6 +353,8 @@ def run_backend(
             the root's ``uavswarm-train`` split, mean HOTA over ``tune_presets`` perturbations, seed 0).
         tuned: tuned parameters reused from earlier reports (:func:`load_tuned`); no tuning then.
         progress: tqdm bars.
+        tune_detections: tune on these detection files of ``tune_on``'s sequences (all of them, e.g. a
+            detector's output on a training split) instead of on perturbations of its uavswarm-train split.
     """
     from tqdm import tqdm
 
@@ -352,12 +364,18 @@ def run_backend(
     search = tuned is None
     tuned = dict(tuned or {})
     if tune_on is not None and search:
-        train, _ = load_bench_inputs(tune_on, None, "uavswarm-train", limit=tune_seqs)
-        presets = [p for p in tune_presets if p]
+        sets = None
+        if tune_detections is not None:
+            train, train_frames = load_bench_inputs(tune_on, tune_detections, "all", limit=tune_seqs)
+            presets, sets = ["detections"], {"detections": train_frames}
+        else:
+            train, _ = load_bench_inputs(tune_on, None, "uavswarm-train", limit=tune_seqs)
+            presets = [p for p in tune_presets if p]
         for spec in tqdm(specs, desc="tune", unit="tracker", leave=False, disable=not progress):
             if spec.name in tuned:
                 continue  # sctmot is tuned once (first sctmot row's predictor); its ablation rows share it
-            best, tried = tune(spec, factory, train, presets, progress=tqdm.write if progress else None)
+            log = tqdm.write if progress else None
+            best, tried = tune(spec, factory, train, presets, progress=log, frame_sets=sets)
             grid_rows = [{"params": p, "mean_HOTA": h} for p, h in tried]
             tuned[spec.name] = {"params": best, "grid": grid_rows, "presets": presets, "sequences": len(train)}
     rows_specs: list[TrackerSpec] = list(specs)

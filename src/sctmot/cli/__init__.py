@@ -58,6 +58,7 @@ def train() -> None:
         "backend": "sctmot.cli.bench_backend_cmd:bench_backend",
         "simulator": "sctmot.cli.bench_simulator_cmd:bench_simulator",
         "detector": "sctmot.cli.bench_detector_cmd:bench_detector",
+        "pipeline": "sctmot.cli.bench_pipeline_cmd:bench_pipeline",
     },
 )
 def bench() -> None:
