@@ -67,8 +67,12 @@ def main() -> None:
             for p in procs:
                 p.terminate()
         rows.append({"phase": phase, "one": one, "pool": default, "ratio": default / one})
-    cols = [Column("phase", width=8, fmt="", align="<"), Column("one", "1 thread ms/frame", 18, ".2f"),
-            Column("pool", f"{pool}-thread pool ms/frame", 24, ".2f"), Column("ratio", "pool / 1", 10, ".2f")]  # fmt: skip
+    cols = [
+        Column("phase", width=8, fmt="", align="<"),
+        Column("one", "1 thread ms/frame", 18, ".2f"),
+        Column("pool", f"{pool}-thread pool ms/frame", 24, ".2f"),
+        Column("ratio", "pool / 1", 10, ".2f"),
+    ]
     n = sum(len(f) for f, _ in frames.values())
     print(f"SMTP back-end, {len(frames)} uavswarm-val sequences, {n} frames, perturb medium seed 0, "
           f"{os.cpu_count()} cores, load {args.load} busy processes")  # fmt: skip
