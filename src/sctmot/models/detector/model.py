@@ -115,7 +115,13 @@ class Detector(nn.Module):
 
     @torch.no_grad()
     def detect(self, frames: list[np.ndarray] | np.ndarray, priors: TrackPriors | None = None) -> list[Detections]:
-        """Letterbox ``(H, W, 3)`` BGR uint8 frames (cv2 order), detect, and map boxes back to each frame."""
+        """Letterbox ``(H, W, 3)`` BGR uint8 frames (cv2 order), detect, and map boxes back to each frame.
+
+        Returns one :class:`Detections` per frame (torch tensors: boxes ``(N, 4)`` xyxy in the frame's pixels,
+        scores, classes) holding every box the model keeps: score >= ``cfg.conf_thresh`` (0.01, the paper's),
+        after NMS. The pipeline and ``sctmot detect`` drop boxes below ``min_score`` (0.05) before tracking;
+        :class:`sctmot.detectors.SctmotDetector` gives the same boxes as NumPy float64 arrays.
+        """
         frames = [frames] if isinstance(frames, np.ndarray) else list(frames)
         boxes = [Letterbox.fit((f.shape[1], f.shape[0]), tuple(self.cfg.input_size)) for f in frames]
         batch = torch.from_numpy(np.stack([lb.apply(f)[..., ::-1] for lb, f in zip(boxes, frames, strict=True)]))
