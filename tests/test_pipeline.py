@@ -154,3 +154,17 @@ def test_track_with_no_source_is_one_line_error(tmp_path, capsys):
     with pytest.raises(SystemExit) as exc:
         main(["track", "--out", str(tmp_path / "o")])
     assert exc.value.code == 2 and "no source given" in capsys.readouterr().err
+
+
+def test_an_image_folder_with_mixed_sizes_is_an_error_naming_the_file(tmp_path):
+    cv2.imwrite(str(tmp_path / "a.png"), np.zeros((20, 30, 3), np.uint8))
+    cv2.imwrite(str(tmp_path / "b.png"), np.zeros((20, 40, 3), np.uint8))
+    with pytest.raises(SctmotError, match=r"b\.png: 40x20 differs from the folder's first image \(30x20\)"):
+        list(ImageFolderSource(tmp_path))
+
+
+def test_a_missing_camera_index_is_one_error():
+    from sctmot.io.frames import open_frames
+
+    with pytest.raises(SctmotError, match="camera 9: cannot open"):
+        open_frames("9")

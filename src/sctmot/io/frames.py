@@ -29,6 +29,7 @@ from sctmot.io.mot import Sequence, read_seqinfo
 
 __all__ = [
     "IMAGE_EXTENSIONS",
+    "CameraSource",
     "FrameSource",
     "ImageFolderSource",
     "MotSequenceSource",
@@ -115,6 +116,43 @@ class VideoSource(FrameSource):
             raise SctmotError(f"{self.path}: no frame could be decoded")
 
 
+class CameraSource(FrameSource):
+    """Live frames of camera ``index`` (OpenCV's device numbering) until the stream ends or the run is stopped.
+
+    Its length is unknown (0).
+    """
+
+    def __init__(self, index: int) -> None:
+        self.index = int(index)
+        self.path = Path(f"camera{self.index}")
+        cap = self._open()
+        self.fps = float(cap.get(cv2.CAP_PROP_FPS)) or 30.0
+        cap.release()
+
+    def _open(self) -> cv2.VideoCapture:
+        cap = cv2.VideoCapture(self.index)
+        if not cap.isOpened():
+            cap.release()
+            raise SctmotError(f"camera {self.index}: cannot open (no such device, or it is busy)")
+        return cap
+
+    def __len__(self) -> int:
+        return 0
+
+    def __iter__(self) -> Iterator[tuple[int, np.ndarray]]:
+        cap = self._open()
+        try:
+            frame = 0
+            while True:
+                ok, img = cap.read()
+                if not ok:
+                    break
+                frame += 1
+                yield frame, img
+        finally:
+            cap.release()
+
+
 class ImageFolderSource(FrameSource):
     """Images of a folder in file-name order; frame ``k`` is the ``k``-th image."""
 
@@ -130,8 +168,17 @@ class ImageFolderSource(FrameSource):
         return len(self.files)
 
     def __iter__(self) -> Iterator[tuple[int, np.ndarray]]:
+        size = None
         for frame, p in enumerate(self.files, 1):
-            yield frame, read_image(p)
+            img = read_image(p)
+            if size is None:
+                size = img.shape[:2]
+            elif img.shape[:2] != size:
+                raise SctmotError(
+                    f"{p}: {img.shape[1]}x{img.shape[0]} differs from the folder's first image "
+                    f"({size[1]}x{size[0]}); one video has one frame size"
+                )
+            yield frame, img
 
 
 class MotSequenceSource(FrameSource):
@@ -152,11 +199,14 @@ class MotSequenceSource(FrameSource):
 
 
 def open_frames(path: str | Path) -> FrameSource:
-    """The frame source for ``path``: a MOT sequence folder (has ``seqinfo.ini``), an image folder, or a video.
+    """The frame source for ``path``: a MOT sequence folder (has ``seqinfo.ini``), an image folder, a video, or a
+    camera index (a number that names no file, e.g. ``0``).
 
     Raises:
-        SctmotError: missing path, empty folder, or an unreadable video.
+        SctmotError: missing path, empty folder, an unreadable video or a camera that cannot be opened.
     """
+    if str(path).isdecimal() and not Path(path).exists():
+        return CameraSource(int(str(path)))
     path = Path(path)
     if path.is_dir():
         return MotSequenceSource(path) if (path / "seqinfo.ini").is_file() else ImageFolderSource(path)
