@@ -18,7 +18,7 @@ from collections import defaultdict
 
 from sctmot.bench.backend import TimedTracker
 from sctmot.bench.timer import Stopwatch
-from sctmot.config import load_config
+from sctmot.config import load_config, parse_overrides, with_overrides
 from sctmot.eval.mot_metrics import evaluate_tables
 from sctmot.io.frames import MotSequenceSource
 from sctmot.io.mot import discover_sequences, read_sequence_detections
@@ -46,9 +46,17 @@ def main() -> None:
     ap.add_argument("--detections", required=True, help="Folder of <SEQ>.txt detection files.")
     ap.add_argument("--methods", default="none,sparse,ecc")
     ap.add_argument("--config", default=None, help="TrackerConfig YAML or bundled name (default: the defaults).")
+    ap.add_argument(
+        "--cmc-set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="Override a CMCConfig field for every method but none (repeatable), e.g. quality=0.001.",
+    )
     ap.add_argument("--json", default=None)
     args = ap.parse_args()
     cfg = load_config(TrackerConfig, args.config)
+    cmc_fields = parse_overrides(args.cmc_set, "--cmc-set")
     seqs = discover_sequences(args.seqs)
     dets = read_sequence_detections(seqs, args.detections)
     mode = {s.name: json.loads((s.path / "synthswarm.json").read_text())["camera"] for s in seqs}
@@ -61,7 +69,7 @@ def main() -> None:
         images = [img for _, img in MotSequenceSource(s.path)]
         for m in methods:
             tracker = TimedTracker(SCTTracker(cfg, (s.info.im_width, s.info.im_height)), timing[m]["tracker"])
-            cmc = TimedCMC(CMCConfig(m), timing[m]["cmc"]) if m != "none" else None
+            cmc = TimedCMC(with_overrides(CMCConfig(m), cmc_fields), timing[m]["cmc"]) if m != "none" else None
             per_frame = frame_arrays(dets[s.name], s.info.seq_length)
             results[m][s.name] = track_frames(tracker, per_frame, images=images, cmc=cmc)
             failures[m] += cmc.failures if cmc is not None else 0
@@ -86,7 +94,8 @@ def main() -> None:
               f"failed estimates {failures[m]} of {frames} frames")  # fmt: skip
     if args.json:
         write_json(args.json, {"rows": rows, "ms_per_frame": cost, "failures": failures, "frames": frames,
-                               "config": args.config, "seqs": args.seqs, "detections": args.detections})  # fmt: skip
+                               "config": args.config, "cmc_set": cmc_fields, "seqs": args.seqs,
+                               "detections": args.detections})  # fmt: skip
 
 
 if __name__ == "__main__":
