@@ -16,7 +16,7 @@ import argparse
 import json
 from collections import defaultdict
 
-from sctmot.bench.backend import TimedTracker
+from sctmot.bench.backend import TimedCMC, TimedTracker
 from sctmot.bench.timer import Stopwatch
 from sctmot.config import load_config, parse_overrides, with_overrides
 from sctmot.eval.mot_metrics import evaluate_tables
@@ -24,20 +24,8 @@ from sctmot.io.frames import MotSequenceSource
 from sctmot.io.mot import discover_sequences, read_sequence_detections
 from sctmot.io.report import Column, format_table, write_json
 from sctmot.tracking import SCTTracker, TrackerConfig
-from sctmot.tracking.cmc import CameraMotion, CMCConfig
+from sctmot.tracking.cmc import CMCConfig
 from sctmot.tracking.sequence import frame_arrays, track_frames
-
-
-class TimedCMC(CameraMotion):
-    """Camera motion whose estimates are timed by ``stopwatch``."""
-
-    def __init__(self, config: CMCConfig, stopwatch: Stopwatch) -> None:
-        super().__init__(config)
-        self.stopwatch = stopwatch
-
-    def estimate(self, image, boxes=None):
-        with self.stopwatch:
-            return super().estimate(image, boxes)
 
 
 def main() -> None:

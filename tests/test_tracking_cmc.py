@@ -14,7 +14,8 @@ from sctmot.tracking.tracklet import TrackletBank
 
 def _texture(w: int = 320, h: int = 240, seed: int = 0) -> np.ndarray:
     rng = np.random.default_rng(seed)
-    img = cv2.GaussianBlur((rng.random((h, w)) * 255).astype(np.uint8), (0, 0), 2.5)
+    img = cv2.GaussianBlur((rng.random((h, w)) * 255).astype(np.uint8), (0, 0), 6.0)  # sky-like, low frequency
+    img = cv2.normalize(img, None, 0, 255, cv2.NORM_MINMAX)
     return cv2.cvtColor(img, cv2.COLOR_GRAY2BGR)
 
 

@@ -69,7 +69,8 @@ class PipelineConfig:
             detections below its ``low_thresh``).
         threads: torch CPU threads for the detector (0: leave the process's setting). The tracker's learned
             predictor runs with one thread whatever this is.
-        cmc: camera-motion compensation (:mod:`sctmot.tracking.cmc`; ``method: none`` turns it off).
+        cmc: camera-motion compensation (:mod:`sctmot.tracking.cmc`; ``method: none`` turns it off). It runs
+            wherever frames are available (a ground-truth-only sequence tracked on its detection file has none).
         tracker: the tracker's settings.
     """
 
@@ -77,7 +78,7 @@ class PipelineConfig:
     input_size: tuple[int, int] | None = None
     min_score: float = 0.05
     threads: int = 0
-    cmc: CMCConfig = field(default_factory=lambda: CMCConfig("none"))
+    cmc: CMCConfig = field(default_factory=CMCConfig)
     tracker: TrackerConfig = field(default_factory=TrackerConfig)
 
 
@@ -486,8 +487,6 @@ def run_track(
     sources = resolve_sources([*(s.path for s in live_seqs), *other]) if live_seqs or other else []
     report = TrackReport(out_dir, predictor=cfg.tracker.predictor)
     if public:
-        if cfg.cmc.method != "none" and any(not s.has_images for s in public):
-            raise SctmotError("camera-motion compensation needs the frames; a sequence without images has none")
         report.public_frames = track_sequences(public, dets, cfg.tracker, out_dir, progress, cfg.cmc)
         report.public_sequences = len(public)
     if sources:

@@ -43,6 +43,7 @@ from sctmot.io.report import Column, format_table
 from sctmot.io.splits import select_split
 from sctmot.motion import MotionPredictor
 from sctmot.tracking import TRACKERS, Tracker, TrackerConfig
+from sctmot.tracking.cmc import CameraMotion, CMCConfig
 from sctmot.tracking.sequence import frame_arrays, track_frames
 
 NOTES = (
@@ -166,16 +167,42 @@ class RunResult:
         return 1000.0 * self.seconds / max(self.frames, 1)
 
 
-def run_tracker(make: Callable[[SeqInfo], Tracker], frames: dict[str, tuple[list[np.ndarray], SeqInfo]]) -> RunResult:
-    """Run a fresh tracker per sequence; time only the ``update`` calls.
+class TimedCMC(CameraMotion):
+    """Camera-motion estimates timed by ``stopwatch`` (with the tracker's: the back-end time of a row)."""
+
+    def __init__(self, config: CMCConfig, stopwatch: Stopwatch) -> None:
+        super().__init__(config)
+        self.stopwatch = stopwatch
+
+    def estimate(self, image: np.ndarray, boxes: np.ndarray | None = None) -> np.ndarray:
+        with self.stopwatch:
+            return super().estimate(image, boxes)
+
+
+def run_tracker(
+    make: Callable[[SeqInfo], Tracker],
+    frames: dict[str, tuple[list[np.ndarray], SeqInfo]],
+    cmc: CMCConfig | None = None,
+    image_dirs: dict[str, Path] | None = None,
+) -> RunResult:
+    """Run a fresh tracker per sequence; time only the ``update`` calls (and the camera-motion estimates).
 
     Args:
         make: builds the tracker for a sequence.
         frames: ``{sequence: (per-frame detection arrays, seqinfo)}`` from :func:`frame_arrays`.
+        cmc: camera-motion compensation for the sequences of ``image_dirs`` (their frames are read, untimed).
+        image_dirs: ``{sequence: MOT sequence folder with images}``.
     """
+    from sctmot.io.frames import MotSequenceSource
+
     results, stopwatch, n = {}, Stopwatch(), 0
     for seq, (per_frame, info) in frames.items():
-        results[seq] = track_frames(TimedTracker(make(info), stopwatch), per_frame)
+        tracker = TimedTracker(make(info), stopwatch)
+        if cmc is not None and cmc.method != "none" and seq in (image_dirs or {}):
+            images = (img for _, img in MotSequenceSource(image_dirs[seq]))
+            results[seq] = track_frames(tracker, per_frame, images=images, cmc=TimedCMC(cmc, stopwatch))
+        else:
+            results[seq] = track_frames(tracker, per_frame)
         n += len(per_frame)
     return RunResult(results, stopwatch.seconds, n)
 
@@ -232,11 +259,14 @@ def tune(
     seed: int = 0,
     progress: Callable[[str], None] | None = None,
     frame_sets: dict[str, dict[str, tuple[list[np.ndarray], SeqInfo]]] | None = None,
+    cmc: CMCConfig | None = None,
+    image_dirs: dict[str, Path] | None = None,
 ) -> tuple[dict[str, Any], list[tuple[dict[str, Any], float]]]:
     """Grid-search ``spec``'s main thresholds for the best mean HOTA over ``presets`` of ``gts``.
 
     ``frame_sets`` (name -> :func:`run_tracker` input) replaces the perturbed presets, e.g. with a detector's
-    output on training sequences.
+    output on training sequences; ``cmc`` and ``image_dirs`` are :func:`run_tracker`'s, for the trackers that use
+    camera-motion compensation (``motion_swappable``: sctmot).
 
     Returns:
         The best parameters and every ``(params, mean HOTA)`` tried.
@@ -245,7 +275,11 @@ def tune(
     tried = []
     for params in grid(spec.name):
         trial = replace(spec, params={**spec.params, **params})
-        runs = [run_tracker(lambda info, t=trial: factory(t, info), frames) for frames in per_preset.values()]
+        own = cmc if TRACKERS.get(spec.name).motion_swappable else None
+        runs = [
+            run_tracker(lambda info, t=trial: factory(t, info), frames, own, image_dirs)
+            for frames in per_preset.values()
+        ]
         hota = [evaluate_tables(gts, r.results)["combined"]["HOTA"] for r in runs]
         tried.append((params, float(np.mean(hota))))
         if progress is not None:
@@ -339,6 +373,7 @@ def run_backend(
     tuned: dict[str, dict[str, Any]] | None = None,
     progress: bool = True,
     tune_detections: Path | None = None,
+    cmc: CMCConfig | None = None,
 ) -> BackendReport:
     """Every tracker of ``trackers`` on the same detections, scored with TrackEval, timed in one process.
 
@@ -355,6 +390,8 @@ def run_backend(
         progress: tqdm bars.
         tune_detections: tune on these detection files of ``tune_on``'s sequences (all of them, e.g. a
             detector's output on a training split) instead of on perturbations of its uavswarm-train split.
+        cmc: camera-motion compensation for the sctmot rows on sequences with images (as the pipeline does);
+            ``None`` tracks without it.
     """
     from tqdm import tqdm
 
@@ -375,7 +412,8 @@ def run_backend(
             if spec.name in tuned:
                 continue  # sctmot is tuned once (first sctmot row's predictor); its ablation rows share it
             log = tqdm.write if progress else None
-            best, tried = tune(spec, factory, train, presets, progress=log, frame_sets=sets)
+            dirs = _image_dirs(tune_on) if cmc is not None and sets is not None else None
+            best, tried = tune(spec, factory, train, presets, progress=log, frame_sets=sets, cmc=cmc, image_dirs=dirs)
             grid_rows = [{"params": p, "mean_HOTA": h} for p, h in tried]
             tuned[spec.name] = {"params": best, "grid": grid_rows, "presets": presets, "sequences": len(train)}
     rows_specs: list[TrackerSpec] = list(specs)
@@ -385,7 +423,14 @@ def run_backend(
             with_tuned_row.add(spec.name)
             rows_specs.append(replace(spec, label=f"{spec.label} (tuned)", params=tuned[spec.name]["params"]))
     rows = []
+    dirs = _image_dirs(gt_root) if cmc is not None else None
     for spec in tqdm(rows_specs, desc="bench", unit="tracker", leave=False, disable=not progress):
-        rows.append(score_row(spec, run_tracker(lambda info, s=spec: factory(s, info), frames), gts))
+        own = cmc if TRACKERS.get(spec.name).motion_swappable else None
+        rows.append(score_row(spec, run_tracker(lambda info, s=spec: factory(s, info), frames, own, dirs), gts))
     add_time_ratio(rows)
     return BackendReport(rows, tuned, sorted(gts), sum(len(f) for f, _ in frames.values()))
+
+
+def _image_dirs(root: Path) -> dict[str, Path]:
+    """``{name: folder}`` of the sequences under ``root`` that have images."""
+    return {s.name: s.path for s in discover_sequences(root) if s.has_images}

@@ -6,7 +6,8 @@ detector's output, with the pipeline's speed next to the detector's alone.
 2. Every tracker of ``trackers`` runs on those detections (:func:`sctmot.bench.backend.run_backend`): HOTA, MOTA,
    IDF1, IDSW, ..., default and, with ``tune_on``, tuned on the training sequences' detector output.
 3. Pipeline frames/s = frames / (detector time + the sctmot row's tracker time), both measured in this run; the
-   ratio to detector-only frames/s says what tracking costs on top of detection.
+   ratio to detector-only frames/s says what tracking costs on top of detection. The sctmot rows track as the
+   pipeline does, with its camera-motion compensation (timed with the tracker); the baselines track without.
 
 Example::
 
@@ -128,6 +129,6 @@ def run_pipeline_bench(
         _detect(detector, pick, tune_dir, cfg.min_score, progress)
     backend = run_backend(
         data, det_dir, trackers, split, cfg.tracker or TrackerConfig(), tune_on=tune_on, tune_seqs=tune_seqs,
-        progress=progress, tune_detections=tune_dir,
+        progress=progress, tune_detections=tune_dir, cmc=cfg.cmc,
     )  # fmt: skip
     return PipelineBenchReport(backend, str(cfg.detector), frames, seconds)

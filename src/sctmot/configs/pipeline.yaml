@@ -5,14 +5,14 @@ input_size: null                     # the weights' own network input (704x416 f
 min_score: 0.05                      # detections below are dropped before tracking
 threads: 0                           # torch threads for the detector (0: the process's setting)
 cmc:                                 # camera-motion compensation (sctmot.tracking.cmc.CMCConfig)
-  method: none                       # none | sparse | ecc
-  downscale: 2.0
+  method: sparse                     # none | sparse | ecc
+  downscale: 4.0
   max_corners: 400
-  quality: 0.01
+  quality: 0.001
   min_distance: 8
   box_margin: 0.5
   ransac_px: 1.5
-  min_inliers: 12
+  min_inliers: 8
   ecc_iterations: 50
   ecc_eps: 0.0001
 tracker:

@@ -48,7 +48,8 @@ IDENTITY = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
 
 @dataclass
 class CMCConfig:
-    """Settings of :class:`CameraMotion`.
+    """Settings of :class:`CameraMotion` (defaults chosen on the SynthSwarm val split, seed 0: at 2x downscale and
+    corner quality 0.01 a clear sky gave too few corners in 39 % of the frames; see BENCHMARKS.md).
 
     Attributes:
         method: ``none``, ``sparse`` or ``ecc`` (module docstring).
@@ -61,13 +62,13 @@ class CMCConfig:
     """
 
     method: str = "sparse"
-    downscale: float = 2.0
+    downscale: float = 4.0
     max_corners: int = 400
-    quality: float = 0.01
+    quality: float = 0.001
     min_distance: int = 8
     box_margin: float = 0.5
     ransac_px: float = 1.5
-    min_inliers: int = 12
+    min_inliers: int = 8
     ecc_iterations: int = 50
     ecc_eps: float = 1e-4
 

@@ -88,7 +88,8 @@ def track_sequences(
     ``out_dir/<SEQ>.txt`` (MOTChallenge results); returns the number of frames tracked.
 
     One tracker per sequence, sized to its frames; the motion predictor is loaded once for all of them. With
-    ``cmc`` (method other than ``none``) the sequences' frames are read for camera-motion compensation.
+    ``cmc`` (method other than ``none``) the frames of the sequences that have them are read for camera-motion
+    compensation.
     """
     from tqdm import tqdm
 
@@ -101,7 +102,7 @@ def track_sequences(
         for seq in seqs:
             tracker = SCTTracker(config, (seq.info.im_width, seq.info.im_height))
             per_frame = frame_arrays(detections[seq.name], seq.info.seq_length)
-            if cmc is not None and cmc.method != "none":
+            if cmc is not None and cmc.method != "none" and seq.has_images:
                 images = (img for _, img in MotSequenceSource(seq.path))
                 res = track_frames(tracker, per_frame, bar.update, images, CameraMotion(cmc))
             else:
