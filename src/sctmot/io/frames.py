@@ -101,17 +101,9 @@ class VideoSource(FrameSource):
         return self._length
 
     def __iter__(self) -> Iterator[tuple[int, np.ndarray]]:
-        cap = self._open()
-        try:
-            frame = 0
-            while True:
-                ok, img = cap.read()
-                if not ok:
-                    break
-                frame += 1
-                yield frame, img
-        finally:
-            cap.release()
+        frame = 0
+        for frame, img in _read(self._open()):
+            yield frame, img
         if frame == 0:
             raise SctmotError(f"{self.path}: no frame could be decoded")
 
@@ -140,17 +132,21 @@ class CameraSource(FrameSource):
         return 0
 
     def __iter__(self) -> Iterator[tuple[int, np.ndarray]]:
-        cap = self._open()
-        try:
-            frame = 0
-            while True:
-                ok, img = cap.read()
-                if not ok:
-                    break
-                frame += 1
-                yield frame, img
-        finally:
-            cap.release()
+        yield from _read(self._open())
+
+
+def _read(cap: cv2.VideoCapture) -> Iterator[tuple[int, np.ndarray]]:
+    """``(1-based frame, image)`` of an open capture until it ends; the capture is released after."""
+    try:
+        frame = 0
+        while True:
+            ok, img = cap.read()
+            if not ok:
+                return
+            frame += 1
+            yield frame, img
+    finally:
+        cap.release()
 
 
 class ImageFolderSource(FrameSource):
