@@ -120,3 +120,18 @@ def test_letterbox_shape_padding_and_box_inverse(shape: tuple[int, int], size: t
 def test_letterbox_grayscale_keeps_channels() -> None:
     out, scale, pad = letterbox(np.zeros((10, 20), np.uint8), (40, 40))
     assert out.shape == (40, 40) and scale == 2.0 and pad == (0, 10)
+
+
+def test_a_corrupt_or_truncated_frame_is_skipped_with_a_warning(tmp_path: Path) -> None:
+    from sctmot.errors import CorruptFrameWarning
+
+    for k in (1, 2, 3):
+        cv2.imwrite(str(tmp_path / f"{k:06d}.jpg"), _frame(k))
+    good = (tmp_path / "000002.jpg").read_bytes()
+    (tmp_path / "000002.jpg").write_bytes(good[:-2])  # the end marker lost: OpenCV still decodes it
+    (tmp_path / "000003.jpg").write_bytes(good[: len(good) // 2])  # half a file: OpenCV gives up
+    src = open_frames(tmp_path)
+    with pytest.warns(CorruptFrameWarning) as caught:
+        frames = [f for f, _ in src]
+    assert frames == [1] and src.skipped == 2
+    assert "000002.jpg: truncated JPEG" in str(caught[0].message) and "frame 3 skipped" in str(caught[1].message)

@@ -23,3 +23,11 @@ class InputFileError(SctmotError):
         self.message = message
         where = f"{self.path}:{line}" if line is not None else self.path
         super().__init__(f"{where}: {message}")
+
+
+class CorruptImageError(SctmotError):
+    """An image file that exists but cannot be decoded (corrupt, truncated or not an image)."""
+
+
+class CorruptFrameWarning(UserWarning):
+    """A frame of an image sequence that could not be decoded and was skipped."""

@@ -348,6 +348,7 @@ class TrackSummary:
     tracks: int
     results: Path
     video: Path | None = None
+    skipped: int = 0
 
     @property
     def fps(self) -> float:
@@ -405,7 +406,8 @@ def track_source(
         finally:
             if video is not None:
                 video.close()
-    return TrackSummary(name, frames, time.perf_counter() - start, len(ids), results, video_path)
+    took = time.perf_counter() - start
+    return TrackSummary(name, frames, took, len(ids), results, video_path, getattr(source, "skipped", 0))
 
 
 def _source_fps(source: FrameSource) -> float:
@@ -431,6 +433,7 @@ class TrackReport:
         lines = [
             f"{s.name}: {s.frames} frames, {s.fps:.1f} fps, {s.tracks} tracks -> {s.results}"
             + (f", {s.video}" if s.video else "")
+            + (f" ({s.skipped} corrupt frame(s) skipped)" if s.skipped else "")
             for s in self.live
         ]
         if self.public_sequences:

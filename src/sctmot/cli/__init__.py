@@ -93,8 +93,15 @@ cli.add_command(train)
 cli.add_command(bench)
 
 
+def _one_line_warning(message, category, filename, lineno, line=None) -> str:
+    return f"warning: {message}\n"
+
+
 def main(argv: list[str] | None = None) -> None:
-    """Entry point of the ``sctmot`` console script."""
+    """Entry point of the ``sctmot`` console script (warnings print as one ``warning:`` line)."""
+    import warnings
+
+    warnings.formatwarning = _one_line_warning
     try:
         cli.main(args=argv, prog_name="sctmot", standalone_mode=False)
     except SctmotError as exc:

@@ -17,6 +17,7 @@ Example:
 
 from __future__ import annotations
 
+import warnings
 from abc import ABC, abstractmethod
 from collections.abc import Iterator
 from pathlib import Path
@@ -24,7 +25,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from sctmot.errors import SctmotError
+from sctmot.errors import CorruptFrameWarning, CorruptImageError, SctmotError
 from sctmot.io.mot import Sequence, read_seqinfo
 
 __all__ = [
@@ -56,14 +57,48 @@ def read_image(path: str | Path) -> np.ndarray:
         raise SctmotError(f"{path}: no such image file")
     img = cv2.imread(str(path), cv2.IMREAD_COLOR)
     if img is None:
-        raise SctmotError(f"{path}: cannot read image (corrupt or unsupported format)")
+        raise CorruptImageError(f"{path}: cannot read image (corrupt or unsupported format)")
+    if path.suffix.lower() in (".jpg", ".jpeg") and not _jpeg_complete(path):
+        raise CorruptImageError(f"{path}: truncated JPEG (no end-of-image marker; OpenCV would fill the rest grey)")
     return img
 
 
+def _jpeg_complete(path: Path) -> bool:
+    """Whether a JPEG file ends with its end-of-image marker (a few padding bytes after it are allowed)."""
+    with path.open("rb") as fh:
+        fh.seek(max(path.stat().st_size - 32, 0))
+        return b"\xff\xd9" in fh.read()
+
+
+def _decoded(paths: Iterator[tuple[int, Path]], source: FrameSource) -> Iterator[tuple[int, np.ndarray]]:
+    """``(frame, image)`` for every path that decodes; a corrupt frame is skipped with a
+    :class:`~sctmot.errors.CorruptFrameWarning` and counted in ``source.skipped``; none decoding is an error."""
+    first: CorruptImageError | None = None
+    yielded = False
+    source.skipped = 0
+    for frame, p in paths:
+        try:
+            img = read_image(p)
+        except CorruptImageError as exc:
+            first = first or exc
+            source.skipped += 1
+            warnings.warn(f"{exc}; frame {frame} skipped", CorruptFrameWarning, stacklevel=2)
+            continue
+        yielded = True
+        yield frame, img
+    if first is not None and not yielded:
+        raise SctmotError(f"{first}; no frame of {source.path} could be decoded")
+
+
 class FrameSource(ABC):
-    """An iterable of ``(1-based frame number, BGR uint8 image)``, read lazily."""
+    """An iterable of ``(1-based frame number, BGR uint8 image)``, read lazily.
+
+    Image sequences skip a frame that cannot be decoded (a corrupt or truncated file) with a
+    :class:`~sctmot.errors.CorruptFrameWarning` and count it in :attr:`skipped`; a missing file is an error.
+    """
 
     path: Path
+    skipped: int = 0
 
     @abstractmethod
     def __iter__(self) -> Iterator[tuple[int, np.ndarray]]: ...
@@ -165,8 +200,8 @@ class ImageFolderSource(FrameSource):
 
     def __iter__(self) -> Iterator[tuple[int, np.ndarray]]:
         size = None
-        for frame, p in enumerate(self.files, 1):
-            img = read_image(p)
+        for frame, img in _decoded(enumerate(self.files, 1), self):
+            p = self.files[frame - 1]
             if size is None:
                 size = img.shape[:2]
             elif img.shape[:2] != size:
@@ -190,8 +225,8 @@ class MotSequenceSource(FrameSource):
         return self.sequence.info.seq_length
 
     def __iter__(self) -> Iterator[tuple[int, np.ndarray]]:
-        for frame in range(1, len(self) + 1):
-            yield frame, read_image(self.sequence.image_path(frame))
+        paths = ((f, self.sequence.image_path(f)) for f in range(1, len(self) + 1))
+        yield from _decoded(paths, self)
 
 
 def open_frames(path: str | Path) -> FrameSource:
