@@ -21,8 +21,6 @@ from pathlib import Path
 
 import numpy as np
 
-from sctmot.errors import SctmotError
-
 __all__ = ["DemoResult", "run_demo"]
 
 
@@ -62,13 +60,11 @@ def run_demo(
     from sctmot.eval.mot_metrics import evaluate_tables
     from sctmot.io.frames import MotSequenceSource
     from sctmot.io.mot import discover_sequences, read_results
-    from sctmot.io.report import write_json
+    from sctmot.io.report import check_output_dir, write_json
     from sctmot.pipeline import Pipeline, track_source
     from sctmot.viz.preview import write_sheet
 
-    out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise SctmotError(f"--out {out}: exists and is not a folder")
+    out = check_output_dir(out)
     data = out / "data"
     if replay is not None:
         from sctmot.sim.replay import replay_dataset

@@ -463,14 +463,12 @@ def run_track(
     """
     from sctmot.io.mot import Sequence as MotSequence
     from sctmot.io.mot import discover_sequences, read_sequence_detections
+    from sctmot.io.report import check_output_dir
     from sctmot.io.splits import select_split
     from sctmot.tracking.sequence import track_sequences
     from sctmot.tracking.tracker import shared_predictor
 
     cfg = config or PipelineConfig()
-    out_dir = Path(out_dir)
-    if out_dir.exists() and not out_dir.is_dir():
-        raise SctmotError(f"--out {out_dir}: exists and is not a folder")
     if not items:
         raise SctmotError("no source given: pass a video, an image folder or a MOT sequence (root)")
     shared_predictor(cfg.tracker.predictor, cfg.tracker.weights)  # a bad predictor or weights file fails first
@@ -488,6 +486,7 @@ def run_track(
         live_seqs = [s for s in seqs if s.has_images]
     dets = read_sequence_detections(public, det_dir)
     sources = resolve_sources([*(s.path for s in live_seqs), *other]) if live_seqs or other else []
+    out_dir = check_output_dir(out_dir)
     report = TrackReport(out_dir, predictor=cfg.tracker.predictor)
     if public:
         report.public_frames = track_sequences(public, dets, cfg.tracker, out_dir, progress, cfg.cmc)

@@ -66,6 +66,7 @@ def detect(
     import torch
 
     from sctmot.detectors import build_detector
+    from sctmot.io.report import check_output_dir
     from sctmot.io.splits import discover_roots
     from sctmot.models.detector import load_detector
     from sctmot.pipeline import detect_sequences
@@ -73,6 +74,7 @@ def detect(
     if threads:
         torch.set_num_threads(threads)
     seqs = discover_roots([seqs_root], split, "--seqs")
+    check_output_dir(out)
     if detector is None:
         model = load_detector(weights, input_size=input_size).fuse_for_inference()
     else:

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-__all__ = ["Column", "format_table", "json_safe", "write_json"]
+__all__ = ["Column", "check_output_dir", "format_table", "json_safe", "write_json"]
 
 
 @dataclass(frozen=True)
@@ -85,4 +85,26 @@ def write_json(path: str | Path, doc: Any) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(json_safe(doc), indent=2) + "\n")
+    return path
+
+
+def check_output_dir(path: str | Path, flag: str = "--out") -> Path:
+    """Create the output folder ``path`` (and its parents) and check it can be written, before any work.
+
+    Raises:
+        SctmotError: ``path`` is a file, cannot be created, or is not writable (one line naming the option).
+    """
+    import os
+
+    from sctmot.errors import SctmotError
+
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise SctmotError(f"{flag} {path}: exists and is not a folder")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise SctmotError(f"{flag} {path}: cannot create the folder ({exc.strerror or exc})") from None
+    if not os.access(path, os.W_OK | os.X_OK):
+        raise SctmotError(f"{flag} {path}: the folder is not writable")
     return path

@@ -1,0 +1,65 @@
+"""Bad input to ``sctmot track`` / ``demo`` / ``detect``: one ``error:`` line, exit 2, nothing deep."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from sctmot.cli import main
+
+
+def _run(args: list[str], capsys) -> tuple[int, str]:
+    with pytest.raises(SystemExit) as exc:
+        main(args)
+    err = capsys.readouterr().err.strip()
+    return int(exc.value.code), err
+
+
+@pytest.fixture
+def folder(tmp_path: Path) -> Path:
+    d = tmp_path / "frames"
+    d.mkdir()
+    for k in range(3):
+        cv2.imwrite(str(d / f"{k:03d}.png"), np.full((48, 64, 3), 40 * k, np.uint8))
+    return d
+
+
+def _cases(tmp: Path, folder: Path) -> dict[str, tuple[list[str], str]]:
+    (tmp / "broken.mp4").write_bytes(b"not a video at all")
+    (tmp / "empty").mkdir()
+    (tmp / "afile").write_text("x")
+    empty_video = tmp / "empty.mp4"
+    cv2.VideoWriter(str(empty_video), cv2.VideoWriter_fourcc(*"mp4v"), 30, (64, 48)).release()
+    out = ["--out", str(tmp / "out"), "--predictor", "cv"]
+    return {
+        "unreadable video": (["track", str(tmp / "broken.mp4"), *out], "broken.mp4"),
+        "zero-frame video": (["track", str(empty_video), *out], "empty.mp4"),
+        "missing source": (["track", str(tmp / "nope.mp4"), *out], "no such video file or image folder"),
+        "folder without images": (["track", str(tmp / "empty"), *out], "no image files"),
+        "missing camera": (["track", "7", *out], "camera 7: cannot open"),
+        "output is a file": (["track", str(folder), "--out", str(tmp / "afile")], "exists and is not a folder"),
+        "demo output is a file": (["demo", "--out", str(tmp / "afile"), "--frames", "2"], "exists and is not a folder"),
+        "unknown cmc": (["track", str(folder), *out, "--cmc", "optical"], "Invalid value for '--cmc'"),
+        "typo in --set": (["track", str(folder), *out, "--set", "spatial.sigmaa=1"], "sigmaa"),
+        "missing onnx": (["track", str(folder), *out, "--detector", str(tmp / "d.onnx")], "no such ONNX file"),
+        "detect output is a file": (["detect", "--seqs", str(folder), "--out", str(tmp / "afile")], ""),
+    }
+
+
+CASES = [
+    "unreadable video", "zero-frame video", "missing source", "folder without images", "missing camera",
+    "output is a file", "demo output is a file", "unknown cmc", "typo in --set", "missing onnx",
+    "detect output is a file",
+]  # fmt: skip
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_bad_input_is_one_error_line(case, tmp_path, folder, capsys):
+    if case == "missing onnx":
+        pytest.importorskip("onnxruntime")
+    args, expected = _cases(tmp_path, folder)[case]
+    code, err = _run(args, capsys)
+    assert code == 2 and len(err.splitlines()) == 1 and expected in err and "Traceback" not in err
