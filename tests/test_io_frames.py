@@ -85,8 +85,10 @@ def test_frame_source_errors_are_clear(tmp_path: Path) -> None:
         open_frames(tmp_path / "empty")
     (tmp_path / "bad").mkdir()
     (tmp_path / "bad" / "000001.jpg").write_bytes(b"garbage")
-    with pytest.raises(SctmotError, match=r"000001.jpg: cannot read image"):
-        list(open_frames(tmp_path / "bad"))
+    from sctmot.errors import CorruptFrameWarning
+
+    with pytest.warns(CorruptFrameWarning), pytest.raises(SctmotError, match=r"000001.jpg: cannot read image"):
+        list(open_frames(tmp_path / "bad"))  # no frame decodes: an error
     with pytest.raises(SctmotError, match="no such image file"):
         read_image(tmp_path / "nope.png")
     seq = tmp_path / "SEQ"
