@@ -216,3 +216,34 @@ def test_tracker_loads_the_bundled_weights_once_and_a_rewritten_file_again(tmp_p
     assert SCTTracker(TrackerConfig()).motion.predictor.model.config.decoder_hidden == 24
     with pytest.raises(SctmotError, match="unknown argument"):
         SCTTracker(TrackerConfig(predictor="kalman", weights=str(tmp_path / "smtp.safetensors")))
+
+
+def test_a_long_frame_gap_is_jumped_with_the_same_result():
+    """A jump of 10**6 frames costs what the lost-track buffer costs, and gives what stepping every frame gives."""
+    import time
+
+    dets = np.array([[10.0, 10, 20, 20, 0.9]])
+    a, b = (SCTTracker(TrackerConfig(predictor="cv", max_lost=5), (100, 100)) for _ in range(2))
+    for f in (1, 2, 3):
+        a.update(dets, frame=f)
+        b.update(dets, frame=f)
+    for f in range(4, 20):
+        b.update(np.zeros((0, 5)), frame=f)
+    t = time.perf_counter()
+    out_a = a.update(dets, frame=10**6)
+    assert time.perf_counter() - t < 1.0
+    assert np.array_equal(out_a, b.update(dets, frame=20)) and a.bank.next_id == b.bank.next_id
+
+
+@pytest.mark.parametrize(
+    "dets, message",
+    [
+        (np.array([[1.0, 1, 5, 5, 1.5]]), "score 1.5, outside"),
+        (np.array([[1.0, 1, 5, 5, -0.1]]), "outside"),
+        ([["a", "b", "c", "d", "e"]], "must be numbers"),
+    ],
+)
+def test_update_rejects_bad_scores_and_text(dets, message):
+    trk = SCTTracker(TrackerConfig(predictor="cv"), (64, 48))
+    with pytest.raises(SctmotError, match=message):
+        trk.update(dets)

@@ -274,8 +274,10 @@ class SCTTracker:
             raise SctmotError(f"frame {frame}: frames must increase (last was {self.frame})")
         boxes, scores = self._check_dets(dets, frame)
         embeds = self._check_embeddings(embeddings, len(boxes), frame)
-        while self.frame < frame - 1:
+        # skipped frames are empty frames; once no tracklet is left they change nothing, so a long gap is jumped
+        while self.frame < frame - 1 and self.bank is not None and len(self.bank):
             self._step(np.zeros((0, 4)), np.zeros(0), None, self.frame + 1)
+        self.frame = max(self.frame, frame - 1)
         return self._step(boxes, scores, embeds, frame)
 
     # ------------------------------------------------------------------ steps
@@ -377,7 +379,12 @@ class SCTTracker:
     def _check_dets(dets: np.ndarray | None, frame: int) -> tuple[np.ndarray, np.ndarray]:
         if dets is None:
             return np.zeros((0, 4)), np.zeros(0)
-        d = np.asarray(dets, dtype=np.float64)
+        try:
+            d = np.asarray(dets, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise SctmotError(
+                f"frame {frame}: detections must be numbers, (N, 5|6) [x1,y1,x2,y2,score(,cls)]"
+            ) from None
         if d.size == 0:
             return np.zeros((0, 4)), np.zeros(0)
         if d.ndim != 2 or d.shape[1] not in (5, 6):
@@ -386,6 +393,10 @@ class SCTTracker:
         if bad.any():
             i = int(np.flatnonzero(bad)[0])
             raise SctmotError(f"frame {frame}: detection {i} has a NaN or infinite value: {d[i].tolist()}")
+        out = (d[:, 4] < 0) | (d[:, 4] > 1)
+        if out.any():
+            i = int(np.flatnonzero(out)[0])
+            raise SctmotError(f"frame {frame}: detection {i} has score {d[i, 4]:g}, outside [0, 1]")
         inv = (d[:, 2] <= d[:, 0]) | (d[:, 3] <= d[:, 1])
         if inv.any():
             i = int(np.flatnonzero(inv)[0])
