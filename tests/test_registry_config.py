@@ -85,11 +85,15 @@ def test_a_typo_in_a_model_override_is_an_error():
 
 def _defaults_written_out():
     from sctmot.detections import PerturbConfig
+    from sctmot.models.appearance import AppearanceConfig
     from sctmot.models.detector import DetectorConfig
     from sctmot.tracking import TrackerConfig
+    from sctmot.train.appearance import TrainAppearanceConfig
 
     return [
         ("tracker", TrackerConfig, None),
+        ("appearance", AppearanceConfig, None),
+        ("train-appearance", TrainAppearanceConfig, None),
         ("perturb-medium", PerturbConfig, None),
         ("detector-tiny", DetectorConfig, "model"),
     ]

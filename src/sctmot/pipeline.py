@@ -1,7 +1,8 @@
 """The online SCT-MOT pipeline, frame by frame: frame -> detector (+ fusion hook) -> tracker -> tracks.
 
-:class:`Pipeline` owns the detector and the tracker (the appearance branch joins them when it exists). Each
-:meth:`Pipeline.step` detects one frame and tracks it; when the detector's fusion module reads track priors
+:class:`Pipeline` owns the detector, the appearance branch and the tracker. Each :meth:`Pipeline.step` detects
+one frame, embeds its confident detections (part embeddings of their crops, :mod:`sctmot.models.appearance`) and
+tracks it; when the detector's fusion module reads track priors
 (TG-STFF, IMA), the tracker's forecast for that frame is handed to it first (:class:`~sctmot.models.fusion.
 TrackPriors`, in the detector's input pixels), so the hook sees the tracker's state of frame t-1 while frame t is
 detected. With the default ``identity`` fusion no prior is built.
@@ -35,6 +36,7 @@ from sctmot.errors import SctmotError
 from sctmot.io.frames import FrameSource, MotSequenceSource, open_frames
 from sctmot.io.mot import MotTable, Sequence, _fmt, write_det
 from sctmot.tracking.cmc import CameraMotion, CMCConfig
+from sctmot.tracking.sequence import confident_embeddings
 from sctmot.tracking.tracker import SCTTracker, TrackerConfig
 
 if TYPE_CHECKING:
@@ -71,7 +73,10 @@ class PipelineConfig:
             predictor runs with one thread whatever this is.
         cmc: camera-motion compensation (:mod:`sctmot.tracking.cmc`; ``method: none`` turns it off). It runs
             wherever frames are available (a ground-truth-only sequence tracked on its detection file has none).
-        tracker: the tracker's settings.
+        appearance: the appearance branch's weights (a path or a bundled name) giving the tracker M_A;
+            ``None``: motion only (M_A = 1). It embeds the detections scored at or above the tracker's
+            ``high_thresh`` (the others are matched by IoU).
+        tracker: the tracker's settings (its ``posture_temperature`` is taken from the appearance weights).
     """
 
     detector: str = DEFAULT_DETECTOR
@@ -79,6 +84,7 @@ class PipelineConfig:
     min_score: float = 0.05
     threads: int = 0
     cmc: CMCConfig = field(default_factory=CMCConfig)
+    appearance: str | None = None
     tracker: TrackerConfig = field(default_factory=TrackerConfig)
 
 
@@ -153,6 +159,8 @@ class Pipeline:
             any :class:`~sctmot.detectors.FrameDetector` (ONNX, ultralytics) or a function ``image -> (boxes,
             scores)`` (see :mod:`sctmot.detectors`).
         tracker: an already built tracker (overrides ``config.tracker``).
+        appearance: an appearance branch to use instead of ``config.appearance``
+            (:class:`~sctmot.models.appearance.AppearanceBranch`).
 
     Example (three lines, bundled weights)::
 
@@ -162,7 +170,11 @@ class Pipeline:
     """
 
     def __init__(
-        self, config: PipelineConfig | None = None, detector: Any = None, tracker: SCTTracker | None = None
+        self,
+        config: PipelineConfig | None = None,
+        detector: Any = None,
+        tracker: SCTTracker | None = None,
+        appearance: Any = None,
     ) -> None:
         import torch
 
@@ -172,7 +184,8 @@ class Pipeline:
         if c.threads:
             torch.set_num_threads(c.threads)
         self.detector = build_detector(detector if detector is not None else c.detector, c.input_size)
-        self.tracker = tracker if tracker is not None else SCTTracker(c.tracker)
+        self.appearance = appearance if appearance is not None else load_branch(c.appearance)
+        self.tracker = tracker if tracker is not None else SCTTracker(tracker_config(c.tracker, self.appearance))
         self.cmc = CameraMotion(c.cmc)
         self.reset()
 
@@ -198,7 +211,10 @@ class Pipeline:
         boxes, scores = self.detector.detect(image, priors)
         keep = scores >= self.config.min_score
         dets = file_precision(boxes[keep], scores[keep])
-        tracks = self.tracker.update(dets, frame=frame)
+        embeds = None
+        if self.appearance is not None:
+            embeds = confident_embeddings(self.appearance, image, dets, self.tracker.config.high_thresh)
+        tracks = self.tracker.update(dets, embeds, frame=frame)
         if self.cmc.config.method != "none":
             self.cmc.mask_boxes(tracks[:, :4])
         self.frame = frame
@@ -230,6 +246,24 @@ class Pipeline:
         pos = torch.tensor(centres * lb.scale + np.asarray(lb.pad), dtype=torch.float32)[None]  # (1, K, 2)
         wh = torch.tensor(sizes * lb.scale, dtype=torch.float32)[None]
         return TrackPriors(pos, wh, torch.ones(pos.shape[:2], dtype=torch.bool), None, tuple(cfg.strides))
+
+
+def load_branch(weights: str | Path | None) -> Any:
+    """The appearance branch of ``weights`` (path or bundled name), or ``None`` for none."""
+    if weights is None:
+        return None
+    from sctmot.models.appearance import load_appearance
+
+    return load_appearance(weights)
+
+
+def tracker_config(config: TrackerConfig, appearance: Any) -> TrackerConfig:
+    """``config`` with the appearance branch's posture temperature (what its bank pooling was trained with)."""
+    if appearance is None:
+        return config
+    from dataclasses import replace
+
+    return replace(config, posture_temperature=appearance.config.posture_temperature)
 
 
 def detect_frames(detector: Any, source: Iterable[tuple[int, np.ndarray]], batch: int, min_score: float) -> MotTable:
@@ -472,6 +506,7 @@ def run_track(
     if not items:
         raise SctmotError("no source given: pass a video, an image folder or a MOT sequence (root)")
     shared_predictor(cfg.tracker.predictor, cfg.tracker.weights)  # a bad predictor or weights file fails first
+    branch = load_branch(cfg.appearance)
     seq_items = [Path(i) for i in items if Path(i).is_dir() and _is_mot(Path(i))]
     other = [i for i in items if Path(i) not in seq_items]
     seqs: list[MotSequence] = [s for root in seq_items for s in select_split(discover_sequences(root), split)]
@@ -489,10 +524,11 @@ def run_track(
     out_dir = check_output_dir(out_dir)
     report = TrackReport(out_dir, predictor=cfg.tracker.predictor)
     if public:
-        report.public_frames = track_sequences(public, dets, cfg.tracker, out_dir, progress, cfg.cmc)
+        tracker_cfg = tracker_config(cfg.tracker, branch)
+        report.public_frames = track_sequences(public, dets, tracker_cfg, out_dir, progress, cfg.cmc, branch)
         report.public_sequences = len(public)
     if sources:
-        pipe = Pipeline(cfg)
+        pipe = Pipeline(cfg, appearance=branch)
         for name, src in sources:
             report.live.append(track_source(pipe, src, name, out_dir, save_video, progress))
     return report

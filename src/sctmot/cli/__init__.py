@@ -46,10 +46,11 @@ class LazyGroup(click.Group):
     lazy={
         "motion": "sctmot.cli.train_motion_cmd:train_motion",
         "detector": "sctmot.cli.train_detector_cmd:train_detector",
+        "appearance": "sctmot.cli.train_appearance_cmd:train_appearance",
     },
 )
 def train() -> None:
-    """Train a model: ``sctmot train motion`` (SMTP/EqMotion) or ``sctmot train detector``."""
+    """Train a model: ``sctmot train motion`` (SMTP/EqMotion), ``detector`` or ``appearance`` (L_asso)."""
 
 
 @click.group(
@@ -75,6 +76,7 @@ def bench() -> None:
         "detect": "sctmot.cli.detect_cmd:detect",
         "track": "sctmot.cli.track_cmd:track",
         "eval-detector": "sctmot.cli.eval_detector_cmd:eval_detector",
+        "eval-appearance": "sctmot.cli.eval_appearance_cmd:eval_appearance",
         "demo": "sctmot.cli.demo_cmd:demo",
         "export": "sctmot.cli.export_cmd:export",
     },

@@ -11,6 +11,7 @@ Example:
 
 from __future__ import annotations
 
+import shlex
 from collections.abc import Callable
 from pathlib import Path
 
@@ -62,3 +63,19 @@ def set_option(what: str = "the tracker config") -> Callable:
         help=f"Override a field of {what} after --config (dotted for nested fields, e.g. --set spatial.sigma=1.0). "
         "Repeatable.",
     )
+
+
+def command_line(ctx: click.Context) -> str:
+    """The running command with every option given spelled out (stored with trained weights, to reproduce them)."""
+    parts = ["sctmot", *ctx.command_path.split()[1:]]
+    for param in ctx.command.params:
+        value = ctx.params[param.name]
+        flag = max(param.opts, key=len)
+        if isinstance(value, bool):
+            parts += [flag] if value else []
+        elif isinstance(value, tuple):
+            for v in value:
+                parts += [flag, shlex.quote(str(v))]
+        elif value is not None:
+            parts += [flag, shlex.quote(str(value))]
+    return " ".join(parts)

@@ -55,6 +55,13 @@ from sctmot.cli.options import input_size_option, set_option, split_option
     default=None,
     help="Camera-motion compensation (needs frames): sparse optical flow + RANSAC, or ECC. Default: the config's.",
 )
+@click.option(
+    "--appearance",
+    default=None,
+    metavar="WEIGHTS",
+    help="Appearance-branch weights (a path or a bundled name) for M_A; needs frames. Default: the config's.",
+)
+@click.option("--no-appearance", is_flag=True, help="Motion only (M_A = 1): the tracker without the appearance branch.")
 @click.option("--min-score", type=click.FloatRange(0.0, 1.0), default=None, help="Drop detections below (0.05).")
 @click.option(
     "--threads", type=click.IntRange(min=0), default=None, help="torch threads for the detector (0: torch's own)."
@@ -74,6 +81,8 @@ def track(
     input_size: tuple[int, int] | None,
     min_score: float | None,
     cmc: str | None,
+    appearance: str | None,
+    no_appearance: bool,
     threads: int | None,
     split: str,
 ) -> None:
@@ -83,6 +92,8 @@ def track(
     sequence name or the video's stem, frame by frame: an interrupted run keeps the frames done. With
     --detections, the given detection files are tracked instead of running the detector (public detections).
     """
+    import dataclasses
+
     from sctmot.config import parse_overrides
     from sctmot.pipeline import load_pipeline_config, run_track
 
@@ -93,4 +104,8 @@ def track(
     if predictor is not None and weights is None:
         params["tracker.weights"] = None  # a swapped predictor does not inherit the config's weights file
     cfg = load_pipeline_config(config, params)
+    if appearance is not None or no_appearance:
+        if appearance is not None and no_appearance:
+            raise click.UsageError("--appearance and --no-appearance exclude each other")
+        cfg = dataclasses.replace(cfg, appearance=None if no_appearance else appearance)
     click.echo(run_track(items, out, cfg, detections, save_video, split).format())

@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import shlex
 from pathlib import Path
 
 import click
 
-from sctmot.cli.options import split_option
+from sctmot.cli.options import command_line, split_option
 
 RECIPE_HELP = (
     "Recipe: a TrainMotionConfig YAML or a bundled name (train-motion-smtp, train-motion-eqmotion: the recipes of "
@@ -123,26 +122,10 @@ def train_motion(
     cfg = recipe_config(recipe, flags, model_set)
     roots = [r for r in data.split(",") if r]
     seqs = discover_roots(data, split, "--data")
-    command = _command_line(click.get_current_context())
+    command = command_line(click.get_current_context())
     info = {"command": command, "data": roots, "split": split, "recipe": recipe}
     summary = run(seqs, out, cfg, resume=resume, extra=info, log=click.echo)
     click.echo(
         f"wrote {out}: best epoch {summary['best_epoch']} of {summary['epochs']}, "
         f"validation ADE {summary['best_val_ade_px']:.3f} px"
     )
-
-
-def _command_line(ctx: click.Context) -> str:
-    """The command with every option given spelled out (stored with the weights, to reproduce them)."""
-    parts = ["sctmot", "train", "motion"]
-    for param in ctx.command.params:
-        value = ctx.params[param.name]
-        flag = max(param.opts, key=len)
-        if isinstance(value, bool):
-            parts += [flag] if value else []
-        elif isinstance(value, tuple):
-            for v in value:
-                parts += [flag, shlex.quote(str(v))]
-        elif value is not None:
-            parts += [flag, shlex.quote(str(value))]
-    return " ".join(parts)

@@ -42,12 +42,37 @@ def tracks_to_table(rows: np.ndarray) -> MotTable:
     return MotTable.from_arrays(rows[:, 0], rows[:, 5], xywh, rows[:, 6], -np.ones(len(rows)), -np.ones(len(rows)))
 
 
+def confident_embeddings(appearance: Any, image: np.ndarray, dets: np.ndarray, high_thresh: float) -> np.ndarray:
+    """``(N, n, d)`` part embeddings of ``dets`` ``(N, 5)`` in ``image`` by the appearance branch ``appearance``:
+    computed for the detections scored at or above ``high_thresh``, zeros for the rest (the tracker matches those
+    by IoU and never reads their rows)."""
+    c = appearance.config
+    out = np.zeros((len(dets), c.parts, c.dim), np.float32)
+    hi = dets[:, 4] >= high_thresh if len(dets) else np.zeros(0, bool)
+    if hi.any():
+        out[hi] = appearance.embed(image, dets[hi, :4])
+    return out
+
+
+def sequence_embeddings(
+    appearance: Any, frames: Iterable[tuple[int, np.ndarray]], per_frame: list[np.ndarray], high_thresh: float
+) -> list[np.ndarray | None]:
+    """:func:`confident_embeddings` of every frame of a sequence: ``frames`` yields ``(frame number, image)``,
+    ``per_frame[f - 1]`` are frame f's detections; a frame without an image (skipped as corrupt) gets ``None``."""
+    out: list[np.ndarray | None] = [None] * len(per_frame)
+    for f, img in frames:
+        if 1 <= f <= len(per_frame):
+            out[f - 1] = confident_embeddings(appearance, img, per_frame[f - 1], high_thresh)
+    return out
+
+
 def track_frames(
     tracker: Tracker,
     per_frame: list[np.ndarray],
     on_frame: Callable[[int], Any] | None = None,
     images: Iterable[np.ndarray] | None = None,
     cmc: CameraMotion | None = None,
+    embeddings: list[np.ndarray | None] | None = None,
 ) -> MotTable:
     """Feed frames 1..len(per_frame) to ``tracker.update`` and collect the results as a MOT table.
 
@@ -58,6 +83,7 @@ def track_frames(
         images: the frames, one per entry of ``per_frame`` (needed by ``cmc``).
         cmc: camera-motion compensation: each frame's camera motion is applied to the tracker
             (``apply_camera_motion``) before its update.
+        embeddings: appearance embeddings per frame (:func:`sequence_embeddings`), passed to ``update``.
     """
     if cmc is not None and images is None:
         raise SctmotError("camera-motion compensation needs the frames (images)")
@@ -66,7 +92,7 @@ def track_frames(
     for f, dets in enumerate(per_frame, 1):
         if cmc is not None:
             tracker.apply_camera_motion(cmc.estimate(next(frames)))
-        out = tracker.update(dets)
+        out = tracker.update(dets, None if embeddings is None else embeddings[f - 1])
         if cmc is not None:
             cmc.mask_boxes(out[:, :4])
         if len(out):
@@ -83,13 +109,15 @@ def track_sequences(
     out_dir: str | Path,
     progress: bool = True,
     cmc: CMCConfig | None = None,
+    appearance: Any = None,
 ) -> int:
     """Track every sequence on its detections with :class:`~sctmot.tracking.SCTTracker` and write
     ``out_dir/<SEQ>.txt`` (MOTChallenge results); returns the number of frames tracked.
 
     One tracker per sequence, sized to its frames; the motion predictor is loaded once for all of them. With
     ``cmc`` (method other than ``none``) the frames of the sequences that have them are read for camera-motion
-    compensation.
+    compensation, and with ``appearance`` (an :class:`~sctmot.models.appearance.AppearanceBranch`) for the
+    detections' embeddings (M_A).
     """
     from tqdm import tqdm
 
@@ -102,10 +130,13 @@ def track_sequences(
         for seq in seqs:
             tracker = SCTTracker(config, (seq.info.im_width, seq.info.im_height))
             per_frame = frame_arrays(detections[seq.name], seq.info.seq_length)
+            embeds = None
+            if appearance is not None and seq.has_images:
+                embeds = sequence_embeddings(appearance, MotSequenceSource(seq.path), per_frame, config.high_thresh)
             if cmc is not None and cmc.method != "none" and seq.has_images:
                 images = (img for _, img in MotSequenceSource(seq.path))
-                res = track_frames(tracker, per_frame, bar.update, images, CameraMotion(cmc))
+                res = track_frames(tracker, per_frame, bar.update, images, CameraMotion(cmc), embeds)
             else:
-                res = track_frames(tracker, per_frame, bar.update)
+                res = track_frames(tracker, per_frame, bar.update, embeddings=embeds)
             write_results(res, Path(out_dir) / f"{seq.name}.txt")
     return total

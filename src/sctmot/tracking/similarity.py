@@ -14,8 +14,11 @@ frames ahead), so
 with ``lost_k`` the frames since tracklet k was last detected. Entries whose recency-weighted mean
 normalised distance exceeds ``gate * sigma_k`` are set to 0 (the gate).
 
-**M_A**: mean cosine similarity between a detection's part embeddings and the tracklet's window
-bank, mapped to [0, 1] by ``(1 + cos) / 2``; ``M_A = 1`` when no embeddings are given.
+**M_A**: the tracklet's appearance bank (its last T' confident part embeddings) is pooled per part by the
+multi-frame posture attention (:func:`~sctmot.models.appearance.posture_attention`); M_A is the mean over parts of
+the cosine similarity between a detection's parts and the pooled ones, mapped to [0, 1] by ``(1 + cos) / 2`` and
+raised to ``weight`` (1: Eq. 24 as written; 0: motion only). ``M_A = 1`` without embeddings or for a tracklet
+with none yet.
 
 Example:
     >>> import numpy as np
@@ -80,20 +83,30 @@ def spatial_similarity(
     return np.where(mean_dist <= params.gate * sigma[:, :, 0], sim, 0.0)
 
 
-def appearance_similarity(det_embeds: np.ndarray, bank: np.ndarray, bank_valid: np.ndarray) -> np.ndarray:
-    """M_A ``(K, N)``: mean part-wise cosine similarity to each tracklet's window bank, in [0, 1].
+def appearance_similarity(
+    det_embeds: np.ndarray, bank: np.ndarray, bank_valid: np.ndarray, temperature: float = 0.1, weight: float = 1.0
+) -> np.ndarray:
+    """M_A ``(K, N)`` in [0, 1]: detections' parts against each tracklet's posture-pooled bank.
 
     Args:
         det_embeds: ``(N, n, d)`` part embeddings of the detections.
-        bank: ``(K, W, n, d)`` the tracklets' embeddings over the window.
-        bank_valid: ``(K, W)`` which bank entries hold a real detection's embedding.
+        bank: ``(K, W, n, d)`` the tracklets' appearance banks.
+        bank_valid: ``(K, W)`` which bank entries hold an embedding.
+        temperature: the posture attention's softmax temperature.
+        weight: exponent on the mapped similarity (0: all ones).
     """
-    det = _unit(det_embeds)  # (N, n, d)
-    trk = _unit(bank)  # (K, W, n, d)
-    cos = np.einsum("jpd,kwpd->kwj", det, trk) / det.shape[1]  # (K, W, N), mean over parts
-    w = bank_valid.astype(np.float64)
-    mean = np.einsum("kw,kwj->kj", w, cos) / np.maximum(w.sum(1, keepdims=True), 1.0)
-    return np.where(w.sum(1, keepdims=True) > 0, (1.0 + mean) / 2.0, 1.0)
+    import torch
+
+    from sctmot.models.appearance import posture_attention
+
+    k, n = bank.shape[0], det_embeds.shape[0]
+    if k == 0 or n == 0 or weight == 0:
+        return np.ones((k, n))
+    valid = torch.from_numpy(bank_valid)
+    pooled = posture_attention(torch.from_numpy(_unit(bank)), valid, temperature).numpy()  # (K, n, d)
+    cos = np.einsum("jpd,kpd->kj", _unit(det_embeds), pooled) / det_embeds.shape[1]  # (K, N), mean over parts
+    m_a = ((1.0 + cos) / 2.0) ** weight
+    return np.where(bank_valid.any(1, keepdims=True), m_a, 1.0)
 
 
 def fuse(m_a: np.ndarray | None, m_s: np.ndarray) -> np.ndarray:

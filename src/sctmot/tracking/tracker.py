@@ -81,6 +81,9 @@ class TrackerConfig:
         report_lost: confirmed tracklets missed for at most this many frames are still reported, at
             their predicted position while it is inside the image (0: only tracklets detected in the frame).
         spatial: M_S parameters (:class:`~sctmot.tracking.similarity.SpatialParams`).
+        appearance_weight: exponent on M_A in M_F = M_A ⊗ M_S (1: Eq. 24; 0: appearance ignored).
+        posture_temperature: softmax temperature of the posture attention pooling a tracklet's appearance bank
+            (the appearance branch's ``posture_temperature``, which the pipeline copies here).
     """
 
     predictor: str = "smtp"
@@ -98,6 +101,8 @@ class TrackerConfig:
     report_lost: int = 3
     smooth_history: bool = True
     spatial: SpatialParams = field(default_factory=SpatialParams)
+    appearance_weight: float = 1.0
+    posture_temperature: float = 0.1
 
 
 _SHARED: dict[tuple[str, str | None, int], MotionPredictor] = {}
@@ -253,7 +258,8 @@ class SCTTracker:
 
         Args:
             dets: ``(N, 5)`` ``[x1, y1, x2, y2, score]`` (a sixth class column is accepted and ignored).
-            embeddings: optional ``(N, d)`` or ``(N, n_parts, d)`` appearance embeddings (M_A).
+            embeddings: optional ``(N, d)`` or ``(N, n_parts, d)`` appearance embeddings (M_A); rows of detections
+                below ``high_thresh`` are not read (the low-confidence stage matches by IoU).
             frame: the frame number (default: previous + 1); skipped frames count as empty frames.
 
         Returns:
@@ -304,8 +310,9 @@ class SCTTracker:
         high = scores >= c.high_thresh
         hi_idx, lo_idx = np.flatnonzero(high), np.flatnonzero(~high)
 
-        def observe(trk: np.ndarray, det: np.ndarray) -> None:
-            bank.observe(trk, boxes[det], scores[det], frame, _rows(embeds, det), c.smoothing, c.smooth_history)
+        def observe(trk: np.ndarray, det: np.ndarray, confident: bool = True) -> None:
+            e = _rows(embeds, det) if confident else None  # the appearance bank takes confident matches only
+            bank.observe(trk, boxes[det], scores[det], frame, e, c.smoothing, c.smooth_history)
 
         # high-confidence stage: confirmed tracklets in the window vs high detections, on M_F
         conf = np.flatnonzero(bank.confirmed)
@@ -317,7 +324,7 @@ class SCTTracker:
         if len(recent) and len(lo_idx):
             iou = iou_matrix(self._predicted_boxes(recent), boxes[lo_idx])
             m, _, _ = assign(iou, c.low_iou)
-            observe(recent[m[:, 0]], lo_idx[m[:, 1]])
+            observe(recent[m[:, 0]], lo_idx[m[:, 1]], confident=False)
 
         # tentative tracklets vs the remaining high detections
         rest = hi_idx[un_hi]
@@ -349,7 +356,10 @@ class SCTTracker:
         m_s = spatial_similarity(predicted[trk], valid[trk], det_centers, scale, lost, self.config.spatial)
         m_a = None
         if embeds is not None and bank.embed_dim:
-            m_a = appearance_similarity(embeds[det_idx], bank.embeds[trk], bank.observed[trk])
+            c = self.config
+            m_a = appearance_similarity(
+                embeds[det_idx], bank.embeds[trk], bank.embed_valid[trk], c.posture_temperature, c.appearance_weight
+            )
         return fuse(m_a, m_s)
 
     def _predicted_boxes(self, idx: np.ndarray) -> np.ndarray:

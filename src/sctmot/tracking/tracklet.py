@@ -41,7 +41,11 @@ class TrackletBank:
             (see :meth:`observe`).
         futures: ``(K, A, P, 2)`` predicted centres, ``futures[:, a]`` made ``a`` frames ago.
         futures_valid: ``(K, A)`` bool.
-        embeds: ``(K, W, n, d)`` appearance bank (only when ``embed_dim > 0``).
+        embeds: ``(K, W, n, d)`` appearance bank (only when ``embed_dim > 0``): the part embeddings of the
+            tracklet's last W *confident* matches, oldest first. Unlike the trajectory it is not frame-aligned:
+            frames without a confident match add nothing, so a tracklet lost for longer than the window keeps
+            its look (what re-finds it by appearance inside the lost-track buffer).
+        embed_valid: ``(K, W)`` bool, which bank entries hold an embedding.
     """
 
     def __init__(self, window: int, horizon: int, embed_dim: int = 0, parts: int = 1) -> None:
@@ -66,10 +70,11 @@ class TrackletBank:
         self.futures = np.zeros((0, a, p, 2))
         self.futures_valid = np.zeros((0, a), bool)
         self.embeds = np.zeros((0, w, parts, max(embed_dim, 1)))
+        self.embed_valid = np.zeros((0, w), bool)
 
     _FIELDS = (
         "ids", "centers", "sizes", "observed", "length", "last_seen", "hits", "confirmed", "score", "box", "out_box",
-        "futures", "futures_valid", "embeds",
+        "futures", "futures_valid", "embeds", "embed_valid",
     )  # fmt: skip
 
     def __len__(self) -> int:
@@ -104,12 +109,14 @@ class TrackletBank:
             "futures": np.zeros((m,) + self.futures.shape[1:]),
             "futures_valid": np.zeros((m, self.ages), bool),
             "embeds": np.zeros((m,) + self.embeds.shape[1:]),
+            "embed_valid": np.zeros((m, w), bool),
         }
         new["centers"][:, -1] = (boxes[:, :2] + boxes[:, 2:]) / 2
         new["sizes"][:, -1] = boxes[:, 2:] - boxes[:, :2]
         new["observed"][:, -1] = True
         if embeds is not None and self.embed_dim:
             new["embeds"][:, -1] = embeds
+            new["embed_valid"][:, -1] = True
         for name, value in new.items():
             setattr(self, name, np.concatenate([getattr(self, name), value]))
         if confirmed:
@@ -152,8 +159,6 @@ class TrackletBank:
         self.sizes[:, -1] = self.sizes[:, -2]
         self.observed = np.roll(self.observed, -1, axis=1)
         self.observed[:, -1] = False
-        self.embeds = np.roll(self.embeds, -1, axis=1)
-        self.embeds[:, -1] = 0.0
         self.length = np.minimum(self.length + 1, self.window)
 
     def observe(
@@ -166,7 +171,8 @@ class TrackletBank:
         smoothing: float = 0.0,
         smooth_history: bool = False,
     ) -> None:
-        """Write the matched detections ``boxes`` ``(M, 4)`` into tracklets ``idx`` for this frame.
+        """Write the matched detections ``boxes`` ``(M, 4)`` into tracklets ``idx`` for this frame; ``embeds``
+        ``(M, n, d)`` (confident matches only) join the appearance bank.
 
         The reported box ``out_box`` is the detection with its centre pulled towards the predicted
         centre and its size towards the previous reported size by ``smoothing`` (0: the detection),
@@ -190,7 +196,14 @@ class TrackletBank:
         self.score[idx] = scores
         self.box[idx] = boxes
         if embeds is not None and self.embed_dim:
-            self.embeds[idx, -1] = embeds
+            self.push_embeddings(idx, embeds)
+
+    def push_embeddings(self, idx: np.ndarray, embeds: np.ndarray) -> None:
+        """Append ``embeds`` ``(M, n, d)`` to the appearance banks of tracklets ``idx`` (the oldest entry drops)."""
+        self.embeds[idx] = np.roll(self.embeds[idx], -1, axis=1)
+        self.embeds[idx, -1] = embeds
+        self.embed_valid[idx] = np.roll(self.embed_valid[idx], -1, axis=1)
+        self.embed_valid[idx, -1] = True
 
     def push_futures(self, futures: np.ndarray) -> None:
         """Store this frame's predictions ``(K, P, 2)`` as age 0; older ones age by one frame."""

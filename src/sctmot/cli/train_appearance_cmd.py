@@ -1,0 +1,92 @@
+"""``sctmot train appearance``: train the appearance branch with L_asso on MOT ground truth with images."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from sctmot.cli.options import command_line, split_option
+
+RECIPE_HELP = (
+    "Recipe: a TrainAppearanceConfig YAML or a bundled name (train-appearance: the recipe of the shipped weights). "
+    "Flags given on the command line override its fields. Default: the built-in defaults."
+)
+
+
+def _unset(name: str, text: str, kind=float):
+    """An option that overrides its recipe field only when given (its default is the recipe's value)."""
+    return click.option(name, type=kind, default=None, help=f"{text} Default: the recipe's.")
+
+
+@click.command("appearance")
+@click.option(
+    "--data",
+    required=True,
+    help="Comma-separated dataset roots of MOTChallenge sequences with img1/ and gt/gt.txt, e.g. "
+    "data/synthswarm/train.",
+)
+@click.option(
+    "--val",
+    "val_data",
+    default=None,
+    help="Comma-separated validation roots (e.g. data/synthswarm/val); the best epoch by association top-1 on "
+    "them is written. Default: the training sequences (a fit figure only).",
+)
+@split_option("Named split applied to every --data root.")
+@click.option("--config", "recipe", default=None, help=RECIPE_HELP)
+@click.option("--out", required=True, type=click.Path(path_type=Path), help="Output weights (.safetensors).")
+@_unset("--epochs", "Epochs.", click.IntRange(min=1))
+@_unset("--steps-per-epoch", "Optimiser steps per epoch.", click.IntRange(min=1))
+@_unset("--clip", "Frames per training clip (T').", click.IntRange(min=2))
+@_unset("--lr", "AdamW learning rate (warm-up + cosine).", click.FloatRange(min=0.0, min_open=True))
+@_unset("--max-minutes", "Stop after this wall time (0: none).", click.FloatRange(min=0.0))
+@_unset("--seed", "Random seed.", int)
+@click.option("--threads", type=click.IntRange(min=1), default=2, show_default=True, help="torch CPU threads.")
+@click.option("--resume", is_flag=True, help="Continue from OUT.ckpt when it exists (after an interruption).")
+@click.option(
+    "--model",
+    "model_set",
+    multiple=True,
+    metavar="KEY=VALUE",
+    help="Override an AppearanceConfig field, e.g. --model parts=2. Repeatable.",
+)
+def train_appearance(
+    data: str,
+    val_data: str | None,
+    split: str,
+    recipe: str | None,
+    out: Path,
+    threads: int,
+    resume: bool,
+    model_set: tuple[str, ...],
+    **fields: object,
+) -> None:
+    """Train the appearance branch (part embeddings + posture attention) with L_asso on gt identities.
+
+    Crops of every visible gt box are cut once (boxes jittered like a detector's); each step draws clips of T'
+    frames and minimises L_asso, the softmax over a frame's detections of each tracklet's own one. A checkpoint
+    OUT.ckpt is written after every epoch (--resume continues from it); the epoch with the best validation top-1
+    is saved to OUT with its config, figures, the recipe and this command in the metadata.
+
+    Example: sctmot train appearance --config train-appearance --data data/synthswarm/train
+    --val data/synthswarm/val --out runs/appearance/appearance.safetensors
+    """
+    from sctmot.config import parse_overrides
+    from sctmot.io.report import check_output_dir
+    from sctmot.io.splits import discover_roots, with_images
+    from sctmot.train.appearance import recipe_config
+    from sctmot.train.appearance import train_appearance as run
+
+    flags = {k: v for k, v in fields.items() if v is not None}
+    cfg = recipe_config(recipe, {**flags, "threads": threads})
+    if model_set:
+        cfg.model = {**cfg.model, **parse_overrides(list(model_set), "--model")}
+    why = "the appearance branch trains on crops of the frames"
+    seqs = with_images(discover_roots(data, split, "--data"), why)
+    val = with_images(discover_roots(val_data, "all", "--val"), why) if val_data else None
+    check_output_dir(out.parent)
+    info = {"command": command_line(click.get_current_context()), "data": data, "val": val_data, "recipe": recipe}
+    summary = run(seqs, out, cfg, val_seqs=val, resume=resume, extra=info, log=click.echo)
+    click.echo(f"wrote {out}: best epoch {summary['best_epoch']} of {summary['epochs']}, "
+               f"validation top-1 {summary['best_top1']:.4f}")  # fmt: skip
