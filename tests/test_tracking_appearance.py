@@ -61,3 +61,22 @@ def test_low_confidence_matches_do_not_enter_the_bank():
     trk.update(np.array([_box(100.0) + [0.9]]), emb)
     trk.update(np.array([_box(100.0) + [0.3]]), emb)  # matched by IoU in the low-confidence stage
     assert trk.bank is not None and int(trk.bank.embed_valid.sum()) == 1
+
+
+def test_a_lost_uav_that_reappears_outside_the_gate_is_refound_by_appearance():
+    def run(refind: float) -> list[np.ndarray]:
+        cfg = TrackerConfig(predictor="cv", smoothing=0.0, refind_similarity=refind, report_lost=0)
+        trk = SCTTracker(cfg, image_size=(320, 240))
+        out = []
+        for f in range(1, 16):
+            if 5 <= f < 10:  # A missed for 5 frames, then seen 30 px away (beyond M_S's gate)
+                dets, emb = np.array([_box(200.0) + [0.9]]), EMB["b"][None]
+            else:
+                xa = 100.0 if f < 5 else 130.0
+                dets, emb = np.array([_box(xa) + [0.9], _box(200.0) + [0.9]]), np.stack([EMB["a"], EMB["b"]])
+            out.append(trk.update(dets, emb))
+        return out
+
+    a = _id_at(run(0.0)[0], 100.0)
+    assert _id_at(run(0.0)[-1], 130.0) != a  # without re-find: a new id
+    assert _id_at(run(0.9)[-1], 130.0) == a

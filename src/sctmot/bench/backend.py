@@ -184,6 +184,7 @@ def run_tracker(
     frames: dict[str, tuple[list[np.ndarray], SeqInfo]],
     cmc: CMCConfig | None = None,
     image_dirs: dict[str, Path] | None = None,
+    embeddings: SequenceEmbeddings | None = None,
 ) -> RunResult:
     """Run a fresh tracker per sequence; time only the ``update`` calls (and the camera-motion estimates).
 
@@ -192,19 +193,61 @@ def run_tracker(
         frames: ``{sequence: (per-frame detection arrays, seqinfo)}`` from :func:`frame_arrays`.
         cmc: camera-motion compensation for the sequences of ``image_dirs`` (their frames are read, untimed).
         image_dirs: ``{sequence: MOT sequence folder with images}``.
+        embeddings: appearance embeddings of the detections (:class:`SequenceEmbeddings`); their computing time
+            is added to the row's.
     """
     from sctmot.io.frames import MotSequenceSource
 
     results, stopwatch, n = {}, Stopwatch(), 0
     for seq, (per_frame, info) in frames.items():
         tracker = TimedTracker(make(info), stopwatch)
+        embeds = None if embeddings is None else embeddings.of(seq, per_frame)
         if cmc is not None and cmc.method != "none" and seq in (image_dirs or {}):
             images = (img for _, img in MotSequenceSource(image_dirs[seq]))
-            results[seq] = track_frames(tracker, per_frame, images=images, cmc=TimedCMC(cmc, stopwatch))
+            results[seq] = track_frames(
+                tracker, per_frame, images=images, cmc=TimedCMC(cmc, stopwatch), embeddings=embeds
+            )
         else:
-            results[seq] = track_frames(tracker, per_frame)
+            results[seq] = track_frames(tracker, per_frame, embeddings=embeds)
         n += len(per_frame)
-    return RunResult(results, stopwatch.seconds, n)
+    extra = 0.0 if embeddings is None else sum(embeddings.seconds[s] for s in frames)
+    return RunResult(results, stopwatch.seconds + extra, n)
+
+
+class SequenceEmbeddings:
+    """The appearance branch's embeddings of each sequence's detections, computed once (timed) and reused by every
+    sctmot row and tuning trial on the same detections.
+
+    Args:
+        appearance: an :class:`~sctmot.models.appearance.AppearanceBranch`.
+        image_dirs: ``{sequence: MOT sequence folder with images}``.
+        high_thresh: the detections scored at or above it are embedded.
+    """
+
+    def __init__(self, appearance: Any, image_dirs: dict[str, Path], high_thresh: float) -> None:
+        self.appearance = appearance
+        self.image_dirs = image_dirs
+        self.high_thresh = high_thresh
+        self.seconds: dict[str, float] = {}
+        self._cache: dict[str, list[np.ndarray | None]] = {}
+
+    def of(self, seq: str, per_frame: list[np.ndarray]) -> list[np.ndarray | None] | None:
+        """The embeddings of ``seq``'s detections ``per_frame`` (``None`` for a sequence without images)."""
+        from sctmot.io.frames import MotSequenceSource
+        from sctmot.tracking.sequence import confident_embeddings
+
+        if seq not in self.image_dirs:
+            self.seconds.setdefault(seq, 0.0)
+            return None
+        if seq not in self._cache:
+            out: list[np.ndarray | None] = [None] * len(per_frame)
+            watch = Stopwatch()
+            for f, img in MotSequenceSource(self.image_dirs[seq]):
+                if 1 <= f <= len(per_frame):
+                    with watch:
+                        out[f - 1] = confident_embeddings(self.appearance, img, per_frame[f - 1], self.high_thresh)
+            self._cache[seq], self.seconds[seq] = out, watch.seconds
+        return self._cache[seq]
 
 
 def load_bench_inputs(
@@ -261,12 +304,13 @@ def tune(
     frame_sets: dict[str, dict[str, tuple[list[np.ndarray], SeqInfo]]] | None = None,
     cmc: CMCConfig | None = None,
     image_dirs: dict[str, Path] | None = None,
+    embeddings: SequenceEmbeddings | None = None,
 ) -> tuple[dict[str, Any], list[tuple[dict[str, Any], float]]]:
     """Grid-search ``spec``'s main thresholds for the best mean HOTA over ``presets`` of ``gts``.
 
     ``frame_sets`` (name -> :func:`run_tracker` input) replaces the perturbed presets, e.g. with a detector's
     output on training sequences; ``cmc`` and ``image_dirs`` are :func:`run_tracker`'s, for the trackers that use
-    camera-motion compensation (``motion_swappable``: sctmot).
+    camera-motion compensation (``motion_swappable``: sctmot), and so is ``embeddings``.
 
     Returns:
         The best parameters and every ``(params, mean HOTA)`` tried.
@@ -275,9 +319,10 @@ def tune(
     tried = []
     for params in grid(spec.name):
         trial = replace(spec, params={**spec.params, **params})
-        own = cmc if TRACKERS.get(spec.name).motion_swappable else None
+        swappable = TRACKERS.get(spec.name).motion_swappable
+        own, emb = (cmc, embeddings) if swappable else (None, None)
         runs = [
-            run_tracker(lambda info, t=trial: factory(t, info), frames, own, image_dirs)
+            run_tracker(lambda info, t=trial: factory(t, info), frames, own, image_dirs, emb)
             for frames in per_preset.values()
         ]
         hota = [evaluate_tables(gts, r.results)["combined"]["HOTA"] for r in runs]
@@ -374,6 +419,7 @@ def run_backend(
     progress: bool = True,
     tune_detections: Path | None = None,
     cmc: CMCConfig | None = None,
+    appearance: Any = None,
 ) -> BackendReport:
     """Every tracker of ``trackers`` on the same detections, scored with TrackEval, timed in one process.
 
@@ -392,6 +438,8 @@ def run_backend(
             detector's output on a training split) instead of on perturbations of its uavswarm-train split.
         cmc: camera-motion compensation for the sctmot rows on sequences with images (as the pipeline does);
             ``None`` tracks without it.
+        appearance: an appearance branch giving the sctmot rows M_A on sequences with images (its time per frame
+            is part of theirs); ``None``: motion only.
     """
     from tqdm import tqdm
 
@@ -400,6 +448,7 @@ def run_backend(
     factory = TrackerFactory(config, weights)
     search = tuned is None
     tuned = dict(tuned or {})
+    tune_embeds: dict[str, SequenceEmbeddings] = {}
     if tune_on is not None and search:
         sets = None
         if tune_detections is not None:
@@ -412,8 +461,16 @@ def run_backend(
             if spec.name in tuned:
                 continue  # sctmot is tuned once (first sctmot row's predictor); its ablation rows share it
             log = tqdm.write if progress else None
-            dirs = _image_dirs(tune_on) if cmc is not None and sets is not None else None
-            best, tried = tune(spec, factory, train, presets, progress=log, frame_sets=sets, cmc=cmc, image_dirs=dirs)
+            dirs = _image_dirs(tune_on) if sets is not None and (cmc is not None or appearance is not None) else None
+            emb = (
+                None
+                if appearance is None or dirs is None
+                else tune_embeds.setdefault(
+                    "train", SequenceEmbeddings(appearance, dirs, config_of(factory, spec).high_thresh)
+                )
+            )
+            best, tried = tune(spec, factory, train, presets, progress=log, frame_sets=sets, cmc=cmc, image_dirs=dirs,
+                               embeddings=emb)  # fmt: skip
             grid_rows = [{"params": p, "mean_HOTA": h} for p, h in tried]
             tuned[spec.name] = {"params": best, "grid": grid_rows, "presets": presets, "sequences": len(train)}
     rows_specs: list[TrackerSpec] = list(specs)
@@ -423,12 +480,25 @@ def run_backend(
             with_tuned_row.add(spec.name)
             rows_specs.append(replace(spec, label=f"{spec.label} (tuned)", params=tuned[spec.name]["params"]))
     rows = []
-    dirs = _image_dirs(gt_root) if cmc is not None else None
+    dirs = _image_dirs(gt_root) if cmc is not None or appearance is not None else None
+    score_embeds: dict[float, SequenceEmbeddings] = {}
     for spec in tqdm(rows_specs, desc="bench", unit="tracker", leave=False, disable=not progress):
-        own = cmc if TRACKERS.get(spec.name).motion_swappable else None
-        rows.append(score_row(spec, run_tracker(lambda info, s=spec: factory(s, info), frames, own, dirs), gts))
+        swappable = TRACKERS.get(spec.name).motion_swappable
+        emb = None
+        if swappable and appearance is not None and dirs:
+            high = config_of(factory, spec).high_thresh  # a tuned row may embed from another threshold
+            emb = score_embeds.setdefault(high, SequenceEmbeddings(appearance, dirs, high))
+        run = run_tracker(lambda info, s=spec: factory(s, info), frames, cmc if swappable else None, dirs, emb)
+        rows.append(score_row(spec, run, gts))
     add_time_ratio(rows)
     return BackendReport(rows, tuned, sorted(gts), sum(len(f) for f, _ in frames.values()))
+
+
+def config_of(factory: TrackerFactory, spec: TrackerSpec) -> TrackerConfig:
+    """The :class:`~sctmot.tracking.TrackerConfig` an sctmot row runs with (the factory's, with its params)."""
+    from sctmot.config import with_overrides
+
+    return with_overrides(factory.base_config, factory.params(spec), "tracker params")
 
 
 def _image_dirs(root: Path) -> dict[str, Path]:

@@ -7,7 +7,8 @@ detector's output, with the pipeline's speed next to the detector's alone.
    IDF1, IDSW, ..., default and, with ``tune_on``, tuned on the training sequences' detector output.
 3. Pipeline frames/s = frames / (detector time + the sctmot row's tracker time), both measured in this run; the
    ratio to detector-only frames/s says what tracking costs on top of detection. The sctmot rows track as the
-   pipeline does, with its camera-motion compensation (timed with the tracker); the baselines track without.
+   pipeline does, with its camera-motion compensation and, when the config names one, its appearance branch (both
+   timed with the tracker); the baselines track without.
 
 Example::
 
@@ -25,7 +26,7 @@ from sctmot.bench.backend import BackendReport, pick_sequences, run_backend
 from sctmot.bench.timer import Stopwatch
 from sctmot.io.mot import write_det
 from sctmot.io.splits import select_split, with_images
-from sctmot.pipeline import PipelineConfig, detect_frames
+from sctmot.pipeline import PipelineConfig, detect_frames, load_branch, tracker_config
 from sctmot.tracking import TrackerConfig
 
 __all__ = ["PipelineBenchReport", "run_pipeline_bench"]
@@ -127,8 +128,9 @@ def run_pipeline_bench(
         pick = pick_sequences(train, tune_seqs)
         tune_dir = Path(out_dir) / "det-tune"
         _detect(detector, pick, tune_dir, cfg.min_score, progress)
+    branch = load_branch(cfg.appearance)
     backend = run_backend(
-        data, det_dir, trackers, split, cfg.tracker or TrackerConfig(), tune_on=tune_on, tune_seqs=tune_seqs,
-        progress=progress, tune_detections=tune_dir, cmc=cfg.cmc,
+        data, det_dir, trackers, split, tracker_config(cfg.tracker or TrackerConfig(), branch), tune_on=tune_on,
+        tune_seqs=tune_seqs, progress=progress, tune_detections=tune_dir, cmc=cfg.cmc, appearance=branch,
     )  # fmt: skip
     return PipelineBenchReport(backend, str(cfg.detector), frames, seconds)

@@ -7,7 +7,7 @@ from pathlib import Path
 import click
 
 from sctmot.bench import DEFAULT_TRACKERS
-from sctmot.cli.options import set_option, split_option
+from sctmot.cli.options import appearance_options, set_option, split_option, with_appearance
 
 
 @click.command("pipeline")
@@ -23,6 +23,7 @@ from sctmot.cli.options import set_option, split_option
               "detector's output there (never on the scored sequences).")  # fmt: skip
 @click.option("--tune-seqs", type=click.IntRange(min=1), default=8, show_default=True,
               help="Training sequences used for tuning (evenly spread).")  # fmt: skip
+@appearance_options
 @click.option("--json", "json_out", type=click.Path(path_type=Path), default=None, help="Write rows + speed here.")
 def bench_pipeline(
     data: Path,
@@ -33,6 +34,8 @@ def bench_pipeline(
     overrides: tuple[str, ...],
     tune_on: Path | None,
     tune_seqs: int,
+    appearance: str | None,
+    no_appearance: bool,
     json_out: Path | None,
 ) -> None:
     """Run the detector once over --data, every tracker on its output (default and tuned), and print HOTA,
@@ -46,7 +49,7 @@ def bench_pipeline(
     from sctmot.io.report import write_json
     from sctmot.pipeline import load_pipeline_config
 
-    cfg = load_pipeline_config(config, parse_overrides(overrides, "--set"))
+    cfg = with_appearance(load_pipeline_config(config, parse_overrides(overrides, "--set")), appearance, no_appearance)
     report = run_pipeline_bench(data, out, split, trackers, cfg, tune_on, tune_seqs)
     click.echo(report.format())
     if json_out is not None:

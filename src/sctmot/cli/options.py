@@ -79,3 +79,27 @@ def command_line(ctx: click.Context) -> str:
         elif value is not None:
             parts += [flag, shlex.quote(str(value))]
     return " ".join(parts)
+
+
+def appearance_options(f: Callable) -> Callable:
+    """``--appearance WEIGHTS`` and ``--no-appearance`` (see :func:`with_appearance`)."""
+    f = click.option(
+        "--no-appearance", is_flag=True, help="Motion only (M_A = 1): the tracker without the appearance branch."
+    )(f)
+    return click.option(
+        "--appearance",
+        default=None,
+        metavar="WEIGHTS",
+        help="Appearance-branch weights (a path or a bundled name) for M_A; needs frames. Default: the config's.",
+    )(f)
+
+
+def with_appearance(cfg, appearance: str | None, no_appearance: bool):
+    """The pipeline config ``cfg`` with ``--appearance`` / ``--no-appearance`` applied."""
+    import dataclasses
+
+    if appearance is not None and no_appearance:
+        raise click.UsageError("--appearance and --no-appearance exclude each other")
+    if appearance is None and not no_appearance:
+        return cfg
+    return dataclasses.replace(cfg, appearance=None if no_appearance else appearance)

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import click
 
-from sctmot.cli.options import input_size_option, set_option, split_option
+from sctmot.cli.options import appearance_options, input_size_option, set_option, split_option, with_appearance
 
 
 @click.command("track")
@@ -55,13 +55,7 @@ from sctmot.cli.options import input_size_option, set_option, split_option
     default=None,
     help="Camera-motion compensation (needs frames): sparse optical flow + RANSAC, or ECC. Default: the config's.",
 )
-@click.option(
-    "--appearance",
-    default=None,
-    metavar="WEIGHTS",
-    help="Appearance-branch weights (a path or a bundled name) for M_A; needs frames. Default: the config's.",
-)
-@click.option("--no-appearance", is_flag=True, help="Motion only (M_A = 1): the tracker without the appearance branch.")
+@appearance_options
 @click.option("--min-score", type=click.FloatRange(0.0, 1.0), default=None, help="Drop detections below (0.05).")
 @click.option(
     "--threads", type=click.IntRange(min=0), default=None, help="torch threads for the detector (0: torch's own)."
@@ -92,8 +86,6 @@ def track(
     sequence name or the video's stem, frame by frame: an interrupted run keeps the frames done. With
     --detections, the given detection files are tracked instead of running the detector (public detections).
     """
-    import dataclasses
-
     from sctmot.config import parse_overrides
     from sctmot.pipeline import load_pipeline_config, run_track
 
@@ -104,8 +96,5 @@ def track(
     if predictor is not None and weights is None:
         params["tracker.weights"] = None  # a swapped predictor does not inherit the config's weights file
     cfg = load_pipeline_config(config, params)
-    if appearance is not None or no_appearance:
-        if appearance is not None and no_appearance:
-            raise click.UsageError("--appearance and --no-appearance exclude each other")
-        cfg = dataclasses.replace(cfg, appearance=None if no_appearance else appearance)
+    cfg = with_appearance(cfg, appearance, no_appearance)
     click.echo(run_track(items, out, cfg, detections, save_video, split).format())

@@ -12,10 +12,15 @@ Per frame t:
    confirmed tracklets (those missed for fewer than ``max_lost`` frames: the lost-track buffer) by
    Hungarian assignment on ``M_F = M_A ⊗ M_S`` (Eq. 24; :mod:`sctmot.tracking.similarity`) over the
    sliding window of ``window`` = T' = 16 frames, gated by ``min_similarity``.
-3. **Low-confidence stage.** Detections with ``low_thresh <= score < high_thresh`` are matched by
+3. **Re-find stage** (with appearance embeddings and ``refind_similarity`` > 0). Confirmed tracklets still
+   unmatched are matched to the remaining high-confidence detections on M_A alone, for pairs whose appearance
+   similarity reaches ``refind_similarity`` and whose distance to the prediction is within ``refind_radius``
+   box sizes times ``sqrt(1 + frames lost)``: a UAV that reappears outside M_S's gate after a gap gets its id
+   back instead of a new one.
+4. **Low-confidence stage.** Detections with ``low_thresh <= score < high_thresh`` are matched by
    IoU only, to the confirmed tracklets seen at t−1 and still unmatched (their box moved to the
    predicted centre); unmatched low-confidence detections are dropped, so they never start tracklets.
-4. **Births.** In the first frame with detections, high-confidence detections become tracklets
+5. **Births.** In the first frame with detections, high-confidence detections become tracklets
    directly (paper: first-frame initialisation). Later, unmatched high-confidence detections with
    ``score >= new_track_thresh`` start tentative tracklets, which are first matched (by M_S) after
    the confirmed ones, are confirmed after ``min_hits`` consecutive detections and are deleted when
@@ -84,6 +89,8 @@ class TrackerConfig:
         appearance_weight: exponent on M_A in M_F = M_A ⊗ M_S (1: Eq. 24; 0: appearance ignored).
         posture_temperature: softmax temperature of the posture attention pooling a tracklet's appearance bank
             (the appearance branch's ``posture_temperature``, which the pipeline copies here).
+        refind_similarity: M_A a re-find pair needs (0: no re-find stage).
+        refind_radius: the re-find stage's reach in box sizes (grows with ``sqrt(1 + frames lost)``).
     """
 
     predictor: str = "smtp"
@@ -103,6 +110,8 @@ class TrackerConfig:
     spatial: SpatialParams = field(default_factory=SpatialParams)
     appearance_weight: float = 1.0
     posture_temperature: float = 0.1
+    refind_similarity: float = 0.0
+    refind_radius: float = 6.0
 
 
 _SHARED: dict[tuple[str, str | None, int], MotionPredictor] = {}
@@ -319,6 +328,13 @@ class SCTTracker:
         m, _, un_hi = assign(self._fused(conf, boxes[hi_idx], embeds, hi_idx), c.min_similarity)
         observe(conf[m[:, 0]], hi_idx[m[:, 1]])
 
+        # re-find stage: confirmed tracklets still unmatched vs the remaining high detections, on appearance
+        if c.refind_similarity > 0 and embeds is not None and bank.embed_dim and len(un_hi):
+            left = np.flatnonzero(bank.confirmed & (bank.last_seen < frame))
+            m = self._refind(left, boxes[hi_idx[un_hi]], embeds[hi_idx[un_hi]])
+            observe(left[m[:, 0]], hi_idx[un_hi[m[:, 1]]])
+            un_hi = np.delete(un_hi, m[:, 1])
+
         # low-confidence stage: IoU with confirmed tracklets seen at t-1, unmatched ones are dropped
         recent = np.flatnonzero(bank.confirmed & (bank.last_seen == frame - 1))
         if len(recent) and len(lo_idx):
@@ -361,6 +377,23 @@ class SCTTracker:
                 embeds[det_idx], bank.embeds[trk], bank.embed_valid[trk], c.posture_temperature, c.appearance_weight
             )
         return fuse(m_a, m_s)
+
+    def _refind(self, trk: np.ndarray, det_boxes: np.ndarray, det_embeds: np.ndarray) -> np.ndarray:
+        """Re-find matches ``(M, 2)`` (rows of ``trk``, rows of ``det_boxes``) on M_A inside the re-find radius."""
+        bank = self.bank
+        assert bank is not None
+        c = self.config
+        if len(trk) == 0 or len(det_boxes) == 0:
+            return np.zeros((0, 2), np.int64)
+        m_a = appearance_similarity(det_embeds, bank.embeds[trk], bank.embed_valid[trk], c.posture_temperature)
+        lost = (self.frame - 1) - bank.last_seen[trk]
+        scale = np.maximum(np.sqrt(np.prod(bank.last_size()[trk], axis=1)), c.spatial.min_size)
+        reach = c.refind_radius * scale * np.sqrt(1.0 + lost)  # (K,)
+        det_c = (det_boxes[:, :2] + det_boxes[:, 2:]) / 2  # (N, 2)
+        dist = np.linalg.norm(bank.centers[trk, -1][:, None] - det_c[None], axis=-1)  # (K, N), to the prediction
+        has_bank = bank.embed_valid[trk].any(1, keepdims=True)
+        sim = np.where((dist <= reach[:, None]) & has_bank, m_a, 0.0)
+        return assign(sim, c.refind_similarity)[0]
 
     def _predicted_boxes(self, idx: np.ndarray) -> np.ndarray:
         """Last detected boxes of tracklets ``idx`` moved to their predicted centres ``(n, 4)``."""
