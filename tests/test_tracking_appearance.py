@@ -80,3 +80,22 @@ def test_a_lost_uav_that_reappears_outside_the_gate_is_refound_by_appearance():
     a = _id_at(run(0.0)[0], 100.0)
     assert _id_at(run(0.0)[-1], 130.0) != a  # without re-find: a new id
     assert _id_at(run(0.9)[-1], 130.0) == a
+
+
+def test_embeddings_without_identity_change_nothing():
+    """One look for the whole swarm: M_A is 1 everywhere and the re-find stage finds no distinct match."""
+
+    def run(same: bool) -> list[np.ndarray]:
+        trk = SCTTracker(TrackerConfig(predictor="cv"), image_size=(320, 240))
+        rng = np.random.default_rng(0)
+        out = []
+        for f in range(1, 40):
+            xs = [100.0 + 2 * f, 140.0 - f, 60.0 + (30 if f > 20 else 0)]  # the third jumps beyond the gate
+            keep = rng.random(3) > 0.2
+            dets = np.array([_box(x) + [0.9] for x, k in zip(xs, keep, strict=True) if k]).reshape(-1, 5)
+            emb = np.tile(EMB["a"], (len(dets), 1, 1)) if same else None
+            out.append(trk.update(dets, emb))
+        return out
+
+    for x, y in zip(run(True), run(False), strict=True):
+        np.testing.assert_array_equal(x, y)

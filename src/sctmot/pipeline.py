@@ -43,6 +43,7 @@ if TYPE_CHECKING:
     pass
 
 __all__ = [
+    "DEFAULT_APPEARANCE",
     "DEFAULT_DETECTOR",
     "FrameTracks",
     "Pipeline",
@@ -57,6 +58,8 @@ __all__ = [
 
 #: The bundled detector every verb uses unless told otherwise.
 DEFAULT_DETECTOR = "detector-nano-synthswarm"
+#: The bundled appearance branch of the pipeline (``--no-appearance``: motion only).
+DEFAULT_APPEARANCE = "appearance-synthswarm"
 
 
 @dataclass
@@ -84,7 +87,7 @@ class PipelineConfig:
     min_score: float = 0.05
     threads: int = 0
     cmc: CMCConfig = field(default_factory=CMCConfig)
-    appearance: str | None = None
+    appearance: str | None = DEFAULT_APPEARANCE
     tracker: TrackerConfig = field(default_factory=TrackerConfig)
 
 

@@ -448,7 +448,7 @@ def run_backend(
     factory = TrackerFactory(config, weights)
     search = tuned is None
     tuned = dict(tuned or {})
-    tune_embeds: dict[str, SequenceEmbeddings] = {}
+    tune_embeds: dict[float, SequenceEmbeddings] = {}
     if tune_on is not None and search:
         sets = None
         if tune_detections is not None:
@@ -462,13 +462,12 @@ def run_backend(
                 continue  # sctmot is tuned once (first sctmot row's predictor); its ablation rows share it
             log = tqdm.write if progress else None
             dirs = _image_dirs(tune_on) if sets is not None and (cmc is not None or appearance is not None) else None
-            emb = (
-                None
-                if appearance is None or dirs is None
-                else tune_embeds.setdefault(
-                    "train", SequenceEmbeddings(appearance, dirs, config_of(factory, spec).high_thresh)
-                )
-            )
+            emb = None
+            if appearance is not None and dirs is not None:
+                # embed down to the grid's lowest high_thresh: no trial meets an unembedded confident detection
+                low = min([config_of(factory, spec).high_thresh, *(p["high_thresh"] for p in grid(spec.name)
+                                                                  if "high_thresh" in p)])  # fmt: skip
+                emb = tune_embeds.setdefault(low, SequenceEmbeddings(appearance, dirs, low))
             best, tried = tune(spec, factory, train, presets, progress=log, frame_sets=sets, cmc=cmc, image_dirs=dirs,
                                embeddings=emb)  # fmt: skip
             grid_rows = [{"params": p, "mean_HOTA": h} for p, h in tried]

@@ -15,6 +15,7 @@ cmc:                                 # camera-motion compensation (sctmot.tracki
   min_inliers: 8
   ecc_iterations: 50
   ecc_eps: 0.0001
+appearance: appearance-synthswarm    # bundled appearance branch (M_A); null: motion only (--no-appearance)
 tracker:
   predictor: smtp
   fallback: cv
@@ -35,3 +36,7 @@ tracker:
     recency: 0.5
     lost_growth: 0.05
     min_size: 4.0
+  appearance_weight: 2.0
+  posture_temperature: 0.1
+  refind_similarity: 0.9
+  refind_radius: 6.0

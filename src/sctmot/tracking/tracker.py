@@ -14,9 +14,10 @@ Per frame t:
    sliding window of ``window`` = T' = 16 frames, gated by ``min_similarity``.
 3. **Re-find stage** (with appearance embeddings and ``refind_similarity`` > 0). Confirmed tracklets still
    unmatched are matched to the remaining high-confidence detections on M_A alone, for pairs whose appearance
-   similarity reaches ``refind_similarity`` and whose distance to the prediction is within ``refind_radius``
-   box sizes times ``sqrt(1 + frames lost)``: a UAV that reappears outside M_S's gate after a gap gets its id
-   back instead of a new one.
+   similarity reaches ``refind_similarity``, exceeds the detection's similarity to every other confirmed
+   tracklet by ``refind_margin``, and whose distance to the prediction is within ``refind_radius`` box sizes
+   times ``sqrt(1 + frames lost)``: a UAV that reappears outside M_S's gate after a gap gets its id back
+   instead of a new one.
 4. **Low-confidence stage.** Detections with ``low_thresh <= score < high_thresh`` are matched by
    IoU only, to the confirmed tracklets seen at t−1 and still unmatched (their box moved to the
    predicted centre); unmatched low-confidence detections are dropped, so they never start tracklets.
@@ -86,10 +87,14 @@ class TrackerConfig:
         report_lost: confirmed tracklets missed for at most this many frames are still reported, at
             their predicted position while it is inside the image (0: only tracklets detected in the frame).
         spatial: M_S parameters (:class:`~sctmot.tracking.similarity.SpatialParams`).
-        appearance_weight: exponent on M_A in M_F = M_A ⊗ M_S (1: Eq. 24; 0: appearance ignored).
+        appearance_weight: exponent on M_A in M_F = M_A ⊗ M_S (1: Eq. 24 as written; 0: appearance ignored).
+            The default 2 and ``refind_similarity`` 0.9 were picked on the detector's output on the 24 SynthSwarm
+            training sequences (``benchmarks/appearance_tracking.py``); without embeddings neither has an effect.
         posture_temperature: softmax temperature of the posture attention pooling a tracklet's appearance bank
             (the appearance branch's ``posture_temperature``, which the pipeline copies here).
         refind_similarity: M_A a re-find pair needs (0: no re-find stage).
+        refind_margin: ... and by how much that M_A must exceed the detection's M_A to every other confirmed
+            tracklet: where embeddings carry no identity (one look for the whole swarm) nothing is re-found.
         refind_radius: the re-find stage's reach in box sizes (grows with ``sqrt(1 + frames lost)``).
     """
 
@@ -108,9 +113,10 @@ class TrackerConfig:
     report_lost: int = 3
     smooth_history: bool = True
     spatial: SpatialParams = field(default_factory=SpatialParams)
-    appearance_weight: float = 1.0
+    appearance_weight: float = 2.0
     posture_temperature: float = 0.1
-    refind_similarity: float = 0.0
+    refind_similarity: float = 0.9
+    refind_margin: float = 0.05
     refind_radius: float = 6.0
 
 
@@ -385,14 +391,21 @@ class SCTTracker:
         c = self.config
         if len(trk) == 0 or len(det_boxes) == 0:
             return np.zeros((0, 2), np.int64)
+        conf = np.flatnonzero(bank.confirmed & bank.embed_valid.any(1))
+        m_all = appearance_similarity(det_embeds, bank.embeds[conf], bank.embed_valid[conf], c.posture_temperature)
         m_a = appearance_similarity(det_embeds, bank.embeds[trk], bank.embed_valid[trk], c.posture_temperature)
+        # the best M_A of each detection to a confirmed tracklet other than trk[k]: (K, N)
+        top2 = np.sort(np.vstack([m_all, np.zeros((2, m_all.shape[1]))]), axis=0)[-2:]  # (2, N), ascending
+        is_best = m_a >= top2[1][None]
+        rival = np.where(is_best, top2[0][None], top2[1][None])
+        distinct = m_a - rival >= c.refind_margin
         lost = (self.frame - 1) - bank.last_seen[trk]
         scale = np.maximum(np.sqrt(np.prod(bank.last_size()[trk], axis=1)), c.spatial.min_size)
         reach = c.refind_radius * scale * np.sqrt(1.0 + lost)  # (K,)
         det_c = (det_boxes[:, :2] + det_boxes[:, 2:]) / 2  # (N, 2)
         dist = np.linalg.norm(bank.centers[trk, -1][:, None] - det_c[None], axis=-1)  # (K, N), to the prediction
         has_bank = bank.embed_valid[trk].any(1, keepdims=True)
-        sim = np.where((dist <= reach[:, None]) & has_bank, m_a, 0.0)
+        sim = np.where((dist <= reach[:, None]) & has_bank & distinct, m_a, 0.0)
         return assign(sim, c.refind_similarity)[0]
 
     def _predicted_boxes(self, idx: np.ndarray) -> np.ndarray:
