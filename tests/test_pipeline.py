@@ -168,3 +168,17 @@ def test_a_missing_camera_index_is_one_error():
 
     with pytest.raises(SctmotError, match="camera 9: cannot open"):
         open_frames("9")
+
+
+def test_the_pipeline_embeds_by_default_and_no_appearance_is_the_motion_only_tracker(clip, tmp_path):
+    with_app = Pipeline(CV)
+    assert with_app.appearance is not None  # the bundled appearance-synthswarm
+    out_app = [o.tracks for o in with_app.run(MotSequenceSource(clip))]
+    assert with_app.tracker.bank is not None and with_app.tracker.bank.embed_dim == 32
+    motion = Pipeline(PipelineConfig(tracker=TrackerConfig(predictor="cv"), appearance=None))
+    out_motion = [o.tracks for o in motion.run(MotSequenceSource(clip))]
+    # --no-appearance on the command line is the same tracker
+    main(["track", str(clip), "--out", str(tmp_path / "na"), "--predictor", "cv", "--no-appearance"])
+    rows = read_results(tmp_path / "na" / f"{clip.name}.txt")
+    assert len(rows) == sum(len(t) for t in out_motion)
+    assert sum(len(t) for t in out_app) > 0

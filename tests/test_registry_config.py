@@ -135,3 +135,14 @@ def test_the_shipped_weights_were_trained_with_their_recipe_file(kind):
     recipe = to_dict(load_config(TrainMotionConfig, f"train-motion-{kind}"))
     assert stored["recipe"] == f"train-motion-{kind}"
     assert recipe == {**to_dict(TrainMotionConfig()), **stored["train_config"]}  # fields added since: defaults
+
+
+def test_the_shipped_appearance_weights_were_trained_with_their_recipe_file():
+    from sctmot.io.weights import load_weights
+    from sctmot.train.appearance import TrainAppearanceConfig
+
+    stored = load_weights("appearance-synthswarm").info
+    recipe = to_dict(load_config(TrainAppearanceConfig, "train-appearance"))
+    assert stored["recipe"] == "train-appearance"
+    trained = {**to_dict(TrainAppearanceConfig()), **stored["train_config"]}
+    assert {**recipe, "threads": None} == {**trained, "threads": None}  # --threads is the machine's, not the recipe's

@@ -42,6 +42,7 @@ from torchvision.models.resnet import BasicBlock
 
 from sctmot.config import from_dict
 from sctmot.io.weights import load_weights
+from sctmot.models.threads import intra_op_threads
 from sctmot.registry import Registry
 
 APPEARANCES: Registry[type[nn.Module]] = Registry("appearance branch")
@@ -85,10 +86,15 @@ class AppearanceBranch(nn.Module):
 
     Args:
         config: settings (default :class:`AppearanceConfig` ()).
+
+    Attributes:
+        threads: torch intra-op threads of :meth:`embed` (default 1, the process's setting restored after; 0:
+            leave it): a frame's crops are a small batch, which torch's default pool slows under load.
     """
 
     def __init__(self, config: AppearanceConfig | None = None) -> None:
         super().__init__()
+        self.threads = 1
         self.config = c = config or AppearanceConfig()
         if c.crop < 8 or c.parts < 1 or c.dim < 1 or not c.widths:
             raise ValueError(f"appearance config: need crop >= 8, parts >= 1, dim >= 1, widths; got {c}")
@@ -123,7 +129,8 @@ class AppearanceBranch(nn.Module):
         c = self.config
         if len(boxes) == 0:
             return np.zeros((0, c.parts, c.dim), np.float32)
-        return self(crops_tensor(crop_boxes(image, boxes, c))).numpy()
+        with intra_op_threads(self.threads):
+            return self(crops_tensor(crop_boxes(image, boxes, c))).numpy()
 
 
 def load_appearance(name_or_path: str | Path) -> AppearanceBranch:

@@ -32,6 +32,7 @@ from sctmot.errors import SctmotError
 from sctmot.io.weights import bundled_weights, load_weights, resolve_weights, save_weights
 from sctmot.models.eqmotion import EqMotion, EqMotionConfig
 from sctmot.models.smtp import SMTP, SMTPConfig
+from sctmot.models.threads import intra_op_threads
 from sctmot.motion.base import PREDICTORS, MotionPredictor
 
 __all__ = ["LearnedModel", "LearnedPredictor", "build_model", "is_learned", "load_model", "save_model"]
@@ -147,18 +148,11 @@ class LearnedPredictor(MotionPredictor):
         if pos.shape[-2] != self.history:
             raise SctmotError(f"{self.kind} expects T={self.history} history frames, got {pos.shape[-2]}")
         scale = np.asarray(image_size, dtype=np.float32)
-        outer = torch.get_num_threads()
-        if self.threads and self.threads != outer:
-            torch.set_num_threads(self.threads)
-        try:
-            with torch.inference_mode():
-                x = torch.from_numpy(pos / scale)
-                m = torch.from_numpy(np.asarray(mask, bool))
-                e = None if embeddings is None else torch.as_tensor(np.asarray(embeddings, np.float32))
-                out = self.model(x, m, e).numpy() * scale  # (B, N, P, 2) px
-        finally:
-            if self.threads and self.threads != outer:
-                torch.set_num_threads(outer)
+        with intra_op_threads(self.threads), torch.inference_mode():
+            x = torch.from_numpy(pos / scale)
+            m = torch.from_numpy(np.asarray(mask, bool))
+            e = None if embeddings is None else torch.as_tensor(np.asarray(embeddings, np.float32))
+            out = self.model(x, m, e).numpy() * scale  # (B, N, P, 2) px
         return np.where(np.asarray(mask, bool)[..., None, None], out, 0.0).astype(np.float64)
 
 
