@@ -87,3 +87,18 @@ def test_tracklet_bank_smooth_history_stores_the_smoothed_centre():
     bank.advance(np.array([[6.0, 5.0]]))
     bank.observe(np.array([0]), np.array([[2.0, 0, 12, 10]]), np.array([0.7]), 2, smoothing=0.5, smooth_history=True)
     assert bank.centers[0, -1].tolist() == [6.5, 5.0]  # halfway between detection 7 and prediction 6
+
+
+@pytest.mark.parametrize(
+    "field, value",
+    [("spatial.sigma", float("nan")), ("spatial.sigma", -1.0), ("smoothing", 1.0), ("refind_similarity", 1.5),
+     ("posture_temperature", 0.0), ("appearance_weight", -1.0)],
+)  # fmt: skip
+def test_a_config_field_out_of_range_is_one_error_naming_it(field, value):
+    from sctmot.config import with_overrides
+    from sctmot.errors import SctmotError
+    from sctmot.tracking import SCTTracker, TrackerConfig
+
+    cfg = with_overrides(TrackerConfig(predictor="cv"), {field: value})
+    with pytest.raises(SctmotError, match=f"{field} = .* is out of range"):
+        SCTTracker(cfg, image_size=(64, 64))

@@ -218,6 +218,7 @@ class SCTTracker:
             raise SctmotError(f"tracker config: need 0 <= low_thresh <= high_thresh: {c.low_thresh}, {c.high_thresh}")
         if c.window < 2 or c.min_hits < 1 or c.max_lost < 1:
             raise SctmotError(f"tracker config: need window >= 2, min_hits >= 1, max_lost >= 1; got {c}")
+        _check_ranges(c)
         if predictor is None:
             predictor = shared_predictor(c.predictor, c.weights)
         self.motion = TrackMotion(predictor, build_predictor(c.fallback, horizon=predictor.horizon))
@@ -473,6 +474,26 @@ class SCTTracker:
         if not np.isfinite(e).all():
             raise SctmotError(f"frame {frame}: embeddings contain NaN or infinite values")
         return e
+
+
+def _check_ranges(c: TrackerConfig) -> None:
+    """One error naming the first field of ``c`` outside its range (NaN included)."""
+    s = c.spatial
+    checks = [
+        ("spatial.sigma", s.sigma, s.sigma > 0), ("spatial.gate", s.gate, s.gate > 0),
+        ("spatial.recency", s.recency, 0 < s.recency <= 1), ("spatial.lost_growth", s.lost_growth, s.lost_growth >= 0),
+        ("spatial.min_size", s.min_size, s.min_size > 0), ("smoothing", c.smoothing, 0 <= c.smoothing < 1),
+        ("new_track_thresh", c.new_track_thresh, 0 <= c.new_track_thresh <= 1),
+        ("min_similarity", c.min_similarity, 0 <= c.min_similarity <= 1), ("low_iou", c.low_iou, 0 <= c.low_iou <= 1),
+        ("report_lost", c.report_lost, c.report_lost >= 0), ("appearance_weight", c.appearance_weight,
+         c.appearance_weight >= 0), ("posture_temperature", c.posture_temperature, c.posture_temperature > 0),
+        ("refind_similarity", c.refind_similarity, 0 <= c.refind_similarity <= 1),
+        ("refind_margin", c.refind_margin, c.refind_margin >= 0), ("refind_radius", c.refind_radius,
+         c.refind_radius > 0),
+    ]  # fmt: skip
+    for name, value, ok in checks:
+        if not ok:  # NaN fails every comparison
+            raise SctmotError(f"tracker config: {name} = {value} is out of range")
 
 
 def _rows(x: np.ndarray | None, idx: np.ndarray) -> np.ndarray | None:
