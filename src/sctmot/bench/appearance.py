@@ -2,10 +2,11 @@
 
 Per UAV count n (5 / 20 / 50 by default) and frame: the detector's :meth:`~sctmot.models.detector.Detector.detect`
 (letterbox, network, NMS) and the branch's :meth:`~sctmot.models.appearance.AppearanceBranch.embed` of n boxes
-(crops + trunk + part pooling), each the median of repeats; the ratio of the two is the share the issue bounds
-(<= 15 % at 20 UAVs). The other reading of the paper, appearance from the detector's own maps, is timed too as a
-lower bound of its cost: RoI-Align of the n boxes on the stride-8 neck map (``crop / 4`` cells a side) and the same
-part pooling on top (no trunk; a discriminative head there would add its own layers).
+(crops + trunk + part pooling, on its own ``threads``: 1 by default), each the median of repeats; the ratio of the
+two is the share the issue bounds (<= 15 % at 20 UAVs). The other reading of the paper, appearance from the
+detector's own maps, is timed too as a lower bound of its cost: RoI-Align of the n boxes on the stride-8 neck map
+(``crop / 4`` cells a side) and the same part pooling on top (no trunk; a discriminative head there would add its
+own layers).
 
 Boxes are n random 10-30 px boxes inside the frame (the cost does not depend on where they are).
 
@@ -75,7 +76,8 @@ def bench_appearance(
 
             map_ms = 1000 * median_time(from_map, repeats, warmup=3)
             rows.append({"uavs": n, "detector_ms": det_ms, "appearance_ms": app_ms, "share": app_ms / det_ms,
-                         "feature_map_ms": map_ms, "threads": torch.get_num_threads()})  # fmt: skip
+                         "feature_map_ms": map_ms, "detector_threads": torch.get_num_threads(),
+                         "appearance_threads": branch.threads or torch.get_num_threads()})  # fmt: skip
     return rows
 
 
@@ -89,6 +91,7 @@ def format_cost(rows: list[dict[str, Any]], markdown: bool = False) -> str:
         Column("appearance_ms", "appearance ms", 14, ".2f"),
         Column("share", "share of detector", 18, ".1%"),
         Column("feature_map_ms", "from detector map ms", 21, ".2f"),
-        Column("threads", "threads", 8, "d"),
+        Column("detector_threads", "det threads", 12, "d"),
+        Column("appearance_threads", "app threads", 12, "d"),
     ]
     return format_table(rows, cols, markdown)

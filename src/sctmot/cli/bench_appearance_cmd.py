@@ -14,7 +14,13 @@ import click
 @click.option("--appearance", default="appearance-synthswarm", show_default=True, help="Appearance weights.")
 @click.option("--uavs", default="5,20,50", show_default=True, help="Comma-separated UAV counts.")
 @click.option("--repeats", type=click.IntRange(min=3), default=20, show_default=True, help="Timed calls per figure.")
-@click.option("--threads", type=click.IntRange(min=1), default=1, show_default=True, help="torch threads (both).")
+@click.option(
+    "--threads",
+    type=click.IntRange(min=1),
+    default=1,
+    show_default=True,
+    help="torch threads of the detector (the appearance branch keeps its own, 1, as in the pipeline).",
+)
 @click.option("--json", "json_out", type=click.Path(path_type=Path), default=None, help="Also write the rows here.")
 def bench_appearance(
     data: Path,
@@ -27,7 +33,7 @@ def bench_appearance(
     json_out: Path | None,
 ) -> None:
     """Median ms per frame of the detector and of the appearance branch at each UAV count (same frames, same
-    process, same torch threads), their ratio, and the lower bound of reading appearance off the detector's map.
+    process), their ratio, and the lower bound of reading appearance off the detector's map.
 
     Example: sctmot bench appearance --data data/synthswarm/test --json runs/appearance-cost.json
     """
