@@ -48,7 +48,7 @@ def test_appearance_weight_zero_is_the_motion_only_tracker():
 def test_the_bank_keeps_confident_embeddings_beyond_the_window():
     bank = TrackletBank(window=4, horizon=2, embed_dim=3, parts=1)
     bank.add(np.array([[0.0, 0, 10, 10]]), np.array([0.9]), 1, True, EMB["a"][None])
-    for f in range(2, 12):  # never seen again: ten frames of predictions
+    for _ in range(2, 12):  # never seen again: ten frames of predictions
         bank.advance(bank.centers[:, -1])
     assert bank.embed_valid.sum() == 1 and np.allclose(bank.embeds[0, -1], EMB["a"])
     bank.observe(np.array([0]), np.array([[0.0, 0, 10, 10]]), np.array([0.9]), 12, EMB["b"][None])

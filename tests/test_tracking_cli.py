@@ -219,3 +219,18 @@ def test_track_and_bench_take_learned_weights(dataset, tmp_path, capsys):
     assert json.loads(out.read_text())["rows"][0]["HOTA"] > 90.0
     bad = ["bench", "backend", "--gt", str(gt_root), "--detections", str(det_dir), "--weights", "smtp=nope.st"]
     assert run_cli(bad) == 2 and "nope.st: no such weights file" in capsys.readouterr().err
+
+
+@pytest.mark.skipif(not HAS_BOXMOT, reason="boxmot (sctmot[baselines]) not installed")
+@pytest.mark.parametrize("name", ["botsort-app", "deepocsort-app"])
+def test_boxmot_trackers_take_our_embeddings(name):
+    from sctmot.tracking import TRACKERS
+
+    gt = linear_scene([(40, 40), (200, 150)], [(2, 1), (-1, 1.5)], 12, size=16)
+    cls = TRACKERS.get(name)
+    assert cls.uses_embeddings and not TRACKERS.get("botsort").uses_embeddings
+    trk = cls.from_params((320, 240), {})
+    parts = np.stack([np.eye(8)[:2], np.eye(8)[2:4]])  # (2 detections, 2 parts, 8): one look per UAV
+    outs = [trk.update(d, parts) for d in gt_frames(gt, 12, score=0.9)]
+    assert outs[-1].shape == (2, 6) and sorted(outs[-1][:, 4].tolist()) == [1.0, 2.0]
+    assert trk.update(np.zeros((0, 5)), np.zeros((0, 2, 8))).shape == (0, 6)

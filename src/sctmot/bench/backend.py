@@ -310,7 +310,8 @@ def tune(
 
     ``frame_sets`` (name -> :func:`run_tracker` input) replaces the perturbed presets, e.g. with a detector's
     output on training sequences; ``cmc`` and ``image_dirs`` are :func:`run_tracker`'s, for the trackers that use
-    camera-motion compensation (``motion_swappable``: sctmot), and so is ``embeddings``.
+    camera-motion compensation (``motion_swappable``: sctmot); ``embeddings`` (from :func:`row_embeddings`) are
+    passed to every trial.
 
     Returns:
         The best parameters and every ``(params, mean HOTA)`` tried.
@@ -319,10 +320,9 @@ def tune(
     tried = []
     for params in grid(spec.name):
         trial = replace(spec, params={**spec.params, **params})
-        swappable = TRACKERS.get(spec.name).motion_swappable
-        own, emb = (cmc, embeddings) if swappable else (None, None)
+        own = cmc if TRACKERS.get(spec.name).motion_swappable else None
         runs = [
-            run_tracker(lambda info, t=trial: factory(t, info), frames, own, image_dirs, emb)
+            run_tracker(lambda info, t=trial: factory(t, info), frames, own, image_dirs, embeddings)
             for frames in per_preset.values()
         ]
         hota = [evaluate_tables(gts, r.results)["combined"]["HOTA"] for r in runs]
@@ -438,8 +438,8 @@ def run_backend(
             detector's output on a training split) instead of on perturbations of its uavswarm-train split.
         cmc: camera-motion compensation for the sctmot rows on sequences with images (as the pipeline does);
             ``None`` tracks without it.
-        appearance: an appearance branch giving the sctmot rows M_A on sequences with images (its time per frame
-            is part of theirs); ``None``: motion only.
+        appearance: an appearance branch giving the sctmot rows M_A, and the ``uses_embeddings`` baselines their
+            ReID input, on sequences with images (its time per frame is part of those rows'); ``None``: none.
     """
     from tqdm import tqdm
 
@@ -462,12 +462,7 @@ def run_backend(
                 continue  # sctmot is tuned once (first sctmot row's predictor); its ablation rows share it
             log = tqdm.write if progress else None
             dirs = _image_dirs(tune_on) if sets is not None and (cmc is not None or appearance is not None) else None
-            emb = None
-            if appearance is not None and dirs is not None:
-                # embed down to the grid's lowest high_thresh: no trial meets an unembedded confident detection
-                low = min([config_of(factory, spec).high_thresh, *(p["high_thresh"] for p in grid(spec.name)
-                                                                  if "high_thresh" in p)])  # fmt: skip
-                emb = tune_embeds.setdefault(low, SequenceEmbeddings(appearance, dirs, low))
+            emb = row_embeddings(spec, factory, appearance, dirs, tune_embeds, tuning=True)
             best, tried = tune(spec, factory, train, presets, progress=log, frame_sets=sets, cmc=cmc, image_dirs=dirs,
                                embeddings=emb)  # fmt: skip
             grid_rows = [{"params": p, "mean_HOTA": h} for p, h in tried]
@@ -483,14 +478,36 @@ def run_backend(
     score_embeds: dict[float, SequenceEmbeddings] = {}
     for spec in tqdm(rows_specs, desc="bench", unit="tracker", leave=False, disable=not progress):
         swappable = TRACKERS.get(spec.name).motion_swappable
-        emb = None
-        if swappable and appearance is not None and dirs:
-            high = config_of(factory, spec).high_thresh  # a tuned row may embed from another threshold
-            emb = score_embeds.setdefault(high, SequenceEmbeddings(appearance, dirs, high))
+        emb = row_embeddings(spec, factory, appearance, dirs, score_embeds)
         run = run_tracker(lambda info, s=spec: factory(s, info), frames, cmc if swappable else None, dirs, emb)
         rows.append(score_row(spec, run, gts))
     add_time_ratio(rows)
     return BackendReport(rows, tuned, sorted(gts), sum(len(f) for f, _ in frames.values()))
+
+
+def row_embeddings(
+    spec: TrackerSpec,
+    factory: TrackerFactory,
+    appearance: Any,
+    dirs: dict[str, Path] | None,
+    cache: dict[float, SequenceEmbeddings],
+    tuning: bool = False,
+) -> SequenceEmbeddings | None:
+    """The embeddings a row (or, with ``tuning``, a tracker's grid search) gets, shared through ``cache`` by
+    embedding threshold: sctmot rows embed from their ``high_thresh`` (a grid search from its lowest, so no trial
+    meets an unembedded confident detection); trackers with ``uses_embeddings`` (BoT-SORT / Deep OC-SORT fed our
+    embeddings) embed every detection; the others get none."""
+    if appearance is None or not dirs:
+        return None
+    cls = TRACKERS.get(spec.name)
+    if getattr(cls, "uses_embeddings", False):
+        low = 0.0
+    elif cls.motion_swappable:
+        highs = [p["high_thresh"] for p in grid(spec.name) if "high_thresh" in p] if tuning else []
+        low = min([config_of(factory, spec).high_thresh, *highs])
+    else:
+        return None
+    return cache.setdefault(low, SequenceEmbeddings(appearance, dirs, low))
 
 
 def config_of(factory: TrackerFactory, spec: TrackerSpec) -> TrackerConfig:

@@ -8,6 +8,10 @@ of the tracker itself.
   appearance embeddings and camera-motion compensation off (no ReID weights are loaded, nothing
   is downloaded). boxmot wants an image on its first update (it normalises some association
   modes by the frame size); a blank image of the sequence's size is passed.
+- boxmot's BoT-SORT and Deep OC-SORT fed *our* appearance embeddings (``botsort-app``, ``deepocsort-app``: its
+  ReID association on, with the part embeddings of :mod:`sctmot.models.appearance` flattened to one vector per
+  detection; still no ReID model of its own). Their ``uses_embeddings`` tells the benchmark to embed every
+  detection for them.
 - roboflow ``trackers`` (Apache-2.0): ``rf-sort``, ``rf-bytetrack``, ``rf-ocsort``.
 
 Every adapter follows the :class:`~sctmot.tracking.Tracker` contract and registers in
@@ -56,6 +60,8 @@ class Baseline:
     """Shared construction of the adapters: ``from_params`` merges ``config`` (defaults) and ``params``."""
 
     search_space: ClassVar[dict[str, list[Any]]] = {}
+    #: Whether ``update`` reads appearance embeddings (for every detection, not only the confident ones).
+    uses_embeddings: ClassVar[bool] = False
     motion_swappable: ClassVar[bool] = False
 
     @classmethod
@@ -91,16 +97,41 @@ class BoxmotTracker(Baseline):
     def reset(self) -> None:
         logging.getLogger("boxmot").setLevel(logging.WARNING)  # boxmot logs every tracker's settings at INFO
         self._tracker = self._make()
+        self._frame = 0
 
     def update(self, dets: np.ndarray, embeddings: np.ndarray | None = None, frame: int | None = None) -> np.ndarray:
         d = np.zeros((len(dets), 6))
         d[:, :5] = np.asarray(dets, np.float64)[:, :5]  # class 0 for every UAV
+        if self.uses_embeddings and embeddings is not None and len(d):
+            e = np.asarray(embeddings, np.float32)
+            return self._update_with(d, e.reshape(len(d), int(np.prod(e.shape[1:]))))
         out = self._tracker.update(d, self._image)  # (M, 8) x1, y1, x2, y2, id, conf, cls, det_ind
         if len(out) == 0:
             return np.zeros((0, 6))
         res = np.asarray(out[:, :6], np.float64)
         res[:, 4] += 1  # boxmot ids start at 0
         return res
+
+    def _update_with(self, d: np.ndarray, embeddings: np.ndarray) -> np.ndarray:
+        """One update with external embeddings ``(N, D)`` (boxmot takes them only inside its ``Detections``)."""
+        import torch
+        from boxmot.structures.detections import Detections
+        from boxmot.structures.geometry import Boxes
+
+        self._frame += 1
+        dets = Detections(
+            Boxes(torch.from_numpy(d[:, :4].astype(np.float32))),
+            torch.from_numpy(d[:, 4].astype(np.float32)),
+            torch.zeros(len(d), dtype=torch.int64),
+            sample_id=str(self._frame),
+            embeddings=torch.from_numpy(np.ascontiguousarray(embeddings)),
+        )
+        out = self._tracker.update(dets, self._image)
+        if len(out.track_ids) == 0:
+            return np.zeros((0, 6))
+        boxes = out.geometry.values.numpy().astype(np.float64)
+        ids = out.track_ids.numpy().astype(np.float64) + 1  # boxmot ids start at 0
+        return np.concatenate([boxes, ids[:, None], out.scores.numpy().astype(np.float64)[:, None]], 1)
 
 
 class RoboflowTracker(Baseline):
@@ -176,6 +207,18 @@ class DeepOcSort(BoxmotTracker):
     boxmot_class = "DeepOcSort"
     fixed = {"use_embeddings": False, "cmc_off": True}
     search_space = _OCSORT_GRID
+
+
+@TRACKERS.register("botsort-app")
+class BotSortAppearance(BotSort):
+    fixed = {"use_embeddings": True, "use_cmc": False}
+    uses_embeddings = True
+
+
+@TRACKERS.register("deepocsort-app")
+class DeepOcSortAppearance(DeepOcSort):
+    fixed = {"use_embeddings": True, "cmc_off": True}
+    uses_embeddings = True
 
 
 _RF_GRID = {"track_activation_threshold": [0.5, 0.7], "minimum_iou_threshold": [0.05, 0.2]}
