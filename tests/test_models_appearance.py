@@ -113,8 +113,9 @@ def test_weights_round_trip(tmp_path, branch, frame):
 
     path = tmp_path / "app.safetensors"
     save_weights(path, branch.state_dict(), "appearance", to_dict(branch.config), {"command": "test"})
-    again = load_appearance(path)
     boxes = np.array([[10.0, 10, 30, 26]])
-    np.testing.assert_array_equal(again.embed(frame, boxes), branch.embed(frame, boxes))
+    np.testing.assert_array_equal(load_appearance(path, fuse=False).embed(frame, boxes), branch.embed(frame, boxes))
+    fused = load_appearance(path)  # batch norms folded: the same embeddings to float precision
+    np.testing.assert_allclose(fused.embed(frame, boxes), branch.embed(frame, boxes), atol=1e-5)
     with pytest.raises(SctmotError, match="expected appearance"):
         load_appearance("smtp")
