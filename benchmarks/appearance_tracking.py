@@ -19,6 +19,7 @@ import json
 
 from sctmot.bench.backend import SequenceEmbeddings, load_bench_inputs, pick_sequences, run_tracker
 from sctmot.config import with_overrides
+from sctmot.eval.association import mixed_airframes, swarm_kind
 from sctmot.eval.mot_metrics import evaluate_tables
 from sctmot.io.mot import discover_sequences
 from sctmot.io.report import Column, format_table, write_json
@@ -53,10 +54,7 @@ def main() -> None:
     base = tracker_config(TrackerConfig(), branch)
     dirs = {s.name: s.path for s in seqs}
     embeds = SequenceEmbeddings(branch, dirs, base.high_thresh)
-    kinds = {}
-    for s in seqs:
-        types = json.loads((s.path / "synthswarm.json").read_text()).get("types", {})
-        kinds[s.name] = "mixed" if len(set(types.values())) > 1 else "homogeneous"
+    kinds = {s.name: swarm_kind(mixed_airframes(s)) for s in seqs}
     rows = []
     for params in json.loads(args.grid):
         params = dict(params)

@@ -234,20 +234,30 @@ class SequenceEmbeddings:
     def of(self, seq: str, per_frame: list[np.ndarray]) -> list[np.ndarray | None] | None:
         """The embeddings of ``seq``'s detections ``per_frame`` (``None`` for a sequence without images)."""
         from sctmot.io.frames import MotSequenceSource
-        from sctmot.tracking.sequence import confident_embeddings
+        from sctmot.tracking.sequence import sequence_embeddings
 
         if seq not in self.image_dirs:
             self.seconds.setdefault(seq, 0.0)
             return None
         if seq not in self._cache:
-            out: list[np.ndarray | None] = [None] * len(per_frame)
-            watch = Stopwatch()
-            for f, img in MotSequenceSource(self.image_dirs[seq]):
-                if 1 <= f <= len(per_frame):
-                    with watch:
-                        out[f - 1] = confident_embeddings(self.appearance, img, per_frame[f - 1], self.high_thresh)
-            self._cache[seq], self.seconds[seq] = out, watch.seconds
+            timed = TimedAppearance(self.appearance, Stopwatch())  # the embedding only, not the frames' decoding
+            frames = MotSequenceSource(self.image_dirs[seq])
+            self._cache[seq] = sequence_embeddings(timed, frames, per_frame, self.high_thresh)
+            self.seconds[seq] = timed.stopwatch.seconds
         return self._cache[seq]
+
+
+class TimedAppearance:
+    """An appearance branch whose ``embed`` calls are timed by ``stopwatch`` (what an sctmot row pays per frame)."""
+
+    def __init__(self, appearance: Any, stopwatch: Stopwatch) -> None:
+        self.appearance = appearance
+        self.config = appearance.config
+        self.stopwatch = stopwatch
+
+    def embed(self, image: np.ndarray, boxes: np.ndarray) -> np.ndarray:
+        with self.stopwatch:
+            return self.appearance.embed(image, boxes)
 
 
 def load_bench_inputs(

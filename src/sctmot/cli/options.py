@@ -14,6 +14,7 @@ from __future__ import annotations
 import shlex
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import click
 
@@ -103,3 +104,16 @@ def with_appearance(cfg, appearance: str | None, no_appearance: bool):
     if appearance is None and not no_appearance:
         return cfg
     return dataclasses.replace(cfg, appearance=None if no_appearance else appearance)
+
+
+def recipe_field(name: str, text: str, kind: Any = float) -> Callable:
+    """An option of a ``train`` verb that overrides its recipe's field only when given (default: the recipe's)."""
+    return click.option(name, type=kind, default=None, help=f"{text} Default: the recipe's.")
+
+
+def recipe_help(config: str, bundled: str) -> str:
+    """The ``--config`` help of a ``train`` verb whose recipes are ``config`` YAMLs (``bundled``: their names)."""
+    return (
+        f"Recipe: a {config} YAML or a bundled name ({bundled}: the recipe of the shipped weights). Flags given on "
+        "the command line override its fields. Default: the built-in defaults."
+    )

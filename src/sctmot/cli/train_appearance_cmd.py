@@ -6,17 +6,9 @@ from pathlib import Path
 
 import click
 
-from sctmot.cli.options import command_line, split_option
+from sctmot.cli.options import command_line, recipe_field, recipe_help, split_option
 
-RECIPE_HELP = (
-    "Recipe: a TrainAppearanceConfig YAML or a bundled name (train-appearance: the recipe of the shipped weights). "
-    "Flags given on the command line override its fields. Default: the built-in defaults."
-)
-
-
-def _unset(name: str, text: str, kind=float):
-    """An option that overrides its recipe field only when given (its default is the recipe's value)."""
-    return click.option(name, type=kind, default=None, help=f"{text} Default: the recipe's.")
+RECIPE_HELP = recipe_help("TrainAppearanceConfig", "train-appearance")
 
 
 @click.command("appearance")
@@ -36,12 +28,12 @@ def _unset(name: str, text: str, kind=float):
 @split_option("Named split applied to every --data root.")
 @click.option("--config", "recipe", default=None, help=RECIPE_HELP)
 @click.option("--out", required=True, type=click.Path(path_type=Path), help="Output weights (.safetensors).")
-@_unset("--epochs", "Epochs.", click.IntRange(min=1))
-@_unset("--steps-per-epoch", "Optimiser steps per epoch.", click.IntRange(min=1))
-@_unset("--clip", "Frames per training clip (T').", click.IntRange(min=2))
-@_unset("--lr", "AdamW learning rate (warm-up + cosine).", click.FloatRange(min=0.0, min_open=True))
-@_unset("--max-minutes", "Stop after this wall time (0: none).", click.FloatRange(min=0.0))
-@_unset("--seed", "Random seed.", int)
+@recipe_field("--epochs", "Epochs.", click.IntRange(min=1))
+@recipe_field("--steps-per-epoch", "Optimiser steps per epoch.", click.IntRange(min=1))
+@recipe_field("--clip", "Frames per training clip (T').", click.IntRange(min=2))
+@recipe_field("--lr", "AdamW learning rate (warm-up + cosine).", click.FloatRange(min=0.0, min_open=True))
+@recipe_field("--max-minutes", "Stop after this wall time (0: none).", click.FloatRange(min=0.0))
+@recipe_field("--seed", "Random seed.", int)
 @click.option("--threads", type=click.IntRange(min=1), default=2, show_default=True, help="torch CPU threads.")
 @click.option("--resume", is_flag=True, help="Continue from OUT.ckpt when it exists (after an interruption).")
 @click.option(

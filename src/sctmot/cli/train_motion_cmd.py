@@ -6,17 +6,9 @@ from pathlib import Path
 
 import click
 
-from sctmot.cli.options import command_line, split_option
+from sctmot.cli.options import command_line, recipe_field, recipe_help, split_option
 
-RECIPE_HELP = (
-    "Recipe: a TrainMotionConfig YAML or a bundled name (train-motion-smtp, train-motion-eqmotion: the recipes of "
-    "the shipped weights). Flags given on the command line override its fields. Default: the built-in defaults."
-)
-
-
-def _unset(name: str, text: str, kind=float):
-    """An option that overrides its recipe field only when given (its default is the recipe's value)."""
-    return click.option(name, type=kind, default=None, help=f"{text} Default: the recipe's.")
+RECIPE_HELP = recipe_help("TrainMotionConfig", "train-motion-smtp, train-motion-eqmotion")
 
 
 @click.command("motion")
@@ -30,33 +22,33 @@ def _unset(name: str, text: str, kind=float):
 @split_option("Named split applied to every root; use uavswarm-train to keep the uavswarm-val sequences out.")
 @click.option("--config", "recipe", default=None, help=RECIPE_HELP)
 @click.option("--predictor", type=click.Choice(["smtp", "eqmotion"]), default=None, help="Model kind (recipe: smtp).")
-@_unset("--history", "T, history frames.", click.IntRange(min=2))
-@_unset("--horizon", "P, predicted frames.", click.IntRange(min=1))
+@recipe_field("--history", "T, history frames.", click.IntRange(min=2))
+@recipe_field("--horizon", "P, predicted frames.", click.IntRange(min=1))
 @click.option(
     "--out", required=True, type=click.Path(path_type=Path), help="Output weights (.safetensors); best epoch."
 )
-@_unset("--epochs", "Epochs.", click.IntRange(min=1))
-@_unset("--batch-size", "Window groups per step.", click.IntRange(min=1))
-@_unset("--lr", "AdamW learning rate (warm-up + cosine).")
-@_unset("--patience", "Early-stopping epochs.", click.IntRange(min=1))
-@_unset("--max-minutes", "Stop after this wall time (0: none).")
-@_unset("--val-fraction", "Share of the sequences held out for validation.")
-@_unset("--seed", "Random seed.", int)
+@recipe_field("--epochs", "Epochs.", click.IntRange(min=1))
+@recipe_field("--batch-size", "Window groups per step.", click.IntRange(min=1))
+@recipe_field("--lr", "AdamW learning rate (warm-up + cosine).")
+@recipe_field("--patience", "Early-stopping epochs.", click.IntRange(min=1))
+@recipe_field("--max-minutes", "Stop after this wall time (0: none).")
+@recipe_field("--val-fraction", "Share of the sequences held out for validation.")
+@recipe_field("--seed", "Random seed.", int)
 @click.option("--threads", type=click.IntRange(min=1), default=1, show_default=True, help="torch CPU threads.")
 @click.option("--resume", is_flag=True, help="Continue from OUT.ckpt when it exists (after an interruption).")
 @click.option("--no-flip", is_flag=True, help="Disable the horizontal-flip augmentation.")
 @click.option("--no-zoom", is_flag=True, help="Disable the zoom augmentation.")
-@_unset(
+@recipe_field(
     "--duplicate",
     "Fraction of training windows given the frame repeats of a 25->30 fps conversion (every 5th/6th frame).",
     click.FloatRange(0.0, 1.0),
 )
-@_unset(
+@recipe_field(
     "--jitter",
     "Detector-like noise on half the training histories: centre jitter up to this fraction of the box size (0: off).",
     click.FloatRange(min=0.0),
 )
-@_unset(
+@recipe_field(
     "--pan",
     "Camera-pan augmentation: half the training windows get one constant velocity added to every UAV, up to "
     "this multiple of the swarm's mean speed (0: off).",
@@ -70,13 +62,13 @@ def _unset(name: str, text: str, kind=float):
     help="Override a model config field (SMTPConfig / EqMotionConfig), e.g. --model anchor=kalman. Repeatable.",
 )
 @click.option("--no-reverse", is_flag=True, help="Do not also train on every sequence played backwards.")
-@_unset(
+@recipe_field(
     "--balance",
     "Weight each training sequence's windows by (its cv ADE)^-P, so a few hard recordings do not set the "
     "model's habits (0: plain Eq. 11 over all windows; 1: every recording counts relative to its difficulty).",
     click.FloatRange(min=0.0),
 )
-@_unset(
+@recipe_field(
     "--select",
     "Epoch written to OUT: lowest validation ADE over all windows (ade), or lowest mean per-sequence ADE ratio "
     "to cv (sequence).",

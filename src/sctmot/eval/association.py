@@ -43,6 +43,16 @@ SIZE_BINS: tuple[tuple[str, float, float], ...] = (
 )
 
 
+def swarm_kind(mixed: bool | None) -> str | None:
+    """``"mixed"`` or ``"homogeneous"`` (airframe types), ``None`` when unknown."""
+    return None if mixed is None else ("mixed" if mixed else "homogeneous")
+
+
+def _keys(size: float, kind: str | None) -> list[str]:
+    """The counters a trial of a UAV of ``size`` px in a swarm of ``kind`` adds to: all, its size bin, its kind."""
+    return ["all", *(b for b, lo, hi in SIZE_BINS if lo <= size < hi), *([kind] if kind else [])]
+
+
 def association_top1(
     parts: torch.Tensor,
     present: torch.Tensor,
@@ -60,7 +70,7 @@ def association_top1(
         mixed: whether the swarm mixes airframe types (``None``: no swarm-kind counts).
     """
     out: dict[str, list[int]] = {"all": [0, 0]}
-    kind = None if mixed is None else ("mixed" if mixed else "homogeneous")
+    kind = swarm_kind(mixed)
     window = parts.transpose(0, 1)  # (N, T, n, d)
     for t in range(1, parts.shape[0]):
         seen = (present[:t].any(0) & present[t]).numpy()
@@ -72,8 +82,7 @@ def association_top1(
         own = np.cumsum(cand)[seen] - 1  # each tracklet's own detection among the candidates
         hits = (sim.argmax(1).numpy() == own).astype(int)
         for h, size in zip(hits, sizes[t, seen], strict=True):
-            keys = ["all", *(b for b, lo, hi in SIZE_BINS if lo <= size < hi), *([kind] if kind else [])]
-            for key in keys:
+            for key in _keys(size, kind):
                 c = out.setdefault(key, [0, 0])
                 c[0] += int(h)
                 c[1] += 1
@@ -138,11 +147,11 @@ def crop_sequence(
         np.concatenate(frames).astype(np.int64),
         np.concatenate(ids).astype(np.int64),
         np.concatenate(sizes),
-        _mixed(seq),
+        mixed_airframes(seq),
     )
 
 
-def _mixed(seq: Sequence) -> bool | None:
+def mixed_airframes(seq: Sequence) -> bool | None:
     """Whether a SynthSwarm sequence mixes airframe types (``synthswarm.json``); ``None`` when unknown."""
     meta = Path(seq.path) / "synthswarm.json"
     if not meta.is_file():
@@ -221,12 +230,11 @@ def chance_top1(banks: list[SequenceCrops], clips: list[tuple]) -> dict[str, dic
     for b, index, _ in clips:
         present = index >= 0
         sizes = np.where(present, banks[b].sizes[np.maximum(index, 0)], np.nan)
-        kind = None if banks[b].mixed is None else ("mixed" if banks[b].mixed else "homogeneous")
+        kind = swarm_kind(banks[b].mixed)
         for t in range(1, len(index)):
             seen = present[:t].any(0) & present[t]
             for size in sizes[t, seen]:
-                keys = ["all", *(k for k, lo, hi in SIZE_BINS if lo <= size < hi), *([kind] if kind else [])]
-                for key in keys:
+                for key in _keys(size, kind):
                     c = totals.setdefault(key, [0.0, 0])
                     c[0] += 1.0 / present[t].sum()
                     c[1] += 1
