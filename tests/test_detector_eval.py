@@ -186,4 +186,4 @@ def test_torchrun_ddp_smoke(tmp_path) -> None:
     )
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert w.is_file() and load_weights(w).info["step"] == 2
-    assert torch.load(w.with_suffix(".ckpt"), weights_only=True)["step"] == 2
+    assert torch.load(w.with_name(w.name + ".ckpt"), weights_only=True)["step"] == 2

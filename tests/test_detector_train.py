@@ -44,7 +44,7 @@ def test_training_raises_ap50(mini, tmp_path) -> None:
     untrained = summarize(run_detector(Detector(_preset(1).model), mini, progress=False, max_frames=30), th)
     out = tmp_path / "det.safetensors"
     logs = train_detector(_preset(200), mini, out, progress=False)
-    assert (tmp_path / "det.ckpt").is_file() and logs["num_fg"] >= 1
+    assert (tmp_path / "det.safetensors.ckpt").is_file() and logs["num_fg"] >= 1
     trained = summarize(run_detector(load_detector(out), mini, progress=False, max_frames=30), th)
     assert untrained.ap50 < 0.02
     assert trained.ap50 > 0.3, trained.to_dict()
@@ -54,8 +54,8 @@ def test_training_raises_ap50(mini, tmp_path) -> None:
 def test_resume_continues_from_checkpoint(mini, tmp_path) -> None:
     out = tmp_path / "det.safetensors"
     train_detector(_preset(2), mini, out, progress=False)
-    state = torch.load(tmp_path / "det.ckpt", weights_only=True)
+    state = torch.load(tmp_path / "det.safetensors.ckpt", weights_only=True)
     assert state["step"] == 2
     train_detector(_preset(3), mini, out, resume=True, progress=False)  # one more step
-    assert torch.load(tmp_path / "det.ckpt", weights_only=True)["step"] == 3
+    assert torch.load(tmp_path / "det.safetensors.ckpt", weights_only=True)["step"] == 3
     assert load_detector(out).cfg.input_size == (320, 192)

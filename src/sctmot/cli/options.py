@@ -144,15 +144,36 @@ def train_data_options(data_example: str, val_help: str, recipe: str, out_help: 
     return deco
 
 
-def train_inputs(data: str, val_data: str | None, split: str, out: Path, why: str) -> tuple[list, list | None]:
-    """The training and validation sequences of a ``train`` verb (images required: ``why`` says what needs them),
-    after checking that ``out``'s folder can be written."""
+def check_train_output(out: Path, *also: Path) -> None:
+    """Check, before any training work, that a ``train`` verb can write ``--out`` ``out``, its checkpoint
+    ``<out>.ckpt`` and the files ``also`` (other outputs next to it): the folder is created when missing; a
+    parent that is a file, a folder where a file goes or no write permission is one :class:`SctmotError`."""
+    import os
+
+    from sctmot.errors import SctmotError
     from sctmot.io.report import check_output_dir
+    from sctmot.train.engine import checkpoint_path
+
+    if out.is_dir() or not out.name:
+        raise SctmotError(f"--out {out}: is a folder; give the .safetensors file to write")
+    check_output_dir(out.parent)
+    for path in (out, checkpoint_path(out), *also):
+        if path.is_dir():
+            raise SctmotError(f"--out {out}: {path} is a folder, where the run writes a file")
+        if path.exists() and not os.access(path, os.W_OK):
+            raise SctmotError(f"--out {out}: {path} is not writable")
+
+
+def train_inputs(
+    data: str, val_data: str | None, split: str, out: Path, why: str, also: tuple[Path, ...] = ()
+) -> tuple[list, list | None]:
+    """The training and validation sequences of a ``train`` verb (images required: ``why`` says what needs them),
+    after checking that ``out``, its checkpoint and ``also`` can be written (:func:`check_train_output`)."""
     from sctmot.io.splits import discover_roots, with_images
 
     seqs = with_images(discover_roots(data, split, "--data"), why)
     val = with_images(discover_roots(val_data, "all", "--val"), why) if val_data else None
-    check_output_dir(out.parent)
+    check_train_output(out, *also)
     return seqs, val
 
 

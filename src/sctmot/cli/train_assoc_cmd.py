@@ -71,7 +71,9 @@ def train_assoc(
     if model_set:
         cfg.model = {**cfg.model, **parse_overrides(list(model_set), "--model")}
     why = "stage 2 crops the frames for SMTP's appearance queries"
-    seqs, val = train_inputs(data, val_data, split, out, why)
+    joint = cfg.use_embeddings and cfg.train_appearance  # the branch is written next to OUT too
+    also = (out.with_name(f"{out.stem}-appearance{out.suffix}"),) if joint and out.name else ()
+    seqs, val = train_inputs(data, val_data, split, out, why, also)
     info = train_info(data, val_data, recipe)
     summary = run(seqs, out, cfg, val_seqs=val, resume=resume, extra=info, log=click.echo)
     click.echo(f"wrote {out}: best epoch {summary['best_epoch']} of {summary['epochs']}, "

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import click
 
-from sctmot.cli.options import split_option
+from sctmot.cli.options import check_train_output, split_option
 
 
 @click.command("detector")
@@ -70,7 +70,8 @@ def train_detector(
 
     Works under torchrun for data-parallel training (gloo on CPU, NCCL on GPU); AMP is used on CUDA.
     A checkpoint OUT.ckpt is written every --ckpt-every seconds and at the end (also the current
-    EMA weights to OUT), so an interrupted run continues with --resume.
+    EMA weights to OUT), so an interrupted run continues with --resume; it holds the random states
+    too, so on CPU the resumed run ends with the weights of a run never stopped.
 
     Example: sctmot train detector --data data/synthswarm/train --preset nano
     --out src/sctmot/weights/detector-nano-synthswarm.safetensors
@@ -93,6 +94,7 @@ def train_detector(
         },
     )
     seqs = with_images(discover_roots(data, split), "the detector trains on frames")
+    check_train_output(out)
     info = {
         "command": "sctmot " + shlex.join(sys.argv[1:]) if sys.argv else "",
         "data": data,

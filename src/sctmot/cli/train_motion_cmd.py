@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from sctmot.cli.options import command_line, recipe_field, recipe_help, split_option
+from sctmot.cli.options import check_train_output, command_line, recipe_field, recipe_help, split_option
 
 RECIPE_HELP = recipe_help("TrainMotionConfig", "train-motion-smtp, train-motion-eqmotion")
 
@@ -93,8 +93,8 @@ def train_motion(
 
     The hyperparameters come from --config (a recipe YAML), then the flags given. A validation split by
     sequence (--val-fraction) drives early stopping; a checkpoint OUT.ckpt is written after every epoch
-    (--resume continues from it); the best epoch is saved to OUT with its config, validation figures, the
-    recipe and this command in the safetensors metadata.
+    (--resume continues from it, exactly: the same weights as a run never stopped); the best epoch is saved
+    to OUT with its config, validation figures, the recipe and this command in the safetensors metadata.
 
     Example: sctmot train motion --config train-motion-smtp --data ../shared/data/uavswarm/train
     --split uavswarm-train --out runs/motion/smtp.safetensors
@@ -114,6 +114,7 @@ def train_motion(
     cfg = recipe_config(recipe, flags, model_set)
     roots = [r for r in data.split(",") if r]
     seqs = discover_roots(data, split, "--data")
+    check_train_output(out)
     command = command_line(click.get_current_context())
     info = {"command": command, "data": roots, "split": split, "recipe": recipe}
     summary = run(seqs, out, cfg, resume=resume, extra=info, log=click.echo)

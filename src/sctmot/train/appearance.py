@@ -40,7 +40,13 @@ from sctmot.eval.association import clip_parts, crop_sequences, evaluate_top1, v
 from sctmot.io.mot import Sequence, discover_sequences  # noqa: F401  (doctest)
 from sctmot.io.weights import save_weights
 from sctmot.models.appearance import APPEARANCES, KIND, AppearanceBranch, AppearanceConfig, association_loss
-from sctmot.train.engine import resume_epoch_checkpoint, save_epoch_checkpoint, warmup_cosine
+from sctmot.train.engine import (
+    apply_epoch_checkpoint,
+    checkpoint_path,
+    read_epoch_checkpoint,
+    save_epoch_checkpoint,
+    warmup_cosine,
+)
 
 
 @dataclass
@@ -126,6 +132,9 @@ def train_appearance(
     model_cfg = from_dict(AppearanceConfig, {**cfg.model, "window": cfg.clip}, "model")
     torch.manual_seed(cfg.seed)
     model: AppearanceBranch = APPEARANCES.build("homa", model_cfg)
+    out = Path(out)
+    ckpt = checkpoint_path(out)
+    found = read_epoch_checkpoint(ckpt, {"model": model}, "appearance") if resume else None  # before cropping
     rng = np.random.default_rng(cfg.seed)
     banks = crop_sequences(train_seqs, model_cfg, cfg.jitter, cfg.min_visibility, rng, progress, "crop train")
     val_banks = banks
@@ -136,12 +145,9 @@ def train_appearance(
     opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     total = cfg.epochs * cfg.steps_per_epoch
     sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda it: warmup_cosine(it, total, cfg.warmup_steps))
-    out = Path(out)
-    ckpt = out.with_name(out.name + ".ckpt")
     state: dict[str, Any] = {"epoch": 0, "best": -1.0, "best_epoch": 0, "history": []}
-    found = resume_epoch_checkpoint(ckpt, {"model": model}, opt, sched) if resume else None
     if found is not None:
-        state = found
+        state = apply_epoch_checkpoint(found, ckpt, opt, sched)
         say(f"resumed from {ckpt} at epoch {state['epoch']}")
     weights_p = np.array([len(b.crops) for b in banks], np.float64)
     weights_p /= weights_p.sum()
@@ -178,7 +184,7 @@ def train_appearance(
             info = {**(extra or {}), "epoch": state["epoch"], "val": metrics, "train_config": to_dict(cfg)}
             save_weights(out, model.state_dict(), KIND, to_dict(model_cfg), info)
         say(f"epoch {state['epoch']}: L_asso {run:.4f}  val top-1 {top1:.4f}{'  *' if improved else ''}")
-        save_epoch_checkpoint(ckpt, {"model": model}, opt, sched, state)
+        save_epoch_checkpoint(ckpt, {"model": model}, opt, sched, state, "appearance")
         if cfg.max_minutes and (time.monotonic() - start) / 60 > cfg.max_minutes:
             say(f"stopping: time budget of {cfg.max_minutes} min reached")
             break

@@ -65,7 +65,13 @@ from sctmot.models.appearance import (
 from sctmot.models.smtp import SMTP, SMTPConfig, motion_loss
 from sctmot.motion.learned import load_model, save_model
 from sctmot.motion.windows import extract_windows
-from sctmot.train.engine import resume_epoch_checkpoint, save_epoch_checkpoint, warmup_cosine
+from sctmot.train.engine import (
+    apply_epoch_checkpoint,
+    checkpoint_path,
+    read_epoch_checkpoint,
+    save_epoch_checkpoint,
+    warmup_cosine,
+)
 from sctmot.train.motion import WindowTensors, balance_weights, evaluate_model, flip_x, zoom
 
 
@@ -284,6 +290,10 @@ def train_assoc(
         torch.set_num_threads(cfg.threads)
     torch.manual_seed(cfg.seed)
     smtp, branch, init = _initial_models(cfg)
+    out = Path(out)
+    ckpt = checkpoint_path(out)
+    modules = {"smtp": smtp, "branch": branch}
+    found = read_epoch_checkpoint(ckpt, modules, "assoc") if resume else None  # before cropping
     t, p = smtp.config.history, smtp.config.horizon
     joint = cfg.use_embeddings and cfg.train_appearance
     rng = np.random.default_rng(cfg.seed)
@@ -307,14 +317,10 @@ def train_assoc(
     opt = torch.optim.AdamW(params, weight_decay=cfg.weight_decay)
     total = cfg.epochs * cfg.steps_per_epoch
     sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda it: warmup_cosine(it, total, cfg.warmup_steps))
-    out = Path(out)
-    ckpt = out.with_name(out.name + ".ckpt")
     app_out = out.with_name(f"{out.stem}-appearance{out.suffix}")
     state: dict[str, Any] = {"epoch": 0, "best": math.inf, "best_epoch": 0, "history": []}
-    modules = {"smtp": smtp, "branch": branch}
-    found = resume_epoch_checkpoint(ckpt, modules, opt, sched) if resume else None
     if found is not None:
-        state = found
+        state = apply_epoch_checkpoint(found, ckpt, opt, sched)
         say(f"resumed from {ckpt} at epoch {state['epoch']}")
     frozen: tuple[torch.Tensor, torch.Tensor] | None = None
     if cfg.use_embeddings and not joint:  # the branch never changes: embed every crop once (and mirrored)
@@ -372,7 +378,7 @@ def train_assoc(
                 save_weights(app_out, branch.state_dict(), KIND, to_dict(branch.config), {**info, "smtp": str(out)})
         say(f"epoch {state['epoch']}: L_motion {runs['l_motion']:.4f}  L_asso {runs['l_asso']:.4f}  "
             f"val ADE {metrics['ade_px']:.3f}px FDE {metrics['fde_px']:.3f}px{'  *' if improved else ''}")  # fmt: skip
-        save_epoch_checkpoint(ckpt, modules, opt, sched, state)
+        save_epoch_checkpoint(ckpt, modules, opt, sched, state, "assoc")
         if cfg.max_minutes and (time.monotonic() - start) / 60 > cfg.max_minutes:
             say(f"stopping: time budget of {cfg.max_minutes} min reached")
             break

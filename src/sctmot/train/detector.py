@@ -1,9 +1,11 @@
 """Detector pre-training with ``L_det`` (paper Sec. III-D / IV-B): SGD, EMA, checkpoints, resume, DDP, AMP.
 
 Iteration-based: each step draws ``batch_size`` random annotated frames (per process), augments
-them (:mod:`sctmot.models.detector.data`) and takes one SGD step. A checkpoint (model,
-EMA, optimizer, step, RNG seed) is written every ``ckpt_every_s`` seconds next to the output;
-``resume=True`` continues from it. The final EMA weights go to ``out`` as safetensors.
+them (:mod:`sctmot.models.detector.data`) and takes one SGD step. A checkpoint ``<out>.ckpt`` (model,
+EMA, optimizer, AMP scaler, step and every process's random states: the frame draws, the augmentations,
+torch's) is written every ``ckpt_every_s`` seconds and after the last step; ``resume=True`` continues from it,
+and on CPU the resumed run ends with the uninterrupted run's weights. The final EMA weights go to ``out`` as
+safetensors (the current ones also at every checkpoint).
 
 Example (see ``sctmot train detector --help``)::
 
@@ -15,6 +17,7 @@ from __future__ import annotations
 
 import contextlib
 import time
+import warnings
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -32,7 +35,20 @@ from sctmot.models.detector.data import AugmentConfig, FrameIndex, TrainAugment
 from sctmot.models.detector.loss import DetectionLoss
 from sctmot.models.detector.model import Detector, DetectorConfig
 from sctmot.models.detector.weights import save_detector
-from sctmot.train.engine import DistContext, ModelEMA, load_checkpoint, save_checkpoint, unwrap, warmup_cosine
+from sctmot.train.engine import (
+    DistContext,
+    ModelEMA,
+    checkpoint_path,
+    load_checkpoint,
+    load_states,
+    restore_rng_state,
+    rng_state,
+    save_checkpoint,
+    unwrap,
+    warmup_cosine,
+)
+
+CKPT_KEYS = ("model", "ema", "ema_updates", "optimizer", "step")
 
 
 @dataclass
@@ -145,11 +161,12 @@ def train_detector(
     """
     tc, mc = preset.train, preset.model
     out = Path(out)
-    ckpt_path = out.with_suffix(".ckpt")
+    ckpt_path = checkpoint_path(out)
     ctx = DistContext.setup(device)
     if tc.threads > 0 and ctx.device.type == "cpu":
         torch.set_num_threads(tc.threads)
     try:
+        state = _read_checkpoint(out) if resume else None  # a bad file fails before the frames are indexed
         frames = FrameIndex(seqs)
         aug = TrainAugment(tc.augment, tuple(mc.input_size))
         torch.manual_seed(tc.seed)
@@ -162,12 +179,10 @@ def train_detector(
         opt = build_optimizer(tc, model)
         ema = ModelEMA(model, tc.ema_decay, tc.ema_tau)
         start = 0
-        if resume and ckpt_path.is_file():
-            state = load_checkpoint(ckpt_path)
-            model.load_state_dict(state["model"])
-            ema.ema.load_state_dict(state["ema"])
+        if state is not None:
+            load_states(state["path"], {"model": (model, state["model"]), "ema": (ema.ema, state["ema"]),
+                                        "optimiser": (opt, state["optimizer"])})  # fmt: skip
             ema.updates = int(state["ema_updates"])
-            opt.load_state_dict(state["optimizer"])
             start = int(state["step"])
         if ctx.distributed:
             model = nn.parallel.DistributedDataParallel(
@@ -178,7 +193,20 @@ def train_detector(
         )
         use_amp = ctx.device.type == "cuda"
         scaler = torch.amp.GradScaler("cuda", enabled=use_amp)
-        rng = np.random.default_rng(tc.seed + 1000 * ctx.rank + start)
+        if state is not None and use_amp and state.get("scaler"):
+            scaler.load_state_dict(state["scaler"])
+        rng = np.random.default_rng(tc.seed + 1000 * ctx.rank)
+        if state is not None:
+            rngs = state.get("rng") or []
+            if len(rngs) == ctx.world_size:
+                restore_rng_state(rngs[ctx.rank], {"frames": rng})
+            else:  # an older checkpoint, or one of a run with another number of processes
+                if ctx.is_main:
+                    n = len(rngs)
+                    why = f"the random states of {n} processes, not {ctx.world_size}" if n else "no random states"
+                    warnings.warn(f"{state['path']} holds {why}: resume is not exact, the steps after it differ "
+                                  "from an uninterrupted run's", stacklevel=2)  # fmt: skip
+                rng = np.random.default_rng(tc.seed + 1000 * ctx.rank + start)
         model.train()
         logs: dict[str, float] = {}
         bar = tqdm(
@@ -221,18 +249,23 @@ def train_detector(
                 **({"l1": f"{logs['l1']:.3f}"} if tc.l1_weight > 0 else {}),
                 lr=f"{tc.lr * mult:.4g}",
             )
-            if ctx.is_main and (time.monotonic() - last_ckpt > tc.ckpt_every_s or step + 1 == tc.iters):
-                save_checkpoint(
-                    ckpt_path,
-                    {
-                        "model": unwrap(model).state_dict(),
-                        "ema": ema.ema.state_dict(),
-                        "ema_updates": ema.updates,
-                        "optimizer": opt.state_dict(),
-                        "step": step + 1,
-                    },
-                )
-                save_detector(ema.ema, out, _provenance(preset, step + 1, info))
+            if _checkpoint_due(ctx, time.monotonic() - last_ckpt > tc.ckpt_every_s or step + 1 == tc.iters):
+                rngs = _gather(ctx, rng_state({"frames": rng}))
+                if ctx.is_main:
+                    save_checkpoint(
+                        ckpt_path,
+                        {
+                            "trainer": "detector",
+                            "model": unwrap(model).state_dict(),
+                            "ema": ema.ema.state_dict(),
+                            "ema_updates": ema.updates,
+                            "optimizer": opt.state_dict(),
+                            "scaler": scaler.state_dict(),
+                            "step": step + 1,
+                            "rng": rngs,
+                        },
+                    )
+                    save_detector(ema.ema, out, _provenance(preset, step + 1, info))
                 last_ckpt = time.monotonic()
         if ctx.is_main:
             save_detector(ema.ema, out, _provenance(preset, tc.iters, info))
@@ -240,6 +273,38 @@ def train_detector(
         return logs if ctx.is_main else {}
     finally:
         ctx.close()
+
+
+def _read_checkpoint(out: Path) -> dict[str, Any] | None:
+    """The checkpoint of a run writing ``out`` (with its ``path``), ``None`` when there is none. Before the one
+    naming rule the detector wrote ``<out stem>.ckpt``: such a file is read too, with a warning."""
+    path = checkpoint_path(out)
+    if not path.is_file():
+        old = out.with_suffix(".ckpt")
+        if old == path or not old.is_file():
+            return None
+        warnings.warn(f"resuming from {old}, the checkpoint's name before {path.name}; the run's next checkpoints "
+                      f"go to {path}", stacklevel=3)  # fmt: skip
+        path = old
+    return {**load_checkpoint(path, "detector", CKPT_KEYS), "path": path}
+
+
+def _checkpoint_due(ctx: DistContext, due: bool) -> bool:
+    """``due`` as rank 0 sees it, on every process (the checkpoint gathers all their random states)."""
+    if not ctx.distributed:
+        return due
+    flag = torch.tensor([1 if due else 0], device=ctx.device)
+    torch.distributed.broadcast(flag, 0)
+    return bool(flag.item())
+
+
+def _gather(ctx: DistContext, obj: Any) -> list[Any]:
+    """``obj`` of every process, by rank."""
+    if not ctx.distributed:
+        return [obj]
+    objs: list[Any] = [None] * ctx.world_size
+    torch.distributed.all_gather_object(objs, obj)
+    return objs
 
 
 def _load_init(model: Detector, init: str | Path) -> None:

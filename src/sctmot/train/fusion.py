@@ -53,7 +53,13 @@ from sctmot.models.detector.loss import DetectionLoss
 from sctmot.models.detector.weights import load_detector, save_detector
 from sctmot.models.fusion import TrackPriors
 from sctmot.models.fusion.tgstff import roi_features
-from sctmot.train.engine import resume_epoch_checkpoint, save_epoch_checkpoint, warmup_cosine
+from sctmot.train.engine import (
+    apply_epoch_checkpoint,
+    checkpoint_path,
+    read_epoch_checkpoint,
+    save_epoch_checkpoint,
+    warmup_cosine,
+)
 
 
 @dataclass
@@ -244,6 +250,9 @@ def train_fusion(
     torch.manual_seed(cfg.seed)
     kwargs = {**cfg.fusion_kwargs, "history": cfg.history}
     det = load_detector(cfg.detector, fusion=cfg.fusion, fusion_kwargs=kwargs)
+    out = Path(out)
+    ckpt = checkpoint_path(out)
+    found = read_epoch_checkpoint(ckpt, {"detector": det}, "fusion") if resume else None  # before caching
     strides = tuple(det.cfg.strides)
     for name, p in det.named_parameters():
         p.requires_grad_(name.startswith("fusion.") or (cfg.train_head and name.startswith("head.")))
@@ -266,12 +275,9 @@ def train_fusion(
     opt = torch.optim.AdamW(params, lr=cfg.lr, weight_decay=cfg.weight_decay)
     total = cfg.epochs * cfg.steps_per_epoch
     sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda it: warmup_cosine(it, total, cfg.warmup_steps))
-    out = Path(out)
-    ckpt = out.with_name(out.name + ".ckpt")
     state: dict[str, Any] = {"epoch": 0, "best": math.inf, "best_epoch": 0, "history": []}
-    found = resume_epoch_checkpoint(ckpt, {"detector": det}, opt, sched) if resume else None
     if found is not None:
-        state = found
+        state = apply_epoch_checkpoint(found, ckpt, opt, sched)
         say(f"resumed from {ckpt} at epoch {state['epoch']}")
 
     def clip_loss(c: ClipFrames, t: int, rng: np.random.Generator, fused: bool = True) -> torch.Tensor:
@@ -315,7 +321,7 @@ def train_fusion(
             save_detector(det, out, info)
         say(f"epoch {state['epoch']}: train L_det {run:.4f}  val L_det {v:.4f} (unfused {state['unfused']:.4f})"
             f"{'  *' if improved else ''}")  # fmt: skip
-        save_epoch_checkpoint(ckpt, {"detector": det}, opt, sched, state)
+        save_epoch_checkpoint(ckpt, {"detector": det}, opt, sched, state, "fusion")
         if cfg.max_minutes and (time.monotonic() - start) / 60 > cfg.max_minutes:
             say(f"stopping: time budget of {cfg.max_minutes} min reached")
             break

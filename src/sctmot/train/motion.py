@@ -11,8 +11,9 @@ samples given the frame repeats of a frame-rate conversion (:func:`duplicate_fra
 detector-like noise to the training histories (:func:`jitter_history`); ``pan`` > 0 adds a camera pan at a
 constant rate to whole windows (:func:`camera_pan`). A validation split by sequence
 drives early stopping and the choice of the written epoch (``select``); a checkpoint after every epoch
-makes an interrupted run resumable (``resume=True`` continues from ``<out>.ckpt``); the best epoch's
-weights are written to ``out``.
+makes an interrupted run resumable (``resume=True`` continues from ``<out>.ckpt``, which holds the random states
+of the data order and the augmentations too, so the resumed run ends with the uninterrupted run's weights); the
+best epoch's weights are written to ``out``.
 Validation and the written weights use an exponential moving average of the weights
 (``ema_decay`` ramped in over ``ema_tau`` steps; ``ema_decay=0`` disables it).
 
@@ -36,6 +37,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+import warnings
 from collections.abc import Callable, Iterable
 from collections.abc import Sequence as SequenceABC
 from dataclasses import dataclass, field
@@ -53,7 +55,16 @@ from sctmot.motion.base import PREDICTORS
 from sctmot.motion.geometry import anchor_forecast, mean_velocity, swarm_mean
 from sctmot.motion.learned import LearnedModel, save_model
 from sctmot.motion.windows import WindowGroup, extract_windows, pad_groups
-from sctmot.train.engine import ModelEMA, load_checkpoint, save_checkpoint, warmup_cosine
+from sctmot.train.engine import (
+    ModelEMA,
+    checkpoint_path,
+    load_checkpoint,
+    load_states,
+    restore_rng_state,
+    rng_state,
+    save_checkpoint,
+    warmup_cosine,
+)
 
 
 @dataclass
@@ -413,6 +424,11 @@ def train_motion(
     model_cfg = from_dict(spec.config, {**cfg.model, "history": cfg.history, "horizon": cfg.horizon}, "model")
     torch.manual_seed(cfg.seed)
     model = spec.build(model_cfg)
+    out = Path(out)
+    ckpt = checkpoint_path(out)
+    c = _read_checkpoint(ckpt, cfg.predictor) if resume else None  # a bad file fails before the data is read
+    if c is not None:
+        load_states(ckpt, {"model": (model, c["model"])})
     if val_seqs is None:
         train_seqs, val_seqs = split_by_sequence(train_seqs, cfg.val_fraction, cfg.seed)
     if cfg.select not in ("ade", "sequence"):
@@ -431,21 +447,27 @@ def train_motion(
         opt, lambda it: warmup_cosine(it, cfg.epochs * steps_per_epoch, cfg.warmup_steps)
     )
     ema = ModelEMA(model, cfg.ema_decay, cfg.ema_tau) if cfg.ema_decay > 0 else None
-    out = Path(out)
-    ckpt = out.with_name(out.name + ".ckpt")
     state = {"epoch": 0, "best": math.inf, "best_epoch": 0, "bad": 0, "history": []}
-    if resume and ckpt.is_file():
-        c = load_checkpoint(ckpt)
-        model.load_state_dict(c["model"])
-        opt.load_state_dict(c["opt"])
-        sched.load_state_dict(c["sched"])
+    gen = torch.Generator().manual_seed(cfg.seed)  # the augmentations' draws
+    rng = np.random.default_rng(cfg.seed)  # the batch order
+    if c is not None:
+        pairs = {"optimiser": (opt, c["opt"]), "scheduler": (sched, c["sched"])}
+        if ema is not None:
+            if "ema" not in c:
+                raise SctmotError(f"{ckpt}: written without the weight EMA (ema_decay=0); resume with the same recipe")
+            pairs["ema"] = (ema.ema, c["ema"])
+        load_states(ckpt, pairs)
         state = c["state"]
         if ema is not None:
-            ema.ema.load_state_dict(c["ema"])
             ema.updates = state["ema_updates"]
+        if "rng" in c:
+            restore_rng_state(c["rng"], {"order": rng}, {"augment": gen})
+        else:  # written before the checkpoints held them: continue on the draws of the old resume rule
+            warnings.warn(f"{ckpt} holds no random states (an older version wrote it): resume is not exact, the "
+                          "epochs after it differ from an uninterrupted run's", stacklevel=2)  # fmt: skip
+            gen.manual_seed(cfg.seed + state["epoch"])
+            rng = np.random.default_rng(cfg.seed + state["epoch"])
         log(f"resumed from {ckpt} at epoch {state['epoch']}")
-    gen = torch.Generator().manual_seed(cfg.seed + state["epoch"])
-    rng = np.random.default_rng(cfg.seed + state["epoch"])
     start = time.monotonic()
     while state["epoch"] < cfg.epochs and state["bad"] < cfg.patience:
         model.train()
@@ -489,7 +511,9 @@ def train_motion(
         )
         if ema is not None:
             state["ema_updates"] = ema.updates
-        blob = {"model": model.state_dict(), "opt": opt.state_dict(), "sched": sched.state_dict(), "state": state}
+        blob = {"trainer": "motion", "predictor": cfg.predictor, "model": model.state_dict(), "opt": opt.state_dict(),
+                "sched": sched.state_dict(), "state": state,
+                "rng": rng_state({"order": rng}, {"augment": gen})}  # fmt: skip
         save_checkpoint(ckpt, {**blob, **({"ema": ema.ema.state_dict()} if ema is not None else {})})
         if cfg.max_minutes and (time.monotonic() - start) / 60 > cfg.max_minutes:
             log(f"stopping: time budget of {cfg.max_minutes} min reached")
@@ -500,6 +524,17 @@ def train_motion(
         "best_val_ade_px": next((h["ade_px"] for h in state["history"] if h["epoch"] == state["best_epoch"]), math.inf),
         "history": state["history"],
     }
+
+
+def _read_checkpoint(ckpt: Path, predictor: str) -> dict[str, Any] | None:
+    """The checkpoint ``ckpt`` of a motion run of ``predictor`` (``None`` when there is none), checked."""
+    if not ckpt.is_file():
+        return None
+    c = load_checkpoint(ckpt, "motion", ("model", "opt", "sched", "state"))
+    if c.get("predictor", predictor) != predictor:
+        raise SctmotError(f"{ckpt}: was written for predictor {c['predictor']}, not {predictor}; resume with "
+                          f"--predictor {c['predictor']}, or delete it or run without --resume")  # fmt: skip
+    return c
 
 
 def _plain(cfg: TrainMotionConfig) -> dict[str, Any]:
