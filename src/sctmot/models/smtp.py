@@ -131,7 +131,8 @@ def swarm_velocity_frame(pos: torch.Tensor, mask: torch.Tensor, floor: float) ->
     """
     v = swarm_mean(mean_velocity(pos)[:, :, None], mask)[:, 0, 0]  # (B, 2)
     norm = torch.linalg.vector_norm(v, dim=-1)  # (B,)
-    u = torch.where(norm[:, None] > 1e-9, v / norm.clamp(min=1e-12)[:, None], torch.tensor([1.0, 0.0]).to(v))
+    x_axis = torch.stack([torch.ones_like(norm), torch.zeros_like(norm)], -1)  # (B, 2)
+    u = torch.where(norm[:, None] > 1e-9, v / norm.clamp(min=1e-12)[:, None], x_axis)
     rot = torch.stack([u, torch.stack([-u[:, 1], u[:, 0]], -1)], 1)  # (B, 2, 2)
     return rot, norm.clamp(min=floor)
 
@@ -152,7 +153,8 @@ def nearest_neighbours(
     """
     b, n, _ = last.shape
     kk = min(k, n - 1)
-    d = torch.cdist(last, last)  # (B, N, N)
+    # the exact pairwise distances (cdist switches to a less exact matmul form above 25 agents; ONNX has no cdist)
+    d = torch.linalg.vector_norm(last[:, :, None] - last[:, None], dim=-1)  # (B, N, N)
     bad = ~mask[:, None, :] | torch.eye(n, dtype=torch.bool, device=last.device)[None] | (d > radius)
     d = d.masked_fill(bad, math.inf)
     dist, idx = d.topk(kk, dim=-1, largest=False)  # (B, N, k')
@@ -265,7 +267,15 @@ def attention(
 
     lead = torch.broadcast_shapes(q.shape[:-2], k.shape[:-2])
     q, k, v = (x.expand(*lead, *x.shape[-2:]) for x in (q, k, v))
-    out = F.scaled_dot_product_attention(heads(q), heads(k), heads(v), **sdpa)  # (…, h, L_q, f/h)
+    q, k, v = heads(q), heads(k), heads(v)  # (…, h, L, f/h)
+    if torch.compiler.is_exporting() and q.dim() != 4:  # ONNX's attention takes one batch dim: fold the others
+        mask = sdpa.get("attn_mask")
+        if mask is not None:
+            sdpa = {**sdpa, "attn_mask": mask.expand(*q.shape[:-1], k.shape[-2]).flatten(0, -4)}
+        out = F.scaled_dot_product_attention(q.flatten(0, -4), k.flatten(0, -4), v.flatten(0, -4), **sdpa)
+        out = out.unflatten(0, q.shape[:-3])
+    else:
+        out = F.scaled_dot_product_attention(q, k, v, **sdpa)  # (…, h, L_q, f/h)
     return att.out_proj(out.transpose(-3, -2).flatten(-2))  # (…, L_q, f)
 
 

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import functools
 
+import numpy as np
 import torch
 
 from sctmot.motion.kalman import kalman_weights
@@ -40,8 +41,11 @@ def mean_velocity(pos: torch.Tensor) -> torch.Tensor:
 
 
 @functools.lru_cache(maxsize=16)
-def _kalman_anchor(history: int, horizon: int) -> torch.Tensor:
-    return torch.tensor(kalman_weights(history, horizon), dtype=torch.float64)  # (P, T); callers cast
+def _kalman_anchor(history: int, horizon: int) -> np.ndarray:
+    # numpy, not a tensor: a tensor cached while torch.export traces would be a fake one
+    w = np.asarray(kalman_weights(history, horizon), np.float64)  # (P, T)
+    w.flags.writeable = False
+    return w
 
 
 def anchor_forecast(pos: torch.Tensor, horizon: int, anchor: str) -> torch.Tensor:
@@ -59,6 +63,6 @@ def anchor_forecast(pos: torch.Tensor, horizon: int, anchor: str) -> torch.Tenso
         steps = torch.arange(1, horizon + 1, dtype=pos.dtype, device=pos.device)[:, None]
         return last + steps * v[:, :, None]
     if anchor == "kalman":
-        w = _kalman_anchor(pos.shape[2], horizon).to(pos)  # (P, T)
+        w = torch.tensor(_kalman_anchor(pos.shape[2], horizon), dtype=pos.dtype, device=pos.device)  # (P, T)
         return torch.einsum("pt,bntc->bnpc", w, pos)
     raise ValueError(f"unknown anchor {anchor!r}; use 'cv', 'kalman' or 'last'")

@@ -1,0 +1,156 @@
+"""onnxruntime back-ends for sctmot's models: sessions, the export cache, a motion predictor and an embedder.
+
+``backend="onnxruntime"`` (``sctmot track --backend onnxruntime``) runs the detector, SMTP and the appearance
+branch through onnxruntime instead of PyTorch eager. Each model is exported once per weights file
+(:func:`cached_export`: keyed by the file's bytes, the export settings and the sctmot version, kept under
+``$SCTMOT_CACHE`` or ``~/.cache/sctmot``) and reused by later runs. Sessions use ``threads`` intra-op threads
+(default 1, as the PyTorch paths: small per-frame batches lose more to a busy second core than they gain from
+it) and one inter-op thread.
+
+Example (needs the ``export`` extra)::
+
+    pred = OnnxPredictor(cached_export("smtp"))
+    pred.predict(positions, mask, (1920, 1080))  # (B, N, P, 2) px, as LearnedPredictor.predict
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sctmot.errors import SctmotError
+from sctmot.motion.base import MotionPredictor
+
+__all__ = ["BACKENDS", "OnnxAppearance", "OnnxPredictor", "cache_dir", "cached_export", "onnx_session"]
+
+#: The ways a model can run: PyTorch eager, or its ONNX export through onnxruntime.
+BACKENDS = ("torch", "onnxruntime")
+
+
+def cache_dir() -> Path:
+    """Where exported models are kept: ``$SCTMOT_CACHE/onnx`` or ``~/.cache/sctmot/onnx``."""
+    root = os.environ.get("SCTMOT_CACHE") or Path.home() / ".cache" / "sctmot"
+    return Path(root) / "onnx"
+
+
+def cached_export(weights: str | Path, input_size: tuple[int, int] | None = None, fp16: bool = False) -> Path:
+    """The ONNX export of ``weights`` (a file or bundled name), written on first use and reused after.
+
+    The key hashes the weights file's bytes, ``input_size``, ``fp16`` and the sctmot version, so a retrained
+    file or a new release exports again; the file is written beside its final name and renamed into place, so
+    an interrupted export leaves nothing half-written for the next run.
+    """
+    from sctmot import __version__
+    from sctmot.export.onnx import export_onnx
+    from sctmot.io.weights import resolve_weights
+
+    path = resolve_weights(weights)
+    h = hashlib.sha256(path.read_bytes())
+    h.update(json.dumps([__version__, list(input_size) if input_size else None, fp16]).encode())
+    out = cache_dir() / f"{path.stem}-{h.hexdigest()[:16]}.onnx"
+    if not out.is_file():
+        tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")
+        try:
+            export_onnx(path, tmp, input_size, fp16)
+            os.replace(tmp, out)
+        finally:
+            tmp.unlink(missing_ok=True)
+    return out
+
+
+def onnx_session(path: str | Path, threads: int = 1) -> tuple[Any, dict[str, Any]]:
+    """An onnxruntime CPU session of ``path`` with ``threads`` intra-op threads (0: onnxruntime's default) and
+    the file's ``sctmot`` metadata; a missing, corrupt or unsupported file is one :class:`SctmotError`."""
+    try:
+        import onnxruntime as ort
+    except ImportError:
+        raise SctmotError("the onnxruntime backend needs the export extra: pip install 'sctmot[export]'") from None
+    path = Path(path)
+    if not path.is_file():
+        raise SctmotError(f"{path}: no such ONNX file")
+    opts = ort.SessionOptions()
+    if threads:
+        opts.intra_op_num_threads = threads
+    opts.inter_op_num_threads = 1
+    opts.log_severity_level = 3  # errors only: not its notes on fp16 nodes it cannot constant-fold
+    try:
+        session = ort.InferenceSession(str(path), opts, providers=["CPUExecutionProvider"])
+    except Exception as exc:  # onnxruntime raises its own types for corrupt or unsupported graphs
+        raise SctmotError(f"{path}: not a usable ONNX model ({str(exc).splitlines()[0]})") from None
+    meta = json.loads(session.get_modelmeta().custom_metadata_map.get("sctmot", "{}"))
+    return session, meta
+
+
+class OnnxPredictor(MotionPredictor):
+    """A learned motion model's ONNX export (:func:`~sctmot.export.onnx.export_motion`) as a
+    :class:`~sctmot.motion.base.MotionPredictor`: the same forecasts as
+    :class:`~sctmot.motion.learned.LearnedPredictor` to float32 rounding.
+
+    Args:
+        path: the ``.onnx`` file.
+        threads: onnxruntime intra-op threads.
+    """
+
+    fixed_history = True
+
+    def __init__(self, path: str | Path, threads: int = 1) -> None:
+        self.session, meta = onnx_session(path, threads)
+        if "history" not in meta:
+            raise SctmotError(f"{path}: not a motion model exported by sctmot (no history/horizon metadata)")
+        self.path, self.kind = Path(path), str(meta["kind"])
+        self.history, self.horizon = int(meta["history"]), int(meta["horizon"])
+        self.uses_embeddings = bool(meta.get("embeddings"))
+        self.min_agents, self.embed_dim = int(meta.get("min_agents", 1)), int(meta["config"].get("embed_dim", 0))
+        self.info = {"exported": True}
+
+    def predict(self, positions, mask, image_size, embeddings=None, sizes=None) -> np.ndarray:
+        pos = np.asarray(positions, np.float32)
+        if pos.shape[-2] != self.history:
+            raise SctmotError(f"{self.kind} expects T={self.history} history frames, got {pos.shape[-2]}")
+        m = np.asarray(mask, bool)
+        b, n = m.shape
+        pad = max(self.min_agents - n, 0)  # the graph's top-k needs neighbours + 1 agents: add masked ones
+        scale = np.asarray(image_size, np.float32)
+        feeds = {
+            "positions": np.pad(pos / scale, ((0, 0), (0, pad), (0, 0), (0, 0))),
+            "mask": np.pad(m, ((0, 0), (0, pad))),
+        }
+        if self.uses_embeddings:
+            e = np.zeros((*pos.shape[:3], self.embed_dim), np.float32)  # E = 0, as the torch model's None
+            e = e if embeddings is None else np.asarray(embeddings, np.float32).reshape(e.shape)
+            feeds["embeddings"] = np.pad(e, ((0, 0), (0, pad), (0, 0), (0, 0)))
+        out = self.session.run(None, feeds)[0][:, :n] * scale  # (B, N, P, 2) px
+        return np.where(m[..., None, None], out, 0.0).astype(np.float64)
+
+
+class OnnxAppearance:
+    """The appearance branch's ONNX export with :meth:`AppearanceBranch.embed`'s interface.
+
+    Args:
+        path: the ``.onnx`` file (:func:`~sctmot.export.onnx.export_appearance`).
+        threads: onnxruntime intra-op threads.
+    """
+
+    def __init__(self, path: str | Path, threads: int = 1) -> None:
+        from sctmot.config import from_dict
+        from sctmot.models.appearance import AppearanceConfig
+
+        self.session, meta = onnx_session(path, threads)
+        if meta.get("kind") != "appearance":
+            raise SctmotError(f"{path}: not an appearance branch exported by sctmot")
+        self.path, self.config = Path(path), from_dict(AppearanceConfig, meta["config"], str(path))
+
+    def embed(self, image: np.ndarray, boxes: np.ndarray) -> np.ndarray:
+        """Part embeddings ``(N, n, d)`` float32 of ``boxes`` ``(N, 4)`` xyxy in the BGR ``image``."""
+        from sctmot.models.appearance import crop_boxes
+
+        c = self.config
+        if len(boxes) == 0:
+            return np.zeros((0, c.parts, c.dim), np.float32)
+        crops = crop_boxes(image, boxes, c).transpose(0, 3, 1, 2).astype(np.float32) / np.float32(255.0)
+        return self.session.run(None, {"crops": np.ascontiguousarray(crops)})[0]
