@@ -55,17 +55,20 @@ def read_image(path: str | Path) -> np.ndarray:
     path = Path(path)
     if not path.is_file():
         raise SctmotError(f"{path}: no such image file")
+    if path.suffix.lower() in (".jpg", ".jpeg") and not _jpeg_complete(path):  # checked first: libjpeg stays quiet
+        raise CorruptImageError(f"{path}: truncated JPEG (no end-of-image marker; OpenCV would fill the rest grey)")
     img = cv2.imread(str(path), cv2.IMREAD_COLOR)
     if img is None:
         raise CorruptImageError(f"{path}: cannot read image (corrupt or unsupported format)")
-    if path.suffix.lower() in (".jpg", ".jpeg") and not _jpeg_complete(path):
-        raise CorruptImageError(f"{path}: truncated JPEG (no end-of-image marker; OpenCV would fill the rest grey)")
     return img
 
 
 def _jpeg_complete(path: Path) -> bool:
-    """Whether a JPEG file ends with its end-of-image marker (a few padding bytes after it are allowed)."""
+    """Whether a JPEG file ends with its end-of-image marker (a few padding bytes after it are allowed); a file that
+    does not start like a JPEG counts as complete (decoding it tells what it is)."""
     with path.open("rb") as fh:
+        if fh.read(2) != b"\xff\xd8":
+            return True
         fh.seek(max(path.stat().st_size - 32, 0))
         return b"\xff\xd9" in fh.read()
 

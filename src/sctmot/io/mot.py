@@ -21,6 +21,7 @@ Example:
 
 from __future__ import annotations
 
+import codecs
 import configparser
 import math
 from collections.abc import Iterator
@@ -46,6 +47,7 @@ __all__ = [
     "write_results",
     "discover_sequences",
     "iter_frames_with_rows",
+    "read_text_file",
 ]
 
 
@@ -83,11 +85,13 @@ def read_seqinfo(path: str | Path) -> SeqInfo:
     path = Path(path)
     if not path.is_file():
         raise InputFileError(path, None, "no such file")
-    parser = configparser.ConfigParser()
+    parser = configparser.ConfigParser(interpolation=None)  # a '%' in a name is text, not a reference
+    text = read_text_file(path)
     try:
-        parser.read_string(path.read_text())
+        parser.read_string(text)
     except configparser.Error as exc:
-        raise InputFileError(path, getattr(exc, "lineno", None), f"not an ini file: {exc.message}") from None
+        first = exc.message.splitlines()[0] if exc.message else type(exc).__name__
+        raise InputFileError(path, getattr(exc, "lineno", None), f"not an ini file: {first}") from None
     if "Sequence" not in parser:
         raise InputFileError(path, None, "missing [Sequence] section")
     sec = parser["Sequence"]
@@ -99,21 +103,55 @@ def read_seqinfo(path: str | Path) -> SeqInfo:
             values[attr] = conv(sec[key].strip())
         except ValueError:
             msg = f"{key}={sec[key]!r} is not a valid {conv.__name__}"
-            raise InputFileError(path, _ini_line(path, key), msg) from None
+            raise InputFileError(path, _ini_line(text, key), msg) from None
     for attr, key in (("seq_length", "seqLength"), ("im_width", "imWidth"), ("im_height", "imHeight")):
         if attr not in values:
             raise InputFileError(path, None, f"missing required key {key}")
         if int(values[attr]) <= 0:  # type: ignore[call-overload]
-            raise InputFileError(path, _ini_line(path, key.lower()), f"{key} must be > 0")
+            raise InputFileError(path, _ini_line(text, key.lower()), f"{key} must be > 0")
+    rate = values.get("frame_rate", 30.0)
+    if not (math.isfinite(rate) and rate > 0):  # type: ignore[arg-type]
+        raise InputFileError(path, _ini_line(text, "framerate"), f"frameRate must be a positive number, got {rate}")
     values.setdefault("name", path.parent.name)
     return SeqInfo(**values)  # type: ignore[arg-type]
 
 
-def _ini_line(path: Path, key: str) -> int | None:
-    for i, line in enumerate(path.read_text().splitlines(), 1):
+def _ini_line(text: str, key: str) -> int | None:
+    for i, line in enumerate(text.splitlines(), 1):
         if line.strip().lower().startswith(key):
             return i
     return None
+
+
+def read_text_file(path: str | Path) -> str:
+    """The text of an input file read as UTF-8 (a byte-order mark is dropped); anything else is one clear error.
+
+    Raises:
+        InputFileError: the file cannot be read, or is not UTF-8 text (naming the line of the first bad byte).
+
+    Example:
+        >>> import tempfile, pathlib
+        >>> p = pathlib.Path(tempfile.mkdtemp()) / "seqinfo.ini"
+        >>> _ = p.write_bytes(b"\\xef\\xbb\\xbf[Sequence]\\nname=caf\\xe9\\n")
+        >>> read_text_file(p)
+        Traceback (most recent call last):
+        ...
+        sctmot.errors.InputFileError: ...seqinfo.ini:2: not UTF-8 text (byte 0xe9 at offset 22); save it as UTF-8
+    """
+    path = Path(path)
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise InputFileError(path, None, f"cannot read ({exc.strerror or exc})") from None
+    bom = len(codecs.BOM_UTF8) if data.startswith(codecs.BOM_UTF8) else 0
+    try:
+        return data[bom:].decode("utf-8")
+    except UnicodeDecodeError as exc:
+        exc.start += bom
+        line = data.count(b"\n", 0, exc.start) + 1
+        byte = data[exc.start : exc.start + 1].hex()
+        msg = f"not UTF-8 text (byte 0x{byte} at offset {exc.start}); save it as UTF-8"
+        raise InputFileError(path, line, msg) from None
 
 
 def write_seqinfo(info: SeqInfo, path: str | Path) -> None:
@@ -231,16 +269,17 @@ class MotTable:
 
 # --------------------------------------------------------------------------- reading
 _KIND_MIN_FIELDS = {"gt": 6, "det": 7, "results": 6}
+#: The largest box coordinate or size (pixels) any reader or the tracker accepts: far beyond every real image, and
+#: small enough that corners, centres, areas and squared distances stay finite.
+MAX_COORD = 1e9
+_MAX_INT = 2**31 - 1  # frames and ids beyond it are no MOT file's (and would not fit the int64 columns exactly)
 
 
-def _read_table(path: str | Path, kind: str, seqinfo: SeqInfo | None) -> MotTable:
+def _read_table(path: str | Path, kind: str, seqinfo: SeqInfo | None, unit_scores: bool = False) -> MotTable:
     path = Path(path)
     if not path.is_file():
         raise InputFileError(path, None, "no such file")
-    try:
-        text = path.read_text(encoding="utf-8-sig")  # tolerate a byte-order mark
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputFileError(path, None, f"cannot read: {exc}") from None
+    text = read_text_file(path)  # UTF-8, a byte-order mark tolerated
     min_fields = _KIND_MIN_FIELDS[kind]
     rows: list[list[float]] = []
     lines: list[int] = []
@@ -269,10 +308,17 @@ def _read_table(path: str | Path, kind: str, seqinfo: SeqInfo | None) -> MotTabl
             raise InputFileError(path, lineno, f"frame must be an integer, got {parts[0]}")
         if f < 1:
             raise InputFileError(path, lineno, f"frame must be >= 1 (MOT frames are 1-based), got {int(f)}")
+        if f > _MAX_INT or abs(vals[1]) > _MAX_INT:
+            raise InputFileError(path, lineno, f"frame and id must be below 2^31, got {parts[0]}, {parts[1]}")
         if seqinfo is not None and f > seqinfo.seq_length:
             raise InputFileError(path, lineno, f"frame {int(f)} > seqLength {seqinfo.seq_length} of {seqinfo.name}")
         if vals[4] <= 0 or vals[5] <= 0:
             raise InputFileError(path, lineno, f"box width and height must be > 0, got w={parts[4]} h={parts[5]}")
+        if max(abs(vals[2]), abs(vals[3]), vals[4], vals[5]) > MAX_COORD:  # x + w, w * h would overflow downstream
+            msg = f"box x={parts[2]} y={parts[3]} w={parts[4]} h={parts[5]} is out of range (|x|, |y|, w, h <= 1e9 px)"
+            raise InputFileError(path, lineno, msg)
+        if unit_scores and not 0 <= vals[6] <= 1:
+            raise InputFileError(path, lineno, f"score must be in [0, 1] for the tracker, got {parts[6]}")
         if kind != "det" and vals[1] != int(vals[1]):
             raise InputFileError(path, lineno, f"id must be an integer, got {parts[1]}")
         if kind != "det" and vals[1] < 0:
@@ -324,15 +370,17 @@ def read_gt(path: str | Path, seqinfo: SeqInfo | None = None) -> MotTable:
         seqinfo: when given, frames beyond ``seqLength`` are an error.
 
     Raises:
-        InputFileError: wrong field count, non-numeric or non-finite value, frame < 1 or
-            > seqLength, w/h <= 0, a non-integer or negative id, or a duplicate id within a frame.
+        InputFileError: not UTF-8, wrong field count, non-numeric or non-finite value, frame < 1 or
+            > seqLength, w/h <= 0, a coordinate or size beyond :data:`MAX_COORD` (1e9 px: corners and areas
+            would overflow), a non-integer or negative id, or a duplicate id within a frame.
     """
     return _read_table(path, "gt", seqinfo)
 
 
-def read_det(path: str | Path, seqinfo: SeqInfo | None = None) -> MotTable:
-    """Read a detection file ``frame,-1,x,y,w,h,score[,...]`` (ids are not checked)."""
-    return _read_table(path, "det", seqinfo)
+def read_det(path: str | Path, seqinfo: SeqInfo | None = None, unit_scores: bool = False) -> MotTable:
+    """Read a detection file ``frame,-1,x,y,w,h,score[,...]`` (ids are not checked; with ``unit_scores``, a score
+    outside [0, 1], which the tracker rejects, is an error naming the line)."""
+    return _read_table(path, "det", seqinfo, unit_scores)
 
 
 def read_results(path: str | Path, seqinfo: SeqInfo | None = None) -> MotTable:
@@ -522,5 +570,5 @@ def read_sequence_detections(seqs: SequenceABC[Sequence], det_dir: str | Path | 
         path = seq.det_path if det_dir is None else Path(det_dir) / f"{seq.name}.txt"
         if not path.is_file():
             raise SctmotError(f"{path}: no detection file for sequence {seq.name}")
-        out[seq.name] = read_det(path, seq.info)
+        out[seq.name] = read_det(path, seq.info, unit_scores=True)
     return out

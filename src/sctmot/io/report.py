@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-__all__ = ["Column", "check_output_dir", "format_table", "json_safe", "write_json"]
+__all__ = ["Column", "check_output_dir", "check_output_file", "format_table", "json_safe", "write_json"]
 
 
 @dataclass(frozen=True)
@@ -88,8 +88,11 @@ def write_json(path: str | Path, doc: Any) -> Path:
     return path
 
 
-def check_output_dir(path: str | Path, flag: str = "--out") -> Path:
+def check_output_dir(path: str | Path, flag: str = "--out", create: bool = True) -> Path:
     """Create the output folder ``path`` (and its parents) and check it can be written, before any work.
+
+    With ``create=False`` nothing is created: the folder, or the nearest existing folder above it, must be
+    writable (for a verb that validates its inputs first and creates the folder only once it writes).
 
     Raises:
         SctmotError: ``path`` is a file, cannot be created, or is not writable (one line naming the option).
@@ -101,6 +104,9 @@ def check_output_dir(path: str | Path, flag: str = "--out") -> Path:
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise SctmotError(f"{flag} {path}: exists and is not a folder")
+    if not create:
+        _check_nearest_folder(path, flag)
+        return path
     try:
         path.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -108,3 +114,51 @@ def check_output_dir(path: str | Path, flag: str = "--out") -> Path:
     if not os.access(path, os.W_OK | os.X_OK):
         raise SctmotError(f"{flag} {path}: the folder is not writable")
     return path
+
+
+def check_output_file(path: str | Path, flag: str = "--json") -> Path:
+    """Check, before any work, that the file ``path`` can be written (nothing is created or changed).
+
+    The nearest existing folder above it must be a writable folder, and ``path`` itself must not be a folder (nor
+    a read-only file).
+
+    Raises:
+        SctmotError: ``path`` is a folder, a file stands where one of its folders goes, or the place is not
+            writable (one line naming the option).
+
+    Example:
+        >>> import tempfile
+        >>> d = Path(tempfile.mkdtemp())
+        >>> check_output_file(d / "new" / "scores.json").name
+        'scores.json'
+        >>> check_output_file(d)
+        Traceback (most recent call last):
+        ...
+        sctmot.errors.SctmotError: --json ...: is a folder, not a file
+    """
+    import os
+
+    from sctmot.errors import SctmotError
+
+    path = Path(path)
+    if path.is_dir():
+        raise SctmotError(f"{flag} {path}: is a folder, not a file")
+    if path.exists() and not os.access(path, os.W_OK):
+        raise SctmotError(f"{flag} {path}: the file is not writable")
+    _check_nearest_folder(path.parent, flag, path)
+    return path
+
+
+def _check_nearest_folder(folder: Path, flag: str, path: Path | None = None) -> None:
+    """``folder``, or the nearest existing folder above it, must be a writable folder (``path``: named in errors)."""
+    import os
+
+    from sctmot.errors import SctmotError
+
+    path = path or folder
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    if not folder.is_dir():
+        raise SctmotError(f"{flag} {path}: {folder} is a file, not a folder")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise SctmotError(f"{flag} {path}: the folder {folder} is not writable")
