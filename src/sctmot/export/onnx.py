@@ -29,6 +29,8 @@ Example (needs the ``export`` extra)::
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import warnings
 from dataclasses import asdict
@@ -109,8 +111,9 @@ def _write(
               for name, axes in dynamic.items()}  # fmt: skip
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    with warnings.catch_warnings(), torch.no_grad():
-        warnings.simplefilter("ignore")  # the exporter's notes on shapes and constant folding
+    # the exporter's notes on shapes and constant folding (warnings, and prints on stdout) are not the user's
+    with warnings.catch_warnings(), torch.no_grad(), contextlib.redirect_stdout(io.StringIO()):
+        warnings.simplefilter("ignore")
         torch.onnx.export(
             module.eval(), tuple(inputs.values()), str(path), input_names=list(inputs), output_names=[output],
             dynamic_shapes=tuple(shapes.get(n) for n in inputs) if shapes else None, dynamo=True, verbose=False,
