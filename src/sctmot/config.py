@@ -16,6 +16,9 @@ Example:
 from __future__ import annotations
 
 import dataclasses
+import functools
+import types
+import typing
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -36,7 +39,7 @@ def from_dict(cls: type[C], data: dict[str, Any] | None, source: str = "config")
     """
     data = dict(data or {})
     fields = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
-    unknown = sorted(set(data) - set(fields))
+    unknown = sorted(set(data) - set(fields), key=str)
     if unknown:
         raise SctmotError(f"{source}: unknown field(s) {unknown} for {cls.__name__}; known: {sorted(fields)}")
     kwargs: dict[str, Any] = {}
@@ -47,10 +50,77 @@ def from_dict(cls: type[C], data: dict[str, Any] | None, source: str = "config")
             kwargs[name] = from_dict(type(default), value, f"{source}.{name}")
         elif isinstance(ftype, type) and dataclasses.is_dataclass(ftype) and isinstance(value, dict):
             kwargs[name] = from_dict(ftype, value, f"{source}.{name}")
+        elif default is None:  # nothing to compare with: the annotation says what the field holds
+            kwargs[name] = _like_hint(_hints(cls).get(name), value, f"{source}: {name}")
+        elif value is None:  # null only where the field may be None (``appearance: null``: no appearance branch)
+            hint = _hints(cls).get(name)
+            if hint is not None and type(None) not in typing.get_args(hint) and hint is not Any:
+                raise SctmotError(f"{source}: {name}: expected a value like {default!r}, got None")
+            kwargs[name] = None
         else:
             value = _like(default, value, f"{source}: {name}")
             kwargs[name] = tuple(value) if isinstance(default, tuple) and isinstance(value, list) else value
     return cls(**kwargs)
+
+
+@functools.cache
+def _hints(cls: type) -> dict[str, Any]:
+    """The resolved field annotations of dataclass ``cls`` (empty when they cannot be resolved)."""
+    try:
+        return typing.get_type_hints(cls)
+    except Exception:  # an annotation naming something not importable at run time: no check
+        return {}
+
+
+def _like_hint(hint: Any, value: Any, where: str) -> Any:
+    """``value`` checked against a field annotation such as ``str | None`` or ``tuple[int, int] | None`` (plain
+    classes and tuples/lists of them; anything else passes unchecked).
+
+    Example:
+        >>> _like_hint(tuple[int, int] | None, [640, 384], "input_size")
+        (640, 384)
+        >>> _like_hint(str | None, 5, "weights")
+        Traceback (most recent call last):
+        ...
+        sctmot.errors.SctmotError: weights: expected str | None, got 5
+    """
+    if value is None or hint is None:
+        return value
+    union = typing.get_origin(hint) in (typing.Union, types.UnionType)
+    options = [a for a in (typing.get_args(hint) if union else (hint,)) if a is not type(None)]
+    for option in options:
+        origin, inner = typing.get_origin(option) or option, typing.get_args(option)
+        if origin in (tuple, list) and isinstance(value, (list, tuple)):
+            types_ = inner[:1] * len(value) if origin is list or (len(inner) == 2 and inner[1] is Ellipsis) else inner
+            if len(types_) == len(value) or not inner:
+                items = [v if not inner else _simple(t, v) for t, v in zip(types_, value, strict=False)]
+                if all(i is not _NO for i in items):
+                    return tuple(items) if origin is tuple else items
+        elif isinstance(origin, type) and origin not in (tuple, list):
+            checked = _simple(origin, value)
+            if checked is not _NO:
+                return checked
+        elif not isinstance(origin, type):
+            return value  # a generic the check does not model (Any, Callable, ...): unchecked
+    raise SctmotError(f"{where}: expected {_hint_name(hint)}, got {value!r}")
+
+
+_NO = object()
+
+
+def _simple(kind: Any, value: Any) -> Any:
+    """``value`` as ``kind`` when it is one (ints promote to floats, bools are not numbers), else ``_NO``."""
+    if not isinstance(kind, type):
+        return value
+    if kind is float:
+        return float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else _NO
+    if kind is int:
+        return value if isinstance(value, int) and not isinstance(value, bool) else _NO
+    return value if isinstance(value, kind) else _NO
+
+
+def _hint_name(hint: Any) -> str:
+    return hint.__name__ if isinstance(hint, type) else str(hint).replace("typing.", "")
 
 
 def _default_of(field: dataclasses.Field) -> Any:
@@ -75,17 +145,33 @@ def to_dict(cfg: Any) -> dict[str, Any]:
 
 
 def load_yaml(path: str | Path) -> dict[str, Any]:
-    """Read a YAML mapping with a clear error for a missing or malformed file."""
+    """Read a YAML mapping with a clear one-line error for a missing, non-UTF-8 or malformed file.
+
+    Raises:
+        SctmotError: no such file.
+        InputFileError: not UTF-8 text, not YAML, or not a mapping with text keys (file and line).
+    """
+    from sctmot.io.mot import read_text_file
+
     path = Path(path)
     if not path.is_file():
         raise SctmotError(f"{path}: no such config file")
+    text = read_text_file(path)
     try:
-        data = yaml.safe_load(path.read_text()) or {}
-    except yaml.YAMLError as exc:
-        line = getattr(getattr(exc, "problem_mark", None), "line", None)
-        raise InputFileError(path, None if line is None else line + 1, f"invalid YAML: {exc}") from None
-    if not isinstance(data, dict):
-        raise InputFileError(path, 1, "expected a mapping of config fields")
+        data = yaml.safe_load(text)
+    except RecursionError:
+        raise InputFileError(path, None, "invalid YAML: nested too deeply") from None
+    except (yaml.YAMLError, ValueError) as exc:  # ValueError: a value YAML cannot build, e.g. the date 2001-13-45
+        mark = getattr(exc, "problem_mark", None)
+        line = None if mark is None else mark.line + 1
+        what = getattr(exc, "problem", None) or str(exc)
+        context = getattr(exc, "context", None)
+        msg = " ".join((f"invalid YAML: {what}" + (f" ({context})" if context else "")).split())
+        raise InputFileError(path, line, msg) from None
+    if data is None:
+        return {}
+    if not isinstance(data, dict) or not all(isinstance(k, str) for k in data):
+        raise InputFileError(path, 1, "expected a mapping of config fields (name: value)")
     return data
 
 
