@@ -52,6 +52,7 @@ import numpy as np
 from sctmot.boxes import iou_matrix
 from sctmot.config import with_overrides
 from sctmot.errors import SctmotError
+from sctmot.io.mot import MAX_COORD
 from sctmot.io.weights import bundled_weights, resolve_weights
 from sctmot.motion import MotionPredictor, build_predictor
 from sctmot.tracking.association import assign
@@ -118,6 +119,29 @@ class TrackerConfig:
     refind_similarity: float = 0.9
     refind_margin: float = 0.05
     refind_radius: float = 6.0
+
+    def check(self) -> TrackerConfig:
+        """``self`` when every field is in range (NaN fails every range); else one error naming the first field that
+        is not. :class:`SCTTracker` calls it, and so do the verbs as soon as they have read ``--config`` and
+        ``--set``, before any work.
+
+        Example:
+            >>> TrackerConfig(smoothing=float("nan")).check()
+            Traceback (most recent call last):
+            ...
+            sctmot.errors.SctmotError: tracker config: smoothing = nan is out of range
+        """
+        if not 0 <= self.low_thresh <= self.high_thresh <= 1:
+            raise SctmotError(
+                f"tracker config: need 0 <= low_thresh <= high_thresh <= 1: {self.low_thresh}, {self.high_thresh}"
+            )
+        if self.window < 2 or self.min_hits < 1 or self.max_lost < 1:
+            raise SctmotError(
+                "tracker config: need window >= 2, min_hits >= 1, max_lost >= 1; got "
+                f"window={self.window}, min_hits={self.min_hits}, max_lost={self.max_lost}"
+            )
+        _check_ranges(self)
+        return self
 
 
 _SHARED: dict[tuple[str, str | None, int], MotionPredictor] = {}
@@ -216,12 +240,7 @@ class SCTTracker:
         predictor: MotionPredictor | None = None,
     ) -> None:
         self.config = config or TrackerConfig()
-        c = self.config
-        if not 0 <= c.low_thresh <= c.high_thresh:
-            raise SctmotError(f"tracker config: need 0 <= low_thresh <= high_thresh: {c.low_thresh}, {c.high_thresh}")
-        if c.window < 2 or c.min_hits < 1 or c.max_lost < 1:
-            raise SctmotError(f"tracker config: need window >= 2, min_hits >= 1, max_lost >= 1; got {c}")
-        _check_ranges(c)
+        c = self.config.check()
         if predictor is None:
             predictor = shared_predictor(c.predictor, c.weights)
         self.motion = TrackMotion(predictor, build_predictor(c.fallback, horizon=predictor.horizon))
@@ -231,10 +250,7 @@ class SCTTracker:
         """Forget every tracklet (ids restart at 1), e.g. before a new sequence; ``image_size`` sets the frame size
         of the next sequence (kept when ``None``)."""
         if image_size is not None:
-            w, h = (int(v) for v in image_size)
-            if w <= 0 or h <= 0:
-                raise SctmotError(f"tracker image_size must be positive (width, height), got {tuple(image_size)}")
-            self.image_size: tuple[int, int] | None = (w, h)
+            self.image_size: tuple[int, int] | None = _image_size(image_size)
         elif not hasattr(self, "image_size"):
             self.image_size = None
         self.bank: TrackletBank | None = None
@@ -454,6 +470,10 @@ class SCTTracker:
         if bad.any():
             i = int(np.flatnonzero(bad)[0])
             raise SctmotError(f"frame {frame}: detection {i} has a NaN or infinite value: {d[i].tolist()}")
+        far = (np.abs(d[:, :4]) > MAX_COORD).any(1)
+        if far.any():
+            i = int(np.flatnonzero(far)[0])
+            raise SctmotError(f"frame {frame}: detection {i} lies beyond 1e9 px: {d[i, :4].tolist()}")
         out = (d[:, 4] < 0) | (d[:, 4] > 1)
         if out.any():
             i = int(np.flatnonzero(out)[0])
@@ -498,6 +518,19 @@ def _check_ranges(c: TrackerConfig) -> None:
     for name, value, ok in checks:
         if not ok:  # NaN fails every comparison
             raise SctmotError(f"tracker config: {name} = {value} is out of range")
+
+
+def _image_size(image_size: Any) -> tuple[int, int]:
+    """``(width, height)`` as positive ints; anything else (zero, negative, NaN, text, three values) is an error."""
+    try:
+        if isinstance(image_size, (str, bytes)):
+            raise TypeError
+        w, h = (float(v) for v in image_size)
+    except (TypeError, ValueError):
+        raise SctmotError(f"tracker image_size must be (width, height) in pixels, got {image_size!r}") from None
+    if not (np.isfinite(w) and np.isfinite(h) and w >= 1 and h >= 1):
+        raise SctmotError(f"tracker image_size must be positive (width, height), got {tuple(image_size)}")
+    return int(w), int(h)
 
 
 def _rows(x: np.ndarray | None, idx: np.ndarray) -> np.ndarray | None:
