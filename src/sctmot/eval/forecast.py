@@ -155,6 +155,10 @@ def evaluate_forecast(
         history: T.
         horizon: P.
         progress: show a tqdm bar over sequences.
+
+    Raises:
+        SctmotError: no object of ``seqs`` is observed for ``history + horizon`` consecutive frames (there would
+            be nothing to score), found before any predictor runs.
     """
     from tqdm import tqdm
 
@@ -163,8 +167,14 @@ def evaluate_forecast(
     own: dict[str, list[np.ndarray]] = {k: [] for k in predictors}
     shared: dict[str, list[np.ndarray]] = {k: [] for k in predictors}
     per_seq: dict[str, dict[str, ForecastStats]] = {}
+    windows = {seq.name: extract_windows(seq.load_gt(), seq.info, history, horizon) for seq in seqs}
+    if not any(windows.values()):
+        raise SctmotError(
+            f"no object in the {len(seqs)} sequence(s) is observed for T+P = {history}+{horizon} consecutive frames: "
+            "nothing to score (lower --history or --horizon)"
+        )
     for seq in tqdm(seqs, desc="forecast", disable=not progress):
-        groups = extract_windows(seq.load_gt(), seq.info, history, horizon)
+        groups = windows[seq.name]
         per_seq[seq.name] = {}
         for name, pred in predictors.items():
             errors = window_errors(groups, predict_groups(pred, groups))  # px, norm, own, shared

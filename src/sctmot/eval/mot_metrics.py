@@ -13,7 +13,8 @@ The returned shape (also the ``sctmot eval --json`` file)::
      "combined": {...same keys...}}
 
 Scores are percentages (0-100) as papers report them; HOTA/DetA/AssA are TrackEval's averages
-over the 19 localisation thresholds; ``combined`` is TrackEval's ``COMBINED_SEQ`` (detection-weighted).
+over the 19 localisation thresholds; ``combined`` is TrackEval's ``COMBINED_SEQ`` (detection-weighted; CLEAR
+from the summed counts). MOTA is NaN (``null`` in JSON, ``-`` in the table) where there is no gt box to score.
 
 Example:
     >>> import tempfile, pathlib
@@ -180,9 +181,23 @@ def evaluate_tables(
                 for n, m in zip(names, metrics, strict=True)
             }
     return {
-        "sequences": {name: summarize_trackeval(r) for name, r in per_seq.items()},
-        "combined": summarize_trackeval(combined),
+        "sequences": {name: _mota_defined(summarize_trackeval(r), r["CLEAR"]) for name, r in per_seq.items()},
+        "combined": _mota_defined(summarize_trackeval(combined), combined["CLEAR"]),
     }
+
+
+def _mota_defined(scores: dict[str, float | int], clear: Mapping[str, Any]) -> dict[str, float | int]:
+    """``scores`` with MOTA = 1 - (FN + FP + IDSW) / GT recomputed from the CLEAR counts, NaN where there is no
+    considered gt box (GT = 0: MOTA is undefined).
+
+    TrackEval leaves MOTA at 0 for a sequence without gt boxes, and its combination (sums of the counts over the
+    sequences) divides by ``max(1, GT)``: a set of sequences without gt and 60 false positives scored MOTA -6000 %
+    next to rows of 0. The combined value stays the count-weighted one (false positives on a sequence without gt
+    still count wherever some sequence has gt).
+    """
+    n_gt = int(clear["CLR_TP"]) + int(clear["CLR_FN"])
+    errors = int(clear["CLR_FN"]) + int(clear["CLR_FP"]) + int(clear["IDSW"])
+    return {**scores, "MOTA": 100.0 * (1.0 - errors / n_gt) if n_gt else float("nan")}
 
 
 def load_eval_inputs(
@@ -262,5 +277,6 @@ def format_scores(scores: Mapping[str, Any]) -> str:
     rows = [{"sequence": n, **r} for n, r in {**scores["sequences"], "COMBINED": scores["combined"]}.items()]
     width = max(len("sequence"), *(len(r["sequence"]) for r in rows))
     cols = [Column("sequence", width=width, fmt="", align="<")]
-    cols += [Column(k, width=6, fmt="d") if k in ("IDSW", "FP", "FN") else Column(k) for k in METRIC_KEYS]
+    score = lambda v: "-" if v is None or v != v else f"{v:.2f}"  # noqa: E731  (NaN: undefined, e.g. MOTA, no gt)
+    cols += [Column(k, width=6, fmt="d") if k in ("IDSW", "FP", "FN") else Column(k, fmt=score) for k in METRIC_KEYS]
     return format_table(rows, cols)
