@@ -123,6 +123,10 @@ def main(argv: list[str] | None = None) -> None:
     except click.ClickException as exc:
         exc.show()
         sys.exit(exc.exit_code)
+    except OSError as exc:  # a file that could not be read or written after all (the verbs check theirs first)
+        where = f" {exc.filename}" if exc.filename else ""
+        click.echo(f"error:{where} {exc.strerror or exc}", err=True)
+        sys.exit(2)
     except KeyboardInterrupt:
         click.echo("interrupted", err=True)
         sys.exit(130)

@@ -6,6 +6,8 @@ from pathlib import Path
 
 import click
 
+from sctmot.cli.options import output_file
+
 
 @click.command("appearance")
 @click.option("--data", required=True, type=click.Path(path_type=Path), help="MOT root with images to sample frames.")
@@ -21,7 +23,14 @@ import click
     show_default=True,
     help="torch threads of the detector (the appearance branch keeps its own, 1, as in the pipeline).",
 )
-@click.option("--json", "json_out", type=click.Path(path_type=Path), default=None, help="Also write the rows here.")
+@click.option(
+    "--json",
+    "json_out",
+    type=click.Path(path_type=Path),
+    default=None,
+    callback=output_file,
+    help="Also write the rows here.",
+)
 def bench_appearance(
     data: Path,
     n_frames: int,

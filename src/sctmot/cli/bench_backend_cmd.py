@@ -14,7 +14,7 @@ from pathlib import Path
 import click
 
 from sctmot.bench import DEFAULT_TRACKERS
-from sctmot.cli.options import set_option, split_option
+from sctmot.cli.options import output_file, set_option, split_option
 
 
 @click.command("backend")
@@ -45,14 +45,23 @@ from sctmot.cli.options import set_option, split_option
 @click.option(
     "--tune-presets", default="easy,medium,hard", show_default=True, help="Perturb presets the tuning averages over."
 )
-@click.option("--tune-seqs", type=int, default=8, show_default=True, help="Training sequences used for tuning.")
+@click.option(
+    "--tune-seqs", type=click.IntRange(min=1), default=8, show_default=True, help="Training sequences used for tuning."
+)
 @click.option(
     "--params-from",
     type=click.Path(path_type=Path),
     multiple=True,
     help="Reuse the tuned parameters stored in earlier --json files instead of tuning (repeatable; later wins).",
 )
-@click.option("--json", "json_out", type=click.Path(path_type=Path), default=None, help="Write rows + notes here.")
+@click.option(
+    "--json",
+    "json_out",
+    type=click.Path(path_type=Path),
+    default=None,
+    callback=output_file,
+    help="Write rows + notes here.",
+)
 def bench_backend(
     gt_root: Path,
     detections: Path,
@@ -71,13 +80,19 @@ def bench_backend(
     IDSW, FP, FN and back-end time per frame with its ratio to ByteTrack."""
     from sctmot.bench.backend import load_tuned, run_backend
     from sctmot.config import load_config, parse_overrides, with_overrides
+    from sctmot.errors import SctmotError
     from sctmot.io.report import write_json
-    from sctmot.io.weights import resolve_weights
+    from sctmot.io.weights import load_weights, resolve_weights
+    from sctmot.motion.learned import is_learned
     from sctmot.motion.specs import parse_weight_specs
     from sctmot.tracking import TrackerConfig
 
-    base = with_overrides(load_config(TrackerConfig, config), parse_overrides(overrides, "--set"), "--set")
+    base = with_overrides(load_config(TrackerConfig, config), parse_overrides(overrides, "--set"), "--set").check()
     weight_files = {name: str(resolve_weights(path)) for name, path in parse_weight_specs(weights).items()}
+    for name, path in weight_files.items():  # each file must hold the predictor it is given for, like track's
+        if not is_learned(name):
+            raise SctmotError(f"--weights {name}={path}: {name!r} is not a learned predictor (smtp, eqmotion)")
+        load_weights(path, kinds=[name])
     report = run_backend(
         gt_root,
         detections,

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from sctmot.cli.options import input_size_option
+from sctmot.cli.options import check_device, input_size_option, output_file
 
 
 @click.command("detector")
@@ -30,7 +30,7 @@ from sctmot.cli.options import input_size_option
     show_default=True,
     help="Side of the square fp32 matmul used as the reference.",
 )
-@click.option("--device", default="cpu", show_default=True, help="cpu or cuda.")
+@click.option("--device", default="cpu", show_default=True, callback=check_device, help="cpu, cuda or cuda:N.")
 @click.option(
     "--data",
     default=None,
@@ -38,7 +38,12 @@ from sctmot.cli.options import input_size_option
     "(a dataset root or one sequence) instead of on a random frame.",
 )
 @click.option(
-    "--json", "json_out", type=click.Path(path_type=Path), default=None, help="Also write the results as JSON."
+    "--json",
+    "json_out",
+    type=click.Path(path_type=Path),
+    default=None,
+    callback=output_file,
+    help="Also write the results as JSON.",
 )
 def bench_detector(
     presets: str,

@@ -7,7 +7,14 @@ from pathlib import Path
 import click
 
 from sctmot.bench import DEFAULT_TRACKERS
-from sctmot.cli.options import appearance_options, set_option, split_option, with_appearance
+from sctmot.cli.options import (
+    appearance_options,
+    check_pipeline_config,
+    output_file,
+    set_option,
+    split_option,
+    with_appearance,
+)
 
 
 @click.command("pipeline")
@@ -24,7 +31,8 @@ from sctmot.cli.options import appearance_options, set_option, split_option, wit
 @click.option("--tune-seqs", type=click.IntRange(min=1), default=8, show_default=True,
               help="Training sequences used for tuning (evenly spread).")  # fmt: skip
 @appearance_options
-@click.option("--json", "json_out", type=click.Path(path_type=Path), default=None, help="Write rows + speed here.")
+@click.option("--json", "json_out", type=click.Path(path_type=Path), default=None, callback=output_file,
+              help="Write rows + speed here.")  # fmt: skip
 def bench_pipeline(
     data: Path,
     out: Path,
@@ -46,10 +54,12 @@ def bench_pipeline(
     """
     from sctmot.bench.pipeline import run_pipeline_bench
     from sctmot.config import parse_overrides
-    from sctmot.io.report import write_json
+    from sctmot.io.report import check_output_dir, write_json
     from sctmot.pipeline import load_pipeline_config
 
     cfg = with_appearance(load_pipeline_config(config, parse_overrides(overrides, "--set")), appearance, no_appearance)
+    check_pipeline_config(cfg)
+    check_output_dir(out)
     report = run_pipeline_bench(data, out, split, trackers, cfg, tune_on, tune_seqs)
     click.echo(report.format())
     if json_out is not None:

@@ -7,6 +7,8 @@ from pathlib import Path
 
 import click
 
+from sctmot.cli.options import output_file
+
 
 @click.command("simulator")
 @click.option("--preset", default="synthswarm", show_default=True, help="Simulator preset whose scenes are drawn.")
@@ -25,6 +27,7 @@ import click
     "json_path",
     type=click.Path(dir_okay=False, path_type=Path),
     default=None,
+    callback=output_file,
     help="Also write the result as JSON to this file.",
 )
 def bench_simulator(

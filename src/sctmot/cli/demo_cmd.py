@@ -25,7 +25,10 @@ def demo(out: Path, replay: Path | None, seed: int, frames: int) -> None:
     """
     from sctmot.demo import run_demo
     from sctmot.eval.mot_metrics import format_scores
+    from sctmot.io.mot import discover_sequences
 
+    if replay is not None:
+        discover_sequences(replay)[0].load_gt()  # the replayed gt is checked before anything is drawn
     r = run_demo(out, replay, seed, frames)
     click.echo(format_scores(r.scores))
     click.echo(f"{r.frames} frames at {r.fps:.1f} fps; wrote {r.results}, {r.video}, {r.metrics}, {r.sheet}")

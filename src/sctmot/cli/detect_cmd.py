@@ -13,7 +13,7 @@ from pathlib import Path
 
 import click
 
-from sctmot.cli.options import dataset_root_option, input_size_option, split_option
+from sctmot.cli.options import FiniteFloat, dataset_root_option, input_size_option, split_option
 from sctmot.pipeline import DEFAULT_DETECTOR
 
 
@@ -38,7 +38,7 @@ from sctmot.pipeline import DEFAULT_DETECTOR
 )
 @click.option(
     "--min-score",
-    type=float,
+    type=FiniteFloat(0.0, 1.0),
     default=0.05,
     show_default=True,
     help="Drop detections scored below this (the model itself keeps >= 0.01, the paper's threshold).",

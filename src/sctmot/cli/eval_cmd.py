@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from sctmot.cli.options import dataset_root_option, split_option
+from sctmot.cli.options import dataset_root_option, output_file, split_option
 
 
 @click.command("eval")
@@ -19,7 +19,13 @@ from sctmot.cli.options import dataset_root_option, split_option
     type=click.Path(path_type=Path),
     help="Folder of tracker results RES/<SEQ>.txt (frame,id,x,y,w,h,score,-1,-1,-1). A missing file scores as empty.",
 )
-@click.option("--json", "json_out", type=click.Path(path_type=Path), help="Also write the scores as JSON here.")
+@click.option(
+    "--json",
+    "json_out",
+    type=click.Path(path_type=Path),
+    callback=output_file,
+    help="Also write the scores as JSON here.",
+)
 @split_option("Evaluate only this named split of the gt sequences.")
 def eval_cmd(gt_root: Path, results_dir: Path, json_out: Path | None, split: str) -> None:
     """Score tracker results with TrackEval: HOTA, DetA, AssA, MOTA, IDF1 (percent), IDSW, FP, FN.

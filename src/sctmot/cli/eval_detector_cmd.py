@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from sctmot.cli.options import input_size_option, split_option
+from sctmot.cli.options import FiniteFloat, input_size_option, output_file, split_option
 
 
 @click.command("eval-detector")
@@ -18,10 +18,18 @@ from sctmot.cli.options import input_size_option, split_option
     "--weights", required=True, help="Detector .safetensors file or a bundled name (e.g. detector-nano-synthswarm)."
 )
 @click.option(
-    "--low-thresh", type=float, default=0.1, show_default=True, help="The tracker's low confidence threshold."
+    "--low-thresh",
+    type=FiniteFloat(0.0, 1.0),
+    default=0.1,
+    show_default=True,
+    help="The tracker's low confidence threshold.",
 )
 @click.option(
-    "--high-thresh", type=float, default=0.5, show_default=True, help="The tracker's high confidence threshold."
+    "--high-thresh",
+    type=FiniteFloat(0.0, 1.0),
+    default=0.5,
+    show_default=True,
+    help="The tracker's high confidence threshold.",
 )
 @click.option(
     "--max-frames", type=click.IntRange(min=1), default=None, help="Evaluate at most this many frames, evenly spaced."
@@ -32,7 +40,12 @@ from sctmot.cli.options import input_size_option, split_option
     "--threads", type=click.IntRange(min=0), default=1, show_default=True, help="torch CPU threads (0: default)."
 )
 @click.option(
-    "--json", "json_out", type=click.Path(path_type=Path), default=None, help="Also write the figures as JSON."
+    "--json",
+    "json_out",
+    type=click.Path(path_type=Path),
+    default=None,
+    callback=output_file,
+    help="Also write the figures as JSON.",
 )
 def eval_detector(
     data: str,
@@ -62,6 +75,8 @@ def eval_detector(
     from sctmot.io.splits import discover_roots, with_images
     from sctmot.models.detector.weights import load_detector
 
+    if low_thresh > high_thresh:
+        raise click.BadParameter(f"{low_thresh} is above --high-thresh {high_thresh}", param_hint="--low-thresh")
     if threads:
         torch.set_num_threads(threads)
     seqs = with_images(discover_roots(data, split), "the detector is scored on frames")

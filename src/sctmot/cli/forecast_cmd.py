@@ -6,7 +6,8 @@ from pathlib import Path
 
 import click
 
-from sctmot.cli.options import dataset_root_option, split_option
+from sctmot.cli.options import dataset_root_option, output_file, split_option
+from sctmot.errors import SctmotError
 
 
 @click.command("forecast")
@@ -31,8 +32,19 @@ from sctmot.cli.options import dataset_root_option, split_option
 )
 @click.option("--history", type=click.IntRange(min=2), default=8, show_default=True, help="T: history frames.")
 @click.option("--horizon", type=click.IntRange(min=1), default=12, show_default=True, help="P: forecast frames.")
-@click.option("--json", "json_out", type=click.Path(path_type=Path), help="Write overall + per-sequence figures.")
-@click.option("--plot", type=click.Path(path_type=Path), help="PNG with one frame's history, truth and forecasts.")
+@click.option(
+    "--json",
+    "json_out",
+    type=click.Path(path_type=Path),
+    callback=output_file,
+    help="Write overall + per-sequence figures.",
+)
+@click.option(
+    "--plot",
+    type=click.Path(path_type=Path),
+    callback=output_file,
+    help="PNG with one frame's history, truth and forecasts.",
+)
 @click.option("--plot-seq", help="Sequence to plot (default: the first).")
 @click.option("--plot-frame", type=int, help="Target start frame t to plot (default: the most crowded window).")
 @click.option("--per-sequence", is_flag=True, help="Also print the per-sequence table.")
@@ -64,6 +76,8 @@ def forecast(
     names = [n for n in predictors.split(",") if n]
     preds = build_predictors(names, parse_weight_specs(weights), history, horizon)
     seqs = discover_roots([gt_root], split, "--gt")
+    if plot and plot_seq is not None and plot_seq not in {s.name for s in seqs}:
+        raise SctmotError(f"--plot-seq {plot_seq}: no such sequence; known: {', '.join(s.name for s in seqs)}")
     result = evaluate_forecast(seqs, preds, history, horizon, progress=True)
     click.echo(format_forecast(result.overall, f"all {len(seqs)} sequences (T={history}, P={horizon})"))
     if per_sequence:

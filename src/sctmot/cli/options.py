@@ -11,6 +11,8 @@ Example:
 
 from __future__ import annotations
 
+import math
+import re
 import shlex
 from collections.abc import Callable
 from pathlib import Path
@@ -104,6 +106,67 @@ def with_appearance(cfg, appearance: str | None, no_appearance: bool):
     if appearance is None and not no_appearance:
         return cfg
     return dataclasses.replace(cfg, appearance=None if no_appearance else appearance)
+
+
+class FiniteFloat(click.FloatRange):
+    """A float option with optional bounds that rejects NaN and inf (click's ``FloatRange`` lets NaN pass every
+    bound, since NaN fails every comparison).
+
+    Example:
+        >>> FiniteFloat(0.0, 1.0).convert("0.25", None, None)
+        0.25
+    """
+
+    name = "finite float"
+
+    def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None) -> Any:
+        rv = super().convert(value, param, ctx)
+        if not math.isfinite(rv):
+            self.fail(f"{value!r} is not a finite number.", param, ctx)
+        return rv
+
+
+def output_file(ctx: click.Context, param: click.Parameter, value: Path | None) -> Path | None:
+    """click callback of an output-file option (``--json``, ``--plot``): the file must be writable, checked when
+    the command line is read, before any work (:func:`~sctmot.io.report.check_output_file`)."""
+    from sctmot.io.report import check_output_file
+
+    return None if value is None else check_output_file(value, max(param.opts, key=len))
+
+
+def check_device(ctx: click.Context, param: click.Parameter, value: str) -> str:
+    """click callback of ``--device``: ``cpu``, ``cuda`` or ``cuda:N``, a CUDA device only where torch sees one."""
+    if not re.fullmatch(r"cpu|cuda(:\d+)?", value):
+        raise click.BadParameter(f"expected cpu, cuda or cuda:N, got {value!r}", ctx, param)
+    if value.startswith("cuda"):
+        import torch
+
+        count = torch.cuda.device_count() if torch.cuda.is_available() else 0
+        index = int(value.partition(":")[2] or 0)
+        if index >= count:
+            have = f"{count} CUDA device(s)" if count else "no CUDA device (torch.cuda.is_available() is False)"
+            raise click.BadParameter(f"{value}: this machine has {have}; use --device cpu", ctx, param)
+    return value
+
+
+def check_pipeline_config(cfg: Any) -> Any:
+    """``cfg`` (a :class:`~sctmot.pipeline.PipelineConfig` from ``--config`` and ``--set``) when its values are in
+    range, else one error naming the field; the verbs call it before any work."""
+    from sctmot.errors import SctmotError
+
+    if not 0 <= cfg.min_score <= 1:
+        raise SctmotError(f"pipeline config: min_score = {cfg.min_score} is out of range [0, 1]")
+    if cfg.threads < 0:
+        raise SctmotError(f"pipeline config: threads = {cfg.threads} must be >= 0 (0: torch's own)")
+    size = cfg.input_size
+    if size is not None and not (
+        isinstance(size, (list, tuple))
+        and len(size) == 2
+        and all(isinstance(v, int) and not isinstance(v, bool) and v > 0 and v % 32 == 0 for v in size)
+    ):
+        raise SctmotError(f"pipeline config: input_size = {size!r} must be [W, H], positive multiples of 32")
+    cfg.tracker.check()
+    return cfg
 
 
 def recipe_field(name: str, text: str, kind: Any = float) -> Callable:

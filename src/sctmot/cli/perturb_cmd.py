@@ -34,10 +34,14 @@ def perturb(gt_root: Path, out_dir: Path, seed: int, preset: str, split: str) ->
     Example:
       sctmot perturb --gt ../shared/data/uavswarm/train --out runs/det-medium --seed 0 --preset medium
     """
-    from sctmot.detections.perturb import perturb_sequences
+    from sctmot.detections.perturb import perturb_sequences, resolve_perturb_config
+    from sctmot.io.report import check_output_dir
     from sctmot.io.splits import discover_roots
 
-    stats = perturb_sequences(discover_roots([gt_root], split, "--gt"), out_dir, preset, seed)
+    seqs = discover_roots([gt_root], split, "--gt")
+    cfg = resolve_perturb_config(preset)
+    check_output_dir(out_dir, create=False)  # made once every gt file is read (a bad one leaves no folder)
+    stats = perturb_sequences(seqs, out_dir, cfg, seed)
     click.echo(
         f"wrote {stats['sequences']} detection files to {out_dir} (preset {preset}, seed {seed}): "
         f"{stats['detections']} detections, miss rate {100 * stats['miss_rate']:.1f}% of {stats['gt_boxes']} gt "

@@ -62,24 +62,28 @@ def simulate(
     Example: sctmot simulate --out data/synthswarm --preset synthswarm --seed 0 --preview
     """
     from sctmot.io.frames import parse_size
+    from sctmot.io.mot import discover_sequences
+    from sctmot.io.report import check_output_dir
+    from sctmot.io.splits import select_split
+    from sctmot.sim.presets import load_preset
     from sctmot.sim.writer import simulate_dataset
     from sctmot.viz.preview import write_preview
 
+    frame_size = parse_size(size) if size else None
     if replay is not None:
         from sctmot.sim.replay import replay_dataset
 
         if not replay.exists():
             raise SctmotError(f"--replay {replay}: no such directory")
+        for seq in select_split(discover_sequences(replay), split):
+            seq.load_gt()  # every gt file is checked before the first frame is drawn
+        check_output_dir(out)
         written = replay_dataset(replay, out, seed=seed, split=split, progress=True)
     else:
+        load_preset(preset)  # a bad preset fails before the output folder is made
+        check_output_dir(out)
         written = simulate_dataset(
-            out,
-            preset,
-            seed=seed,
-            sequences=sequences,
-            frames=frames,
-            size=parse_size(size) if size else None,
-            progress=True,
+            out, preset, seed=seed, sequences=sequences, frames=frames, size=frame_size, progress=True
         )
     if preview:
         write_preview(written, out / "preview.png")

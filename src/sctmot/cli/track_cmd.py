@@ -12,7 +12,15 @@ from pathlib import Path
 
 import click
 
-from sctmot.cli.options import appearance_options, input_size_option, set_option, split_option, with_appearance
+from sctmot.cli.options import (
+    FiniteFloat,
+    appearance_options,
+    check_pipeline_config,
+    input_size_option,
+    set_option,
+    split_option,
+    with_appearance,
+)
 
 
 @click.command("track")
@@ -63,7 +71,7 @@ from sctmot.cli.options import appearance_options, input_size_option, set_option
     help="Camera-motion compensation (needs frames): sparse optical flow + RANSAC, or ECC. Default: the config's.",
 )
 @appearance_options
-@click.option("--min-score", type=click.FloatRange(0.0, 1.0), default=None, help="Drop detections below (0.05).")
+@click.option("--min-score", type=FiniteFloat(0.0, 1.0), default=None, help="Drop detections below (0.05).")
 @click.option(
     "--threads", type=click.IntRange(min=0), default=None, help="torch threads for the detector (0: torch's own)."
 )
@@ -105,5 +113,5 @@ def track(
     if predictor is not None and weights is None:
         params["tracker.weights"] = None  # a swapped predictor does not inherit the config's weights file
     cfg = load_pipeline_config(config, params)
-    cfg = with_appearance(cfg, appearance, no_appearance)
+    cfg = check_pipeline_config(with_appearance(cfg, appearance, no_appearance))
     click.echo(run_track(items, out, cfg, detections, save_video, split).format())
