@@ -1,0 +1,426 @@
+"""The catalogue of bad input (#21): every user mistake in every verb is one ``error:`` line and exit 2, found
+before the work starts (so nothing already on disk is touched), and never a traceback.
+
+Each case is ``sctmot ARGS`` with ``{placeholders}`` for the inputs built once per module (small MOT sequences,
+malformed files, YAML configs) and for a per-test output folder and JSON file that already exist: the test checks
+that every file present before the run is byte-for-byte the same afterwards. The train verbs and ``export`` are
+not here (their own tests cover them). A few edge inputs that must be accepted close the file.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import os
+from pathlib import Path
+
+import pytest
+
+from _tracking_helpers import linear_scene
+from sctmot.errors import CorruptFrameWarning
+from sctmot.io import MotTable, SeqInfo, read_results, write_det, write_gt, write_results, write_seqinfo
+from test_pipeline_bad_input import _run
+
+ROOT_USER = hasattr(os, "geteuid") and os.geteuid() == 0  # permission bits do not stop root
+
+
+def _seq(root: Path, name: str, gt: MotTable, size: tuple[int, int] = (320, 240), length: int = 30) -> Path:
+    seq = root / name
+    write_seqinfo(SeqInfo(name, length, *size), seq / "seqinfo.ini")
+    write_gt(gt, seq / "gt" / "gt.txt")
+    return seq
+
+
+def _det(gt: MotTable) -> MotTable:
+    return MotTable.from_arrays(gt.frame, [-1] * len(gt), gt.boxes, [0.9] * len(gt))
+
+
+@pytest.fixture(scope="module")
+def inputs(tmp_path_factory) -> dict[str, str]:
+    """Every input file of the catalogue, by placeholder name."""
+    from sctmot.sim import simulate_dataset
+
+    d = tmp_path_factory.mktemp("catalogue")
+    gt_a = linear_scene([(40, 40), (200, 150)], [(2, 1), (-1, 1.5)], 30)
+    gt_b = linear_scene([(60, 200), (250, 60)], [(3, -1), (-2, 2)], 30)
+    p: dict[str, Path] = {}
+
+    # good data: two gt sequences (with det/det.txt), their detections and results
+    for name, gt in {"SYN-A": gt_a, "SYN-B": gt_b}.items():
+        seq = _seq(d / "gt", name, gt)
+        write_det(_det(gt), seq / "det" / "det.txt")
+        write_det(_det(gt), d / "det" / f"{name}.txt")
+        write_results(gt, d / "res" / f"{name}.txt")
+    p |= {"gt": d / "gt", "det": d / "det", "res": d / "res", "seq": d / "gt" / "SYN-A"}
+    simulate_dataset(d / "mini", preset="mini", seed=3, sequences=1, frames=3)  # frames for the image verbs
+    p["mini"] = d / "mini"
+    (d / "afile").write_text("a file, not a folder\n")
+    p["afile"] = d / "afile"
+    p["smtp"] = Path("smtp")  # the bundled SMTP weights, by name
+
+    # malformed MOT files: finite values whose corners overflow, NaN, zero width, duplicate ids
+    good = (d / "det" / "SYN-A.txt").read_text()
+    bad_rows = {
+        "huge": "1,-1,1e308,10,1e308,10,0.9,-1,-1,-1\n",
+        "nan": "1,-1,10,nan,10,10,0.9,-1,-1,-1\n",
+        "zerow": "1,-1,10,10,0,10,0.9,-1,-1,-1\n",
+        "score2": "1,-1,10,10,10,10,2.5,-1,-1,-1\n",
+    }
+    for key, row in bad_rows.items():
+        (d / f"det_{key}").mkdir()
+        (d / f"det_{key}" / "SYN-A.txt").write_text(good + row)
+        (d / f"det_{key}" / "SYN-B.txt").write_text((d / "det" / "SYN-B.txt").read_text())
+        p[f"det_{key}"] = d / f"det_{key}"
+    res_good = (d / "res" / "SYN-A.txt").read_text()
+    for key, row in {"huge": "2,9,-1e308,10,10,1e308,1,-1,-1,-1\n", "dup": res_good.splitlines()[0] + "\n"}.items():
+        (d / f"res_{key}").mkdir()
+        (d / f"res_{key}" / "SYN-A.txt").write_text(res_good + row)
+        p[f"res_{key}"] = d / f"res_{key}"
+    huge_gt = _seq(d / "gt_huge", "H", gt_a)
+    (huge_gt / "gt" / "gt.txt").write_text("1,1,1e308,5,1e308,5,1,1,1\n")
+    p["gt_huge"] = d / "gt_huge"
+
+    # files that are not UTF-8, or carry a byte-order mark
+    latin = _seq(d / "gt_latin_ini", "L", gt_a)
+    (latin / "seqinfo.ini").write_bytes(b"[Sequence]\nname=L\xe9\nseqLength=30\nimWidth=320\nimHeight=240\n")
+    p["gt_latin_ini"] = d / "gt_latin_ini"
+    latin_gt = _seq(d / "gt_latin_gt", "L", gt_a)
+    (latin_gt / "gt" / "gt.txt").write_bytes(b"1,1,10,10,5,5,1,1,1 # caf\xe9\n")
+    p["gt_latin_gt"] = d / "gt_latin_gt"
+    bom = _seq(d / "gt_bom", "SYN-A", gt_a)
+    (bom / "seqinfo.ini").write_bytes(b"\xef\xbb\xbf" + (bom / "seqinfo.ini").read_bytes())
+    (bom / "gt" / "gt.txt").write_bytes(b"\xef\xbb\xbf" + (bom / "gt" / "gt.txt").read_bytes())
+    p["gt_bom"] = d / "gt_bom"
+    zero_w = _seq(d / "gt_zero_w", "Z", gt_a)
+    (zero_w / "seqinfo.ini").write_text("[Sequence]\nname=Z\nseqLength=30\nimWidth=0\nimHeight=240\n")
+    p["gt_zero_w"] = d / "gt_zero_w"
+    not_ini = _seq(d / "gt_not_ini", "N", gt_a)
+    (not_ini / "seqinfo.ini").write_text("seqLength=30\n")
+    p["gt_not_ini"] = d / "gt_not_ini"
+
+    # a sequence without gt boxes next to one with (the COMBINED row must stay the count-weighted one)
+    _seq(d / "gt_empty", "SYN-A", gt_a)
+    _seq(d / "gt_empty", "EMPTY", MotTable.empty())
+    write_results(gt_a, d / "res_empty" / "SYN-A.txt")
+    write_results(gt_b.select(gt_b.ids == 1), d / "res_empty" / "EMPTY.txt")  # 30 false positives
+    p |= {"gt_empty": d / "gt_empty", "res_empty": d / "res_empty"}
+
+    # configs
+    yamls = {
+        "y_abc": "high_thresh: abc\n",
+        "y_sigma_nan": "spatial:\n  sigma: .nan\n",
+        "y_smoothing": "smoothing: 1.5\n",
+        "y_list": "- high_thresh\n- 0.5\n",
+        "y_broken": "high_thresh: [0.5\n",
+        "y_unknown": "high_threshold: 0.5\n",
+        "y_pipe_score": "min_score: .nan\ntracker:\n  window: 16\n",
+        "y_perturb": "miss_rate: lots\n",
+        "y_sim": "sequences: many\n",
+        "y_int_keys": "1: 2\n",
+        "y_bom": "\ufeffsmoothing: 0.0\n",
+    }
+    for key, text in yamls.items():
+        (d / f"{key}.yaml").write_text(text)
+        p[key] = d / f"{key}.yaml"
+    (d / "y_latin.yaml").write_bytes(b"high_thresh: 0.5  # r\xe9glage\n")
+    p["y_latin"] = d / "y_latin.yaml"
+    return {k: str(v) for k, v in p.items()}
+
+
+@pytest.fixture
+def outputs(tmp_path: Path) -> dict[str, str]:
+    """Output places that already hold files: OUT/ with a result file, a JSON report, a read-only folder."""
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "SYN-A.txt").write_text("1,1,0,0,1,1,1,-1,-1,-1\n")
+    (tmp_path / "prev.json").write_text('{"keep": true}\n')
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o555)
+    return {"out": str(out), "json": str(tmp_path / "prev.json"), "ro": str(ro)}
+
+
+def _snapshot(*roots: str | Path) -> dict[str, bytes]:
+    return {str(p): p.read_bytes() for r in roots for p in Path(r).rglob("*") if p.is_file()}
+
+
+TRACK = "track {seq} --out {out} --predictor cv"
+TRACK_DET = "track --seqs {gt} --detections {det} --out {out} --predictor cv"
+EVAL = "eval --gt {gt} --results {res}"
+FORECAST = "forecast --gt {gt} --predictors cv"
+BACKEND = "bench backend --gt {gt} --detections {det} --trackers sctmot+cv"
+
+#: id -> (arguments, text the error line must contain)
+CASES: dict[str, tuple[str, str]] = {
+    # ---------------------------------------------------------------- simulate
+    "simulate out is a file": ("simulate --out {afile} --frames 2 --sequences 1", "afile"),
+    "simulate out under a file": ("simulate --out {afile}/sub --frames 2 --sequences 1", "afile"),
+    "simulate unknown preset": ("simulate --out {out}/s --preset nope", "nope"),
+    "simulate bad size": ("simulate --out {out}/s --size 0x10", "--size"),
+    "simulate size not WxH": ("simulate --out {out}/s --size big", "--size"),
+    "simulate preset field type": ("simulate --out {out}/s --preset {y_sim}", "sequences"),
+    "simulate preset not UTF-8": ("simulate --out {out}/s --preset {y_latin}", "y_latin.yaml"),
+    "simulate replay missing": ("simulate --out {out}/s --replay {out}/nope", "no such directory"),
+    "simulate replay huge gt": ("simulate --out {out}/s --replay {gt_huge}", "gt.txt:1"),
+    # ---------------------------------------------------------------- perturb
+    "perturb out is a file": ("perturb --gt {gt} --out {afile} --seed 0", "afile"),
+    "perturb out under a file": ("perturb --gt {gt} --out {afile}/sub --seed 0", "afile"),
+    "perturb gt missing": ("perturb --gt {out}/nope --out {out} --seed 0", "no such directory"),
+    "perturb unknown preset": ("perturb --gt {gt} --out {out} --seed 0 --preset nope", "nope"),
+    "perturb preset field type": ("perturb --gt {gt} --out {out} --seed 0 --preset {y_perturb}", "miss_rate"),
+    "perturb negative seed": ("perturb --gt {gt} --out {out} --seed -1", "--seed"),
+    "perturb huge gt": ("perturb --gt {gt_huge} --out {out} --seed 0", "gt.txt:1"),
+    "perturb seqinfo not UTF-8": ("perturb --gt {gt_latin_ini} --out {out} --seed 0", "seqinfo.ini"),
+    "perturb gt not UTF-8": ("perturb --gt {gt_latin_gt} --out {out} --seed 0", "gt.txt"),
+    # ---------------------------------------------------------------- detect
+    "detect out under a file": ("detect --seqs {mini} --out {afile}/sub", "afile"),
+    "detect min-score nan": ("detect --seqs {mini} --out {out} --min-score nan", "--min-score"),
+    "detect min-score 2": ("detect --seqs {mini} --out {out} --min-score 2", "--min-score"),
+    "detect batch 0": ("detect --seqs {mini} --out {out} --batch 0", "--batch"),
+    "detect input not /32": ("detect --seqs {mini} --out {out} --input 100x100", "--input"),
+    "detect missing weights": ("detect --seqs {mini} --out {out} --weights {out}/nope.safetensors", "nope"),
+    "detect gt-only": ("detect --seqs {gt} --out {out}", "image folder"),
+    # ---------------------------------------------------------------- track
+    "track out under a file": ("track --seqs {gt} --detections {det} --out {afile}/sub --predictor cv", "afile"),
+    "track config value type": (TRACK_DET + " --config {y_abc}", "high_thresh"),
+    "track config sigma nan": (TRACK_DET + " --config {y_sigma_nan}", "spatial.sigma"),
+    "track config smoothing": (TRACK_DET + " --config {y_smoothing}", "smoothing"),
+    "track config not UTF-8": (TRACK_DET + " --config {y_latin}", "y_latin.yaml"),
+    "track config not a mapping": (TRACK_DET + " --config {y_list}", "y_list.yaml"),
+    "track config bad YAML": (TRACK_DET + " --config {y_broken}", "y_broken.yaml"),
+    "track config unknown field": (TRACK_DET + " --config {y_unknown}", "high_threshold"),
+    "track config min_score nan": (TRACK_DET + " --config {y_pipe_score}", "min_score"),
+    "track config keys not names": (TRACK_DET + " --config {y_int_keys}", "y_int_keys.yaml:1"),
+    "track config missing": (TRACK_DET + " --config {out}/nope.yaml", "no such config file"),
+    "track set sigma nan": (TRACK_DET + " --set spatial.sigma=nan", "spatial.sigma"),
+    "track set sigma negative": (TRACK_DET + " --set spatial.sigma=-1", "spatial.sigma"),
+    "track set smoothing nan": (TRACK_DET + " --set smoothing=.nan", "smoothing"),
+    "track set window 1": (TRACK_DET + " --set window=1", "window"),
+    "track set thresholds crossed": (TRACK_DET + " --set low_thresh=0.9", "low_thresh"),
+    "track set min_score 2": (TRACK_DET + " --set min_score=2", "min_score"),
+    "track set threads -1": (TRACK_DET + " --set threads=-1", "threads"),
+    "track set cmc method": (TRACK_DET + " --set cmc.method=optical", "cmc method must be one of"),
+    "track min-score nan": (TRACK_DET + " --min-score nan", "--min-score"),
+    "track min-score 2": (TRACK_DET + " --min-score 2", "--min-score"),
+    "track huge detection": ("track --seqs {gt} --detections {det_huge} --out {out} --predictor cv", "SYN-A.txt:61"),
+    "track nan detection": ("track --seqs {gt} --detections {det_nan} --out {out} --predictor cv", "SYN-A.txt:61"),
+    "track zero-width detection": ("track --seqs {gt} --detections {det_zerow} --out {out} --predictor cv", ":61"),
+    "track score above 1": ("track --seqs {gt} --detections {det_score2} --out {out} --predictor cv", ":61"),
+    "track predictor weights mismatch": (
+        "track --seqs {gt} --detections {det} --out {out} --predictor eqmotion --weights {smtp}",
+        "eqmotion",
+    ),
+    "track seqinfo not UTF-8": ("track --seqs {gt_latin_ini} --detections public --out {out}", "seqinfo.ini"),
+    "track source missing": ("track {out}/nope.mp4 --out {out}", "no such video file or image folder"),
+    # ---------------------------------------------------------------- demo
+    "demo out under a file": ("demo --out {afile}/sub --frames 2", "afile"),
+    "demo replay missing": ("demo --out {out} --replay {out}/nope --frames 2", "nope"),
+    "demo replay huge gt": ("demo --out {out} --replay {gt_huge} --frames 2", "gt.txt:1"),
+    "demo frames 1": ("demo --out {out} --frames 1", "--frames"),
+    # ---------------------------------------------------------------- eval
+    "eval json is a folder": (EVAL + " --json {out}", "--json"),
+    "eval json under a file": (EVAL + " --json {afile}/s.json", "--json"),
+    "eval gt missing": ("eval --gt {out}/nope --results {res} --json {json}", "no such directory"),
+    "eval huge result box": ("eval --gt {gt} --results {res_huge} --json {json}", "SYN-A.txt:61"),
+    "eval duplicate result id": ("eval --gt {gt} --results {res_dup} --json {json}", "duplicate id"),
+    "eval huge gt box": ("eval --gt {gt_huge} --results {res} --json {json}", "gt.txt:1"),
+    "eval gt not UTF-8": ("eval --gt {gt_latin_gt} --results {res} --json {json}", "gt.txt"),
+    "eval seqinfo not UTF-8": ("eval --gt {gt_latin_ini} --results {res} --json {json}", "seqinfo.ini"),
+    "eval results folder missing": ("eval --gt {gt} --results {out}/nope --json {json}", "no such results directory"),
+    "eval seqinfo zero width": ("eval --gt {gt_zero_w} --results {res} --json {json}", "imWidth must be > 0"),
+    "eval seqinfo not an ini file": ("eval --gt {gt_not_ini} --results {res} --json {json}", "seqinfo.ini"),
+    "eval split selects nothing": ("eval --gt {gt} --results {res} --split uavswarm-val", "selects no sequence"),
+    # ---------------------------------------------------------------- eval-detector
+    "eval-detector json is a folder": (
+        "eval-detector --data {mini} --weights detector-nano-synthswarm --json {out}",
+        "--json",
+    ),  # fmt: skip
+    "eval-detector low-thresh nan": (
+        "eval-detector --data {mini} --weights detector-nano-synthswarm --low-thresh nan --json {json}",
+        "--low-thresh",
+    ),  # fmt: skip
+    "eval-detector high-thresh 2": (
+        "eval-detector --data {mini} --weights detector-nano-synthswarm --high-thresh 2 --json {json}",
+        "--high-thresh",
+    ),  # fmt: skip
+    "eval-detector thresholds crossed": (
+        "eval-detector --data {mini} --weights detector-nano-synthswarm "
+        "--low-thresh 0.6 --high-thresh 0.5 --json {json}",
+        "--low-thresh",
+    ),  # fmt: skip
+    "eval-detector gt-only": (
+        "eval-detector --data {gt} --weights detector-nano-synthswarm --json {json}",
+        "frames",
+    ),  # fmt: skip
+    "eval-detector missing weights": (
+        "eval-detector --data {mini} --weights {out}/nope.safetensors --json {json}",
+        "nope",
+    ),  # fmt: skip
+    # ---------------------------------------------------------------- eval-appearance
+    "eval-appearance json is a folder": ("eval-appearance --data {mini} --clips 1 --json {out}", "--json"),
+    "eval-appearance missing weights": (
+        "eval-appearance --data {mini} --weights {out}/nope.safetensors --json {json}",
+        "nope",
+    ),  # fmt: skip
+    "eval-appearance clip of one frame": ("eval-appearance --data {mini} --clip 1 --json {json}", "--clip"),
+    "eval-appearance gt-only": ("eval-appearance --data {gt} --json {json}", "crops"),
+    # ---------------------------------------------------------------- forecast
+    "forecast weights of another kind": (
+        "forecast --gt {gt} --predictors eqmotion --weights eqmotion={smtp} --json {json}",
+        "eqmotion",
+    ),
+    "forecast history longer than every track": (FORECAST + " --history 1000 --json {json}", "--history"),
+    "forecast json is a folder": (FORECAST + " --json {out}", "--json"),
+    "forecast plot under a file": (FORECAST + " --plot {afile}/p.png", "--plot"),
+    "forecast plot is a folder": (FORECAST + " --plot {out}", "--plot"),
+    "forecast horizon 0": (FORECAST + " --horizon 0 --json {json}", "--horizon"),
+    "forecast unknown predictor": ("forecast --gt {gt} --predictors nope --json {json}", "nope"),
+    "forecast huge gt": ("forecast --gt {gt_huge} --predictors cv --json {json}", "gt.txt:1"),
+    "forecast unknown plot-seq": (FORECAST + " --plot {out}/p.png --plot-seq NOPE --json {json}", "NOPE"),
+    # ---------------------------------------------------------------- bench simulator
+    "bench simulator json is a folder": ("bench simulator --frames 1 --sequences 1 --json {out}", "--json"),
+    "bench simulator json under a file": (
+        "bench simulator --frames 1 --sequences 1 --json {afile}/b.json",
+        "--json",
+    ),  # fmt: skip
+    "bench simulator bad size": ("bench simulator --frames 1 --sequences 1 --size 0x0 --json {json}", "--size"),
+    "bench simulator uavs 0": ("bench simulator --frames 1 --sequences 1 --uavs 0 --json {json}", "--uavs"),
+    "bench simulator unknown preset": ("bench simulator --preset nope --frames 1 --json {json}", "nope"),
+    # ---------------------------------------------------------------- bench detector
+    "bench detector device tpu": ("bench detector --iters 1 --device tpu --json {json}", "--device"),
+    "bench detector json is a folder": ("bench detector --iters 1 --json {out}", "--json"),
+    "bench detector unknown preset": ("bench detector --iters 1 --preset huge --json {json}", "huge"),
+    "bench detector missing weights": (
+        "bench detector --iters 1 --weights {out}/nope.safetensors --json {json}",
+        "nope",
+    ),  # fmt: skip
+    # ---------------------------------------------------------------- bench backend
+    "bench backend json is a folder": (BACKEND + " --json {out}", "--json"),
+    "bench backend config value type": (BACKEND + " --config {y_abc} --json {json}", "high_thresh"),
+    "bench backend set sigma nan": (BACKEND + " --set spatial.sigma=nan --json {json}", "spatial.sigma"),
+    "bench backend huge detection": (
+        "bench backend --gt {gt} --detections {det_huge} --trackers sctmot+cv --json {json}",
+        "SYN-A.txt:61",
+    ),
+    "bench backend weights mismatch": (BACKEND + " --weights eqmotion={smtp} --json {json}", "eqmotion"),
+    "bench backend params-from missing": (BACKEND + " --params-from {out}/nope.json --json {json}", "nope.json"),
+    "bench backend tune-seqs 0": (BACKEND + " --tune-on {gt} --tune-seqs 0 --json {json}", "--tune-seqs"),
+    # ---------------------------------------------------------------- bench pipeline
+    "bench pipeline out is a file": ("bench pipeline --data {mini} --out {afile} --trackers sctmot", "afile"),
+    "bench pipeline json is a folder": (
+        "bench pipeline --data {mini} --out {out} --trackers sctmot --json {out}",
+        "--json",
+    ),  # fmt: skip
+    "bench pipeline gt-only": ("bench pipeline --data {gt} --out {out} --trackers sctmot --json {json}", "image"),
+    # ---------------------------------------------------------------- bench appearance
+    "bench appearance json is a folder": (
+        "bench appearance --data {mini} --frames 1 --repeats 3 --json {out}",
+        "--json",
+    ),  # fmt: skip
+    "bench appearance uavs not numbers": ("bench appearance --data {mini} --uavs a,b --json {json}", "--uavs"),
+    "bench appearance gt-only": ("bench appearance --data {gt} --frames 1 --json {json}", "image"),
+}
+
+if not importlib.util.find_spec("torch") or not __import__("torch").cuda.is_available():
+    CASES["bench detector cuda without a GPU"] = ("bench detector --iters 1 --device cuda --json {json}", "--device")
+
+#: Cases that need a writable-permission check, which root bypasses.
+PERMISSION_CASES: dict[str, tuple[str, str]] = {
+    "track out not writable": (TRACK_DET.replace("{out}", "{ro}/sub"), "{ro}"),
+    "eval json not writable": (EVAL + " --json {ro}/s.json", "--json"),
+    "perturb out not writable": ("perturb --gt {gt} --out {ro} --seed 0", "not writable"),
+}
+
+
+def _check_one_error(args: str, expect: str, places: dict[str, str], capsys) -> None:
+    roots = Path(places["json"]).parent, Path(places["gt"]).parent  # the test's outputs, every input
+    before = _snapshot(*roots)
+    code, err = _run(args.format(**places).split(), capsys)
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert "Traceback" not in err, err
+    assert code == 2 and len(lines) == 1 and lines[0].startswith("error: "), err
+    assert expect.format(**places) in lines[0], err
+    after = _snapshot(*roots)
+    assert {k: after.get(k) for k in before} == before, "a file that existed before the run was changed"
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_bad_input_is_one_error_line_before_any_work(case, inputs, outputs, capsys):
+    args, expect = CASES[case]
+    _check_one_error(args, expect, inputs | outputs, capsys)
+
+
+@pytest.mark.parametrize("case", list(PERMISSION_CASES))
+def test_unwritable_output_is_one_error_line(case, inputs, outputs, capsys, monkeypatch):
+    """OUT/ro is mode 0555; root, whom permission bits do not stop, is told so by a stand-in ``os.access``."""
+    if ROOT_USER:
+        real, ro = os.access, outputs["ro"]
+        denied = lambda p, mode: bool(mode & os.W_OK) and str(p).startswith(ro)  # noqa: E731
+        monkeypatch.setattr(os, "access", lambda p, mode, **kw: not denied(p, mode) and real(p, mode, **kw))
+    args, expect = PERMISSION_CASES[case]
+    _check_one_error(args, expect, inputs | outputs, capsys)
+
+
+# ---------------------------------------------------------------------------------------------- accepted edge inputs
+def _ok(args: str, places: dict[str, str], capsys) -> tuple[str, str]:
+    from sctmot.cli import main
+
+    try:
+        main(args.format(**places).split())
+    except SystemExit as exc:
+        assert exc.code in (0, None), capsys.readouterr().err
+    out, err = capsys.readouterr()
+    assert "Traceback" not in err and "error:" not in err, err
+    return out, err
+
+
+def test_byte_order_marks_are_accepted(inputs, outputs, capsys):
+    """seqinfo.ini, gt.txt and a YAML config saved with a UTF-8 byte-order mark (Windows editors) read as usual."""
+    out, _ = _ok("eval --gt {gt_bom} --results {res}", inputs | outputs, capsys)
+    assert "SYN-A     100.00" in out
+    out, _ = _ok("forecast --gt {gt_bom} --predictors cv", inputs | outputs, capsys)
+    assert "windows" in out
+    _ok(
+        "track --seqs {gt} --detections {det} --predictor cv --config {y_bom} --out {out}/bom", inputs | outputs, capsys
+    )
+    assert (Path(outputs["out"]) / "bom" / "SYN-A.txt").is_file()
+
+
+def test_crlf_detection_files_are_accepted(inputs, outputs, tmp_path, capsys):
+    det = tmp_path / "det_crlf"
+    det.mkdir()
+    for f in Path(inputs["det"]).iterdir():
+        (det / f.name).write_bytes(f.read_bytes().replace(b"\n", b"\r\n"))
+    _ok(f"track --seqs {{gt}} --detections {det} --predictor cv --out {{out}}/crlf", inputs | outputs, capsys)
+    assert (Path(outputs["out"]) / "crlf" / "SYN-B.txt").read_text().count("\n") > 0
+
+
+def test_a_sequence_without_gt_keeps_the_combined_row_count_weighted(inputs, outputs, capsys):
+    """MOTA of a sequence with no gt box is undefined (``-``, ``null``); COMBINED is 1 - (FN + FP + IDSW) / GT over
+    the summed counts, so the 30 false positives on it halve SYN-A's 60 boxes' MOTA of 100 %, instead of the
+    -6000 % a sequence set without gt scored."""
+    places = inputs | outputs
+    out, _ = _ok("eval --gt {gt_empty} --results {res_empty} --json {json}", places, capsys)
+    doc = json.loads(Path(places["json"]).read_text())
+    assert doc["sequences"]["EMPTY"]["MOTA"] is None and doc["sequences"]["EMPTY"]["FP"] == 30
+    assert doc["sequences"]["SYN-A"]["MOTA"] == 100.0
+    assert doc["combined"]["MOTA"] == pytest.approx(100 * (1 - 30 / 60)) and doc["combined"]["FP"] == 30
+    assert out.splitlines()[1].split()[:5] == ["EMPTY", "0.00", "0.00", "0.00", "-"]
+    _ok("eval --gt {gt_empty}/EMPTY --results {res_empty} --json {json}", places, capsys)
+    doc = json.loads(Path(places["json"]).read_text())
+    assert doc["combined"]["MOTA"] is None and doc["combined"]["FP"] == 30
+
+
+def test_a_truncated_jpeg_is_skipped_with_one_warning(inputs, outputs, tmp_path, capsys):
+    import shutil
+
+    data = tmp_path / "mini"
+    shutil.copytree(inputs["mini"], data)
+    frame = next(data.glob("*/img1/000002.jpg"))
+    frame.write_bytes(frame.read_bytes()[: frame.stat().st_size // 2])
+    with pytest.warns(CorruptFrameWarning) as caught:  # the CLI prints each as one "warning:" line
+        out, _ = _ok(f"track {data} --out {{out}}/jpeg --predictor cv --no-appearance", inputs | outputs, capsys)
+    assert [str(w.message) for w in caught] == [f"{frame}: truncated JPEG (no end-of-image marker; OpenCV would "
+                                                "fill the rest grey); frame 2 skipped"]  # fmt: skip
+    assert "1 corrupt frame(s) skipped" in out
+    assert 2 not in read_results(Path(outputs["out"]) / "jpeg" / f"{frame.parents[1].name}.txt").frames()
