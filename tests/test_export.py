@@ -15,17 +15,25 @@ pytest.importorskip("onnxscript")
 
 
 @pytest.fixture(scope="module")
-def smtp_onnx(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("export") / "smtp.onnx"
-    main(["export", "onnx", "--weights", "smtp", "--out", str(out)])
-    return out
+def cache(tmp_path_factory):
+    """One export cache for the module: each model is exported once (the exports take most of its time)."""
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("SCTMOT_CACHE", str(tmp_path_factory.mktemp("cache")))
+        yield
 
 
 @pytest.fixture(scope="module")
-def appearance_onnx(tmp_path_factory) -> Path:
-    from sctmot.export.onnx import export_onnx
+def smtp_onnx(cache) -> Path:
+    from sctmot.export.runtime import cached_export
 
-    return export_onnx("appearance-synthswarm", tmp_path_factory.mktemp("export") / "app.onnx")
+    return cached_export("smtp")
+
+
+@pytest.fixture(scope="module")
+def appearance_onnx(cache) -> Path:
+    from sctmot.export.runtime import cached_export
+
+    return cached_export("appearance-synthswarm")
 
 
 def _swarm(rng: np.random.Generator, n: int, t: int) -> tuple[np.ndarray, np.ndarray]:
@@ -78,15 +86,52 @@ def test_fp16_exports_keep_float32_inputs_and_outputs(tmp_path):
     assert (a * b).sum(-1).min() > 0.995  # unit part vectors: cosine to the float32 ones
 
 
-def test_the_export_cache_writes_once_per_weights_file(tmp_path, monkeypatch):
+def test_the_export_cache_writes_once_per_weights_file(appearance_onnx):
     from sctmot.export.runtime import cache_dir, cached_export
 
-    monkeypatch.setenv("SCTMOT_CACHE", str(tmp_path))
-    first = cached_export("appearance-synthswarm")
-    assert first.parent == cache_dir() == tmp_path / "onnx" and first.is_file()
-    stamp = first.stat().st_mtime_ns
-    assert cached_export("appearance-synthswarm") == first and first.stat().st_mtime_ns == stamp
-    assert [p.name for p in first.parent.iterdir()] == [first.name]  # no temporary file left
+    assert appearance_onnx.parent == cache_dir() and appearance_onnx.is_file()
+    stamp = appearance_onnx.stat().st_mtime_ns
+    assert cached_export("appearance-synthswarm") == appearance_onnx
+    assert appearance_onnx.stat().st_mtime_ns == stamp
+    assert not [p for p in cache_dir().iterdir() if p.suffix != ".onnx"]  # no temporary file left
+
+
+def test_export_onnx_writes_the_kind_the_weights_file_holds(tmp_path):
+    from sctmot.export.runtime import onnx_session
+
+    out = tmp_path / "app.onnx"
+    main(["export", "onnx", "--weights", "appearance-synthswarm", "--out", str(out)])
+    _, meta = onnx_session(out)
+    assert meta["kind"] == "appearance" and meta["config"]["parts"] == 4 and meta["fp16"] is False
+
+
+def test_the_onnxruntime_pipeline_tracks_what_the_torch_one_does(cache, tmp_path):
+    from sctmot.detectors import OnnxDetector
+    from sctmot.export.runtime import OnnxAppearance, OnnxPredictor
+    from sctmot.io.frames import MotSequenceSource
+    from sctmot.pipeline import Pipeline, PipelineConfig
+    from sctmot.sim import simulate_dataset
+
+    seq = simulate_dataset(tmp_path, "synthswarm", seed=3, sequences=1, frames=12)[0]
+    onnx = Pipeline(PipelineConfig(backend="onnxruntime"))
+    assert isinstance(onnx.detector, OnnxDetector) and isinstance(onnx.appearance, OnnxAppearance)
+    assert isinstance(onnx.tracker.motion.predictor, OnnxPredictor)
+    runs = [list(pipe.run(MotSequenceSource(seq))) for pipe in (Pipeline(), onnx)]
+    tracked = 0
+    for a, b in zip(*runs, strict=True):
+        assert a.tracks.shape == b.tracks.shape
+        np.testing.assert_allclose(b.tracks, a.tracks, atol=0.02)  # MOT-file precision: boxes to 0.01 px
+        tracked += len(a.tracks)
+    assert tracked > 0
+
+
+def test_the_onnxruntime_backend_refuses_a_fused_detector_and_unknown_backends():
+    from sctmot.pipeline import Pipeline, PipelineConfig
+
+    with pytest.raises(SctmotError, match="runs unfused detectors"):
+        Pipeline(PipelineConfig(backend="onnxruntime", fusion="tgstff"))
+    with pytest.raises(SctmotError, match="expected torch or onnxruntime"):
+        Pipeline(PipelineConfig(backend="tensorrt"))
 
 
 def test_export_refuses_what_it_cannot_write(tmp_path, capsys):

@@ -83,6 +83,11 @@ class PipelineConfig:
             ``None``: motion only (M_A = 1). It embeds the detections scored at or above the tracker's
             ``high_thresh`` (the others are matched by IoU).
         tracker: the tracker's settings (its ``posture_temperature`` is taken from the appearance weights).
+        backend: ``torch`` (PyTorch eager) or ``onnxruntime``: our detector (unfused), the appearance branch and
+            a learned predictor run from their ONNX exports, exported on first use and cached
+            (:mod:`sctmot.export.runtime`; needs the ``export`` extra). Outputs match PyTorch's to float32
+            rounding; faster on the CPU (BENCHMARKS.md, "onnxruntime back-end"). Other detectors (``.onnx``,
+            ultralytics, callables) run as they are.
     """
 
     detector: str = DEFAULT_DETECTOR
@@ -93,6 +98,7 @@ class PipelineConfig:
     cmc: CMCConfig = field(default_factory=CMCConfig)
     appearance: str | None = DEFAULT_APPEARANCE
     tracker: TrackerConfig = field(default_factory=TrackerConfig)
+    backend: str = "torch"
 
 
 @dataclass
@@ -185,14 +191,23 @@ class Pipeline:
     ) -> None:
         import torch
 
-        from sctmot.detectors import build_detector
+        from sctmot.detectors import OnnxDetector, build_detector, detector_kind
+        from sctmot.export import runtime
 
         self.config = c = config or PipelineConfig()
         if c.threads:
             torch.set_num_threads(c.threads)
+        onnx = runtime.check_backend(c.backend) == "onnxruntime"
+        if detector is None and onnx and detector_kind(c.detector) == "sctmot":  # our weights: their export
+            detector = OnnxDetector(runtime.onnx_detector(c.detector, c.input_size, c.fusion), threads=c.threads)
         self.detector = build_detector(detector if detector is not None else c.detector, c.input_size, c.fusion)
-        self.appearance = appearance if appearance is not None else load_branch(c.appearance)
-        self.tracker = tracker if tracker is not None else SCTTracker(tracker_config(c.tracker, self.appearance))
+        if appearance is None:
+            appearance = runtime.onnx_appearance(c.appearance) if onnx else load_branch(c.appearance)
+        self.appearance = appearance
+        if tracker is None:
+            predictor = runtime.onnx_predictor(c.tracker) if onnx else None
+            tracker = SCTTracker(tracker_config(c.tracker, self.appearance), predictor=predictor)
+        self.tracker = tracker
         self.cmc = CameraMotion(c.cmc)
         self.roi_history = None  # TG-STFF's F_D (Eq. 12), when the detector's fusion reads RoI histories
         fusion = getattr(getattr(self.detector, "model", None), "fusion", None)
@@ -529,6 +544,7 @@ def run_track(
     Without ``detections``, a MOT sequence that has no images (ground-truth-only data such as the UAVSwarm
     annotations) is tracked on its own ``det/det.txt``. Every input is checked before the first frame is read.
     """
+    from sctmot.export import runtime
     from sctmot.io.mot import Sequence as MotSequence
     from sctmot.io.mot import discover_sequences, read_sequence_detections
     from sctmot.io.report import check_output_dir
@@ -540,7 +556,8 @@ def run_track(
     if not items:
         raise SctmotError("no source given: pass a video, an image folder or a MOT sequence (root)")
     shared_predictor(cfg.tracker.predictor, cfg.tracker.weights)  # a bad predictor or weights file fails first
-    branch = load_branch(cfg.appearance)
+    onnx = runtime.check_backend(cfg.backend) == "onnxruntime"
+    branch = runtime.onnx_appearance(cfg.appearance) if onnx else load_branch(cfg.appearance)
     seq_items = [Path(i) for i in items if Path(i).is_dir() and _is_mot(Path(i))]
     other = [i for i in items if Path(i) not in seq_items]
     seqs: list[MotSequence] = [s for root in seq_items for s in select_split(discover_sequences(root), split)]
@@ -559,7 +576,8 @@ def run_track(
     report = TrackReport(out_dir, predictor=cfg.tracker.predictor)
     if public:
         tracker_cfg = tracker_config(cfg.tracker, branch)
-        report.public_frames = track_sequences(public, dets, tracker_cfg, out_dir, progress, cfg.cmc, branch)
+        predictor = runtime.onnx_predictor(tracker_cfg) if onnx else None
+        report.public_frames = track_sequences(public, dets, tracker_cfg, out_dir, progress, cfg.cmc, branch, predictor)
         report.public_sequences = len(public)
     if sources:
         pipe = Pipeline(cfg, appearance=branch)

@@ -75,6 +75,14 @@ from sctmot.cli.options import (
 @click.option(
     "--threads", type=click.IntRange(min=0), default=None, help="torch threads for the detector (0: torch's own)."
 )
+@click.option(
+    "--backend",
+    type=click.Choice(["torch", "onnxruntime"]),
+    default=None,
+    help="Run our detector (unfused), the appearance branch and a learned predictor in PyTorch or from their ONNX "
+    "exports through onnxruntime (exported once and cached; the export extra; same tracks to float rounding, "
+    "faster on the CPU). Default: the config's (torch).",
+)
 @split_option("With a dataset root: track only this named split of its sequences.")
 def track(
     sources: tuple[Path, ...],
@@ -94,6 +102,7 @@ def track(
     appearance: str | None,
     no_appearance: bool,
     threads: int | None,
+    backend: str | None,
     split: str,
 ) -> None:
     """Track every SOURCE (a video file, an image folder, a MOT sequence or a folder of them) with SCT-MOT.
@@ -107,7 +116,7 @@ def track(
 
     items = [*sources, *([seqs_root] if seqs_root is not None else [])]
     given = {"detector": detector, "input_size": input_size, "min_score": min_score, "threads": threads}
-    given |= {"fusion": fusion}
+    given |= {"fusion": fusion, "backend": backend}
     given |= {"tracker.predictor": predictor, "tracker.weights": weights, "cmc.method": cmc}
     params = parse_overrides(overrides, "--set") | {k: v for k, v in given.items() if v is not None}
     if predictor is not None and weights is None:

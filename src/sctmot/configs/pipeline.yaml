@@ -41,3 +41,4 @@ tracker:
   posture_temperature: 0.1
   refind_similarity: 0.9
   refind_radius: 6.0
+backend: torch                       # torch, or onnxruntime: the ONNX exports of detector, appearance, SMTP (cached)

@@ -32,6 +32,7 @@ from __future__ import annotations
 import contextlib
 import io
 import json
+import logging
 import warnings
 from dataclasses import asdict
 from pathlib import Path
@@ -112,12 +113,18 @@ def _write(
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     # the exporter's notes on shapes and constant folding (warnings, and prints on stdout) are not the user's
-    with warnings.catch_warnings(), torch.no_grad(), contextlib.redirect_stdout(io.StringIO()):
-        warnings.simplefilter("ignore")
-        torch.onnx.export(
-            module.eval(), tuple(inputs.values()), str(path), input_names=list(inputs), output_names=[output],
-            dynamic_shapes=tuple(shapes.get(n) for n in inputs) if shapes else None, dynamo=True, verbose=False,
-        )  # fmt: skip
+    quiet = logging.getLogger("onnxscript")
+    level = quiet.level
+    quiet.setLevel(logging.ERROR)
+    try:
+        with warnings.catch_warnings(), torch.no_grad(), contextlib.redirect_stdout(io.StringIO()):
+            warnings.simplefilter("ignore")
+            torch.onnx.export(
+                module.eval(), tuple(inputs.values()), str(path), input_names=list(inputs), output_names=[output],
+                dynamic_shapes=tuple(shapes.get(n) for n in inputs) if shapes else None, dynamo=True, verbose=False,
+            )  # fmt: skip
+    finally:
+        quiet.setLevel(level)
     graph = onnx.load(str(path))
     graph.metadata_props.add(key="sctmot", value=json.dumps({**meta, "fp16": fp16}))
     onnx.save(graph, str(path))

@@ -26,7 +26,18 @@ import numpy as np
 from sctmot.errors import SctmotError
 from sctmot.motion.base import MotionPredictor
 
-__all__ = ["BACKENDS", "OnnxAppearance", "OnnxPredictor", "cache_dir", "cached_export", "onnx_session"]
+__all__ = [
+    "BACKENDS",
+    "OnnxAppearance",
+    "OnnxPredictor",
+    "cache_dir",
+    "cached_export",
+    "check_backend",
+    "onnx_appearance",
+    "onnx_detector",
+    "onnx_predictor",
+    "onnx_session",
+]
 
 #: The ways a model can run: PyTorch eager, or its ONNX export through onnxruntime.
 BACKENDS = ("torch", "onnxruntime")
@@ -154,3 +165,51 @@ class OnnxAppearance:
             return np.zeros((0, c.parts, c.dim), np.float32)
         crops = crop_boxes(image, boxes, c).transpose(0, 3, 1, 2).astype(np.float32) / np.float32(255.0)
         return self.session.run(None, {"crops": np.ascontiguousarray(crops)})[0]
+
+
+def check_backend(backend: str) -> str:
+    """``backend`` when it is one of :data:`BACKENDS`, else one error naming the choices."""
+    if backend not in BACKENDS:
+        raise SctmotError(f"backend {backend!r}: expected {' or '.join(BACKENDS)}")
+    return backend
+
+
+def onnx_detector(weights: str | Path, input_size: tuple[int, int] | None = None, fusion: str | None = None) -> Path:
+    """The cached export of our detector ``weights`` for :class:`~sctmot.detectors.OnnxDetector`; a fusion module
+    other than the identity (the weights' own or ``fusion``) stays in PyTorch: one error asking for the torch
+    backend."""
+    from sctmot.io.weights import load_weights
+
+    own = load_weights(weights, kinds=("detector",)).config.get("fusion", "identity")
+    if (fusion or own) not in ("none", "identity"):
+        raise SctmotError(
+            f"the onnxruntime backend runs unfused detectors; {weights} with the {fusion or own!r} fusion needs "
+            "--backend torch (or --fusion none)"
+        )
+    return cached_export(weights, None if input_size is None else (int(input_size[0]), int(input_size[1])))
+
+
+def onnx_appearance(weights: str | Path | None) -> OnnxAppearance | None:
+    """The appearance branch of ``weights`` on onnxruntime (``None``: none, motion only)."""
+    return None if weights is None else OnnxAppearance(cached_export(weights))
+
+
+_PREDICTORS: dict[Path, OnnxPredictor] = {}
+
+
+def onnx_predictor(config: Any) -> OnnxPredictor | None:
+    """The export of a :class:`~sctmot.tracking.tracker.TrackerConfig`'s learned predictor (its ``weights`` or
+    the bundled file), shared by every tracker of the process as PyTorch predictors are; ``None`` for an
+    analytic predictor (the tracker builds it itself)."""
+    from sctmot.io.weights import bundled_weights, load_weights, resolve_weights
+    from sctmot.motion.learned import is_learned
+
+    if not is_learned(config.predictor):
+        return None
+    path = resolve_weights(config.weights or bundled_weights(config.predictor))
+    kind = load_weights(path).kind
+    if kind != config.predictor:
+        raise SctmotError(f"{path}: holds {kind!r} weights, the tracker's predictor is {config.predictor!r}")
+    if path not in _PREDICTORS:
+        _PREDICTORS[path] = OnnxPredictor(cached_export(path))
+    return _PREDICTORS[path]

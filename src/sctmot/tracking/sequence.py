@@ -110,6 +110,7 @@ def track_sequences(
     progress: bool = True,
     cmc: CMCConfig | None = None,
     appearance: Any = None,
+    predictor: Any = None,
 ) -> int:
     """Track every sequence on its detections with :class:`~sctmot.tracking.SCTTracker` and write
     ``out_dir/<SEQ>.txt`` (MOTChallenge results); returns the number of frames tracked.
@@ -117,7 +118,7 @@ def track_sequences(
     One tracker per sequence, sized to its frames; the motion predictor is loaded once for all of them. With
     ``cmc`` (method other than ``none``) the frames of the sequences that have them are read for camera-motion
     compensation, and with ``appearance`` (an :class:`~sctmot.models.appearance.AppearanceBranch`) for the
-    detections' embeddings (M_A).
+    detections' embeddings (M_A). ``predictor``: an already built main predictor (default: the config's, shared).
     """
     from tqdm import tqdm
 
@@ -128,7 +129,7 @@ def track_sequences(
     total = sum(s.info.seq_length for s in seqs)
     with tqdm(total=total, desc="track", unit="frame", leave=False, disable=not progress) as bar:
         for seq in seqs:
-            tracker = SCTTracker(config, (seq.info.im_width, seq.info.im_height))
+            tracker = SCTTracker(config, (seq.info.im_width, seq.info.im_height), predictor)
             per_frame = frame_arrays(detections[seq.name], seq.info.seq_length)
             embeds = None
             if appearance is not None and seq.has_images:
