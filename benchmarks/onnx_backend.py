@@ -5,7 +5,9 @@ and the appearance branch (5 / 20 / 50 crops, cropping included): milliseconds p
 for both runtimes (the package's setting), alternating the two in each round, median over rounds; then the same
 with ``--load`` busy-looping processes beside it (one: "another process uses the second core"). The exports are
 the cached ones ``--backend onnxruntime`` uses; the parity columns are the largest output differences on the
-timed inputs (detector: matched boxes, px; SMTP: forecasts, px at 1920x1080; appearance: 1 - cosine).
+timed inputs (detector: matched boxes, px; SMTP: forecasts, px at 1920x1080; appearance: 1 - cosine). The
+``pipeline`` rows time the whole frame-by-frame job (detector, appearance, tracker with CMC; ms per frame, one
+thread) on a simulated clip; their diff is 0 when both runtimes give the same tracks to 0.02 px.
 
 Usage:
     python benchmarks/onnx_backend.py [--rounds 7] [--load 1] [--json runs/bench/onnx_backend.json]
@@ -104,10 +106,37 @@ def measure(rounds: int) -> list[dict]:
     return rows
 
 
+def pipeline_rows(frames: int, rounds: int) -> list[dict]:
+    """Frames per second of the whole pipeline (detector, appearance, tracker, CMC) on one simulated clip, torch
+    vs onnxruntime, alternating; the tracks of the two must agree (checked: same boxes to 0.02 px)."""
+    import tempfile
+    import time
+    from pathlib import Path
+
+    from sctmot.io.frames import MotSequenceSource
+    from sctmot.pipeline import Pipeline, PipelineConfig
+    from sctmot.sim import simulate_dataset
+
+    seq = simulate_dataset(Path(tempfile.mkdtemp()), "synthswarm", seed=11, sequences=1, frames=frames)[0]
+    pipes = {b: Pipeline(PipelineConfig(backend=b, threads=1)) for b in ("torch", "onnxruntime")}
+    times: dict[str, list[float]] = {b: [] for b in pipes}
+    tracks: dict[str, list[np.ndarray]] = {}
+    for _ in range(rounds):
+        for b, pipe in pipes.items():
+            t = time.perf_counter()
+            tracks[b] = [out.tracks for out in pipe.run(MotSequenceSource(seq))]
+            times[b].append(time.perf_counter() - t)
+    same = all(a.shape == b.shape and np.allclose(a, b, atol=0.02) for a, b in zip(*tracks.values(), strict=True))
+    t, o = (float(np.median(times[b])) for b in pipes)
+    return [{"model": "pipeline", "size": frames, "torch_ms": t / frames * 1e3, "onnx_ms": o / frames * 1e3,
+             "speedup": t / o, "max_diff": 0.0 if same else float("nan")}]  # fmt: skip
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--rounds", type=int, default=7)
     ap.add_argument("--load", type=int, default=1, help="Busy-looping processes in the loaded phase.")
+    ap.add_argument("--pipeline-frames", type=int, default=100, help="Clip length of the pipeline rows (0: none).")
     ap.add_argument("--json", default=None)
     args = ap.parse_args()
     cols = [Column("phase", width=7, fmt="", align="<"), Column("model", width=11, fmt="", align="<"),
@@ -121,6 +150,8 @@ def main() -> None:
             p.start()
         try:
             rows += [{"phase": phase, **r} for r in measure(args.rounds)]
+            if args.pipeline_frames:
+                rows += [{"phase": phase, **r} for r in pipeline_rows(args.pipeline_frames, 3)]
         finally:
             for p in procs:
                 p.terminate()

@@ -12,7 +12,8 @@ Example:
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable
+import itertools
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -66,35 +67,70 @@ def sequence_embeddings(
     return out
 
 
-def track_frames(
+def aligned_images(frames: Iterable[tuple[int, np.ndarray]], length: int) -> Iterator[np.ndarray | None]:
+    """Frame f's image for f = 1..length from ``(frame number, image)`` pairs in order, ``None`` where the source
+    has none (a frame skipped as corrupt), so per-frame streams stay in step with the detections."""
+    it = iter(frames)
+    nxt = next(it, None)
+    for f in range(1, length + 1):
+        while nxt is not None and nxt[0] < f:
+            nxt = next(it, None)
+        if nxt is not None and nxt[0] == f:
+            yield nxt[1]
+            nxt = next(it, None)
+        else:
+            yield None
+
+
+def iter_track_frames(
     tracker: Tracker,
     per_frame: list[np.ndarray],
-    on_frame: Callable[[int], Any] | None = None,
-    images: Iterable[np.ndarray] | None = None,
+    images: Iterable[np.ndarray | None] | None = None,
     cmc: CameraMotion | None = None,
-    embeddings: list[np.ndarray | None] | None = None,
-) -> MotTable:
-    """Feed frames 1..len(per_frame) to ``tracker.update`` and collect the results as a MOT table.
+    embeddings: Iterable[np.ndarray | None] | Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
+) -> Iterator[tuple[int, np.ndarray]]:
+    """Feed frames 1..len(per_frame) to ``tracker.update``, yielding ``(frame, tracks (M, 6))`` as each is done.
 
     Args:
         tracker: a :class:`~sctmot.tracking.Tracker`.
         per_frame: detections per frame, from :func:`frame_arrays`.
-        on_frame: optional callback after each frame (e.g. a progress bar's ``update``).
-        images: the frames, one per entry of ``per_frame`` (needed by ``cmc``).
+        images: the frames in step with ``per_frame`` (``None`` entries: no image for that frame), read one at a
+            time; needed by ``cmc`` and by an ``embeddings`` callable.
         cmc: camera-motion compensation: each frame's camera motion is applied to the tracker
-            (``apply_camera_motion``) before its update.
-        embeddings: appearance embeddings per frame (:func:`sequence_embeddings`), passed to ``update``.
+            (``apply_camera_motion``) before its update (a frame without an image is not estimated).
+        embeddings: per-frame appearance embeddings passed to ``update`` (a list or any iterable in step with
+            ``per_frame``), or a function ``(image, dets) -> embeddings`` called on each frame's image.
     """
-    if cmc is not None and images is None:
-        raise SctmotError("camera-motion compensation needs the frames (images)")
-    frames = iter(images) if images is not None else None
-    rows = []
+    if (cmc is not None or callable(embeddings)) and images is None:
+        raise SctmotError("camera-motion compensation and on-the-fly embeddings need the frames (images)")
+    frames = iter(images) if images is not None else itertools.repeat(None)
+    embeds = None if embeddings is None or callable(embeddings) else iter(embeddings)
     for f, dets in enumerate(per_frame, 1):
-        if cmc is not None:
-            tracker.apply_camera_motion(cmc.estimate(next(frames)))
-        out = tracker.update(dets, None if embeddings is None else embeddings[f - 1])
-        if cmc is not None:
+        image = next(frames, None)
+        if cmc is not None and image is not None:
+            tracker.apply_camera_motion(cmc.estimate(image))
+        if callable(embeddings):
+            e = None if image is None else embeddings(image, dets)
+        else:
+            e = None if embeds is None else next(embeds, None)
+        out = tracker.update(dets, e)
+        if cmc is not None and image is not None:
             cmc.mask_boxes(out[:, :4])
+        yield f, out
+
+
+def track_frames(
+    tracker: Tracker,
+    per_frame: list[np.ndarray],
+    on_frame: Callable[[int], Any] | None = None,
+    images: Iterable[np.ndarray | None] | None = None,
+    cmc: CameraMotion | None = None,
+    embeddings: Iterable[np.ndarray | None] | Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
+) -> MotTable:
+    """:func:`iter_track_frames` collected as one MOT table (the benchmarks' form); ``on_frame`` is called with 1
+    after each frame (e.g. a progress bar's ``update``)."""
+    rows = []
+    for f, out in iter_track_frames(tracker, per_frame, images, cmc, embeddings):
         if len(out):
             rows.append(np.concatenate([np.full((len(out), 1), f), out], 1))
         if on_frame is not None:
@@ -113,31 +149,38 @@ def track_sequences(
     predictor: Any = None,
 ) -> int:
     """Track every sequence on its detections with :class:`~sctmot.tracking.SCTTracker` and write
-    ``out_dir/<SEQ>.txt`` (MOTChallenge results); returns the number of frames tracked.
+    ``out_dir/<SEQ>.txt`` (MOTChallenge results) frame by frame; returns the number of frames tracked.
 
     One tracker per sequence, sized to its frames; the motion predictor is loaded once for all of them. With
-    ``cmc`` (method other than ``none``) the frames of the sequences that have them are read for camera-motion
-    compensation, and with ``appearance`` (an :class:`~sctmot.models.appearance.AppearanceBranch`) for the
-    detections' embeddings (M_A). ``predictor``: an already built main predictor (default: the config's, shared).
+    ``cmc`` (method other than ``none``) and with ``appearance`` (an
+    :class:`~sctmot.models.appearance.AppearanceBranch`, for the detections' embeddings, M_A) the frames of the
+    sequences that have them are read, once, one at a time. Results are written (and flushed) as each frame is
+    done, so memory stays flat over any length and an interrupted run keeps the frames done.
+    ``predictor``: an already built main predictor (default: the config's, shared).
     """
     from tqdm import tqdm
 
     from sctmot.io.frames import MotSequenceSource
-    from sctmot.io.mot import write_results
+    from sctmot.io.mot import ResultsWriter
     from sctmot.tracking.tracker import SCTTracker
 
     total = sum(s.info.seq_length for s in seqs)
     with tqdm(total=total, desc="track", unit="frame", leave=False, disable=not progress) as bar:
         for seq in seqs:
             tracker = SCTTracker(config, (seq.info.im_width, seq.info.im_height), predictor)
-            per_frame = frame_arrays(detections[seq.name], seq.info.seq_length)
-            embeds = None
+            n = seq.info.seq_length
+            per_frame = frame_arrays(detections[seq.name], n)
+            use_cmc = cmc is not None and cmc.method != "none" and seq.has_images
+            embed = None
             if appearance is not None and seq.has_images:
-                embeds = sequence_embeddings(appearance, MotSequenceSource(seq.path), per_frame, config.high_thresh)
-            if cmc is not None and cmc.method != "none" and seq.has_images:
-                images = (img for _, img in MotSequenceSource(seq.path))
-                res = track_frames(tracker, per_frame, bar.update, images, CameraMotion(cmc), embeds)
-            else:
-                res = track_frames(tracker, per_frame, bar.update, embeddings=embeds)
-            write_results(res, Path(out_dir) / f"{seq.name}.txt")
+
+                def embed(image: np.ndarray, dets: np.ndarray) -> np.ndarray:
+                    return confident_embeddings(appearance, image, dets, config.high_thresh)
+
+            images = aligned_images(MotSequenceSource(seq.path), n) if use_cmc or embed is not None else None
+            frames = iter_track_frames(tracker, per_frame, images, CameraMotion(cmc) if use_cmc else None, embed)
+            with ResultsWriter(Path(out_dir) / f"{seq.name}.txt") as writer:
+                for f, out in frames:
+                    writer.write(tracks_to_table(np.concatenate([np.full((len(out), 1), f), out], 1)))
+                    bar.update(1)
     return total
