@@ -94,7 +94,8 @@ def main() -> None:
            "--predictor", args.predictor, "--no-appearance"]  # fmt: skip
     result = out / "Long-001.txt"
     start = time.perf_counter()
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    log = (root / "track.log").open("w")  # a file, not a pipe: an unread pipe fills and blocks the run
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=log)
     samples: list[tuple[float, int, float]] = []  # (seconds, last frame written, RSS MB)
     while proc.poll() is None:
         rss = _rss_mb(proc.pid)
@@ -110,7 +111,7 @@ def main() -> None:
                  "machine": platform.processor() or platform.machine(), "cpus": os.cpu_count()}  # fmt: skip
     if args.kill_after is None:
         if proc.returncode != 0:
-            sys.exit(f"track failed ({proc.returncode}): {proc.stderr.read().decode()[-2000:]}")
+            sys.exit(f"track failed ({proc.returncode}): {(root / 'track.log').read_text()[-2000:]}")
         at = next((rss for _, f, rss in samples if f >= args.warmup_frame), None)
         after = [rss for _, f, rss in samples if f >= args.warmup_frame]
         doc |= {"rss_at_warmup_mb": at, "peak_after_mb": max(after) if after else None,

@@ -13,6 +13,8 @@ from sctmot.errors import SctmotError
 pytest.importorskip("onnxruntime")
 pytest.importorskip("onnxscript")
 
+SMALL = (320, 192)  # the detector's export size in these tests (a small graph exports and runs fast)
+
 
 @pytest.fixture(scope="module")
 def cache(tmp_path_factory):
@@ -113,16 +115,30 @@ def test_the_onnxruntime_pipeline_tracks_what_the_torch_one_does(cache, tmp_path
     from sctmot.sim import simulate_dataset
 
     seq = simulate_dataset(tmp_path, "synthswarm", seed=3, sequences=1, frames=12)[0]
-    onnx = Pipeline(PipelineConfig(backend="onnxruntime"))
+    onnx = Pipeline(PipelineConfig(backend="onnxruntime", input_size=SMALL))
     assert isinstance(onnx.detector, OnnxDetector) and isinstance(onnx.appearance, OnnxAppearance)
     assert isinstance(onnx.tracker.motion.predictor, OnnxPredictor)
-    runs = [list(pipe.run(MotSequenceSource(seq))) for pipe in (Pipeline(), onnx)]
+    runs = [list(pipe.run(MotSequenceSource(seq))) for pipe in (Pipeline(PipelineConfig(input_size=SMALL)), onnx)]
     tracked = 0
     for a, b in zip(*runs, strict=True):
         assert a.tracks.shape == b.tracks.shape
         np.testing.assert_allclose(b.tracks, a.tracks, atol=0.02)  # MOT-file precision: boxes to 0.01 px
         tracked += len(a.tracks)
     assert tracked > 0
+
+
+def test_detect_on_onnxruntime_writes_the_torch_detections(cache, tmp_path):
+    from sctmot.io.mot import read_det
+    from sctmot.sim import simulate_dataset
+
+    seq = simulate_dataset(tmp_path / "data", "mini", seed=4, sequences=1, frames=4)[0]
+    for backend in ("torch", "onnxruntime"):
+        main(["detect", "--seqs", str(seq), "--out", str(tmp_path / backend), "--input", "320x192",
+              "--backend", backend])  # fmt: skip
+    a, b = (read_det(tmp_path / x / f"{seq.name}.txt") for x in ("torch", "onnxruntime"))
+    assert len(a) == len(b) > 0
+    np.testing.assert_allclose(b.boxes, a.boxes, atol=0.011)  # 0.01 px: the file's precision
+    np.testing.assert_allclose(b.score, a.score, atol=2e-4)
 
 
 def test_the_onnxruntime_backend_refuses_a_fused_detector_and_unknown_backends():

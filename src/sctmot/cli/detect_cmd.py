@@ -46,6 +46,14 @@ from sctmot.pipeline import DEFAULT_DETECTOR
 @input_size_option()
 @click.option("--batch", type=click.IntRange(1, 64), default=4, show_default=True, help="Frames per forward pass.")
 @click.option("--threads", type=click.IntRange(1, 256), default=None, help="torch CPU threads (default: torch's).")
+@click.option(
+    "--backend",
+    type=click.Choice(["torch", "onnxruntime"]),
+    default="torch",
+    show_default=True,
+    help="Run --weights in PyTorch or from its ONNX export through onnxruntime (exported once and cached; the "
+    "export extra; one frame per call, --batch does not apply; same boxes to 1e-4 px).",
+)
 @split_option("Named sequence split.")
 def detect(
     seqs_root: Path,
@@ -56,6 +64,7 @@ def detect(
     input_size: tuple[int, int] | None,
     batch: int,
     threads: int | None,
+    backend: str,
     split: str,
 ) -> None:
     """Detect UAVs in every frame of every sequence under SEQS and write MOT det files.
@@ -75,7 +84,12 @@ def detect(
         torch.set_num_threads(threads)
     seqs = discover_roots([seqs_root], split, "--seqs")
     check_output_dir(out)
-    if detector is None:
+    if detector is None and backend == "onnxruntime":
+        from sctmot.detectors import OnnxDetector
+        from sctmot.export.runtime import onnx_detector
+
+        model = OnnxDetector(onnx_detector(weights, input_size), threads=threads or 0)
+    elif detector is None:
         model = load_detector(weights, input_size=input_size).fuse_for_inference()
     else:
         model = build_detector(detector, input_size)

@@ -1,0 +1,112 @@
+"""The detector's thread policy on a quiet and on a busy machine: torch with 1 or 2 intra-op threads, OpenMP's
+default (spinning) or passive waiting, and onnxruntime with 1 or 2 threads.
+
+Each setting runs in its own subprocess (``OMP_WAIT_POLICY`` is read once, when OpenMP starts), detects the same
+SynthSwarm frame ``--frames`` times after a warm-up (median ms); settings alternate, ``--rounds`` times
+each (the lower median is kept), first quiet, then with ``--load`` busy-looping processes beside them (one:
+another job on the second core).
+
+Usage:
+    python benchmarks/detector_threads.py [--frames 15] [--load 1] [--json runs/bench/detector_threads.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing as mp
+import os
+import platform
+import subprocess
+import sys
+import time
+
+SETTINGS = {
+    "torch 1 thread": ("torch", 1, {}),
+    "torch 2 threads": ("torch", 2, {}),
+    "torch 2 threads, OMP passive": ("torch", 2, {"OMP_WAIT_POLICY": "PASSIVE"}),
+    "onnxruntime 1 thread": ("onnxruntime", 1, {}),
+    "onnxruntime 2 threads": ("onnxruntime", 2, {}),
+}
+
+
+def _burn() -> None:
+    x = 0
+    while True:
+        x = (x * 1103515245 + 12345) % 2**31
+
+
+def worker(setting: str, frames: int) -> None:
+    """Time one setting (run in a fresh interpreter) and print ``{"ms": ...}``."""
+    import tempfile
+    from pathlib import Path
+
+    import torch
+
+    from sctmot.bench.timer import median_time
+    from sctmot.detectors import OnnxDetector, SctmotDetector
+    from sctmot.export.runtime import cached_export
+    from sctmot.io.frames import MotSequenceSource
+    from sctmot.sim import simulate_dataset
+
+    backend, threads, _ = SETTINGS[setting]
+    seq = simulate_dataset(Path(tempfile.mkdtemp()), "synthswarm", seed=0, sequences=1, frames=2)[0]
+    image = next(iter(MotSequenceSource(seq)))[1]
+    if backend == "torch":
+        torch.set_num_threads(threads)
+        det = SctmotDetector()
+    else:
+        det = OnnxDetector(cached_export("detector-nano-synthswarm"), threads=threads)
+    print(json.dumps({"ms": median_time(lambda: det.detect(image), frames, warmup=3) * 1e3}))
+
+
+def run(setting: str, frames: int) -> float:
+    env = {**os.environ, **SETTINGS[setting][2]}
+    out = subprocess.run([sys.executable, __file__, "--worker", setting, "--frames", str(frames)], env=env,
+                         capture_output=True, text=True, check=True)  # fmt: skip
+    return json.loads(out.stdout.strip().splitlines()[-1])["ms"]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--frames", type=int, default=15)
+    ap.add_argument("--load", type=int, default=1)
+    ap.add_argument("--rounds", type=int, default=2)
+    ap.add_argument("--json", default=None)
+    ap.add_argument("--worker", default=None, help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.worker:
+        return worker(args.worker, args.frames)
+    from sctmot.export.runtime import cached_export
+    from sctmot.io.report import Column, format_table, write_json
+
+    cached_export("detector-nano-synthswarm")  # exported once, before any timing
+    rows = []
+    for phase in ("quiet", "loaded"):
+        procs = [mp.Process(target=_burn, daemon=True) for _ in range(args.load if phase == "loaded" else 0)]
+        for p in procs:
+            p.start()
+        time.sleep(0.5)
+        try:
+            times: dict[str, list[float]] = {s: [] for s in SETTINGS}
+            for _ in range(args.rounds):
+                for s in SETTINGS:
+                    times[s].append(run(s, args.frames))
+        finally:
+            for p in procs:
+                p.terminate()
+        rows += [{"phase": phase, "setting": s, "ms": min(t), "runs": t} for s, t in times.items()]
+    base = {r["phase"]: r["ms"] for r in rows if r["setting"] == "torch 1 thread"}
+    for r in rows:
+        r["vs_torch1"] = base[r["phase"]] / r["ms"]
+    cols = [Column("phase", width=7, fmt="", align="<"), Column("setting", width=30, fmt="", align="<"),
+            Column("ms", "ms/frame", 9, ".1f"), Column("vs_torch1", "speed vs torch 1 thread", 24, ".2f")]  # fmt: skip
+    print(format_table(rows, cols))
+    if args.json:
+        meta = {"machine": platform.processor() or platform.machine(), "cpus": os.cpu_count(), "load": args.load,
+                "frames": args.frames, "rounds": args.rounds}  # fmt: skip
+        write_json(args.json, {"meta": meta, "rows": rows})
+
+
+if __name__ == "__main__":
+    main()
