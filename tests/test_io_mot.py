@@ -197,3 +197,35 @@ def test_cli_eval_on_bad_result_file_names_it(write_mot_seq, tmp_path: Path) -> 
     proc = _run_cli("eval", "--gt", str(tmp_path / "gt"), "--results", str(tmp_path / "res"))
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
     assert proc.stderr.strip() == f"error: {tmp_path / 'res' / 'S1.txt'}:2: frame 9 > seqLength 3 of S1"
+
+
+@pytest.mark.parametrize(
+    "text, kind",
+    [
+        ("1,-1,10,20,5,6,0.9,-1,-1,-1\n2,-1,11.5,20,5,6,0.8,-1,-1,-1\n", "det"),
+        (" 1 , 3 , 10 , 20 , 5 , 6 \n\n1,4,1e1,2E1,5,6\r\n", "gt"),
+        ("1,3,10,20,5,6,1,1,0.5\n2,3,10,20,5,6,0,2,1\n", "gt"),
+        ("3,1,-10,20,5,6,0.7,-1,-1,-1\n", "results"),
+    ],
+)
+def test_the_bulk_parser_reads_valid_files_as_the_line_parser_does(tmp_path, text, kind):
+    from sctmot.io.mot import _parse_checked, _parse_valid, _table
+
+    path = tmp_path / "f.txt"
+    path.write_text(text)
+    fast = _parse_valid(text, kind, None, False)
+    assert fast is not None
+    a, b = _table(fast, kind, fast.shape[1]), _parse_checked(path, text, kind, None, False)
+    for field in ("frame", "ids", "boxes", "score", "cls", "vis"):
+        np.testing.assert_array_equal(getattr(a, field), getattr(b, field))
+
+
+@pytest.mark.parametrize(
+    "text",
+    ["# header\n1,1,1,1,1,1\n", "1,1,1,1,1,1\n1,1,2,2,2,2\n", "1.5,1,1,1,1,1\n", "1,1,1,1,0,1\n", "1,1,1,1,1,nan\n",
+     "1,1_0,1,1,1,1\n", "1,1,1,1,1\n", "1,-2,1,1,1,1\n"],
+)  # fmt: skip
+def test_the_bulk_parser_leaves_every_doubtful_file_to_the_line_parser(text):
+    from sctmot.io.mot import _parse_valid
+
+    assert _parse_valid(text, "gt", None, False) is None
