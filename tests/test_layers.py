@@ -9,7 +9,8 @@ Layers, bottom to top (a module belongs to the layer of its longest matching pre
     motion.learned/specs, eval,          learned-model adapters; every score; the detectors the
       detectors                            pipeline can run
     tracking, integrations               the trackers; supervision Detections in and out
-    train, viz, pipeline, export         training, figures, the image pipeline, deployment
+    train, viz, pipeline, parallel,      training, figures, the image pipeline and its workers,
+      export                               deployment
     bench, demo                          every comparison and speed figure; the demo
     cli                                  thin command-line wrappers
 
@@ -32,7 +33,7 @@ LAYERS: list[tuple[str, ...]] = [
     ("sctmot.models",),
     ("sctmot.motion.learned", "sctmot.motion.specs", "sctmot.eval", "sctmot.detectors"),
     ("sctmot.tracking", "sctmot.integrations"),
-    ("sctmot.train", "sctmot.viz", "sctmot.pipeline", "sctmot.export"),
+    ("sctmot.train", "sctmot.viz", "sctmot.pipeline", "sctmot.parallel", "sctmot.export"),
     ("sctmot.bench", "sctmot.demo"),
     ("sctmot.cli", "sctmot.__main__"),
 ]

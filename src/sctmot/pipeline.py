@@ -503,13 +503,15 @@ def _source_fps(source: FrameSource) -> float:
 
 @dataclass
 class TrackReport:
-    """What :func:`run_track` did, per source (live) or in total (public detections)."""
+    """What :func:`run_track` did, per source (live) or in total (public detections); ``failed``: ``(name, one-line
+    reason)`` of each source that failed while tracked by a worker (``--workers N``, ``--engine ray``)."""
 
     out: Path
     live: list[TrackSummary] = field(default_factory=list)
     public_sequences: int = 0
     public_frames: int = 0
     predictor: str = ""
+    failed: list[tuple[str, str]] = field(default_factory=list)
 
     def format(self) -> str:
         """The closing line(s) of ``sctmot track``."""
@@ -519,13 +521,15 @@ class TrackReport:
             + (f" ({s.skipped} corrupt frame(s) skipped)" if s.skipped else "")
             for s in self.live
         ]
+        lines += [f"{name}: failed: {reason}" for name, reason in self.failed]
         if self.public_sequences:
             lines.append(
                 f"tracked {self.public_sequences} sequence(s) on their detections, {self.public_frames} frames"
             )
         frames = sum(s.frames for s in self.live) + self.public_frames
         lines.append(f"tracked {len(self.live) + self.public_sequences} source(s), {frames} frames, "
-                     f"predictor {self.predictor}; results in {self.out}")  # fmt: skip
+                     f"predictor {self.predictor}; results in {self.out}"
+                     + (f"; {len(self.failed)} source(s) failed" if self.failed else ""))  # fmt: skip
         return "\n".join(lines)
 
 
@@ -537,12 +541,22 @@ def run_track(
     save_video: bool = False,
     split: str = "all",
     progress: bool = True,
+    workers: int = 1,
+    engine: str = "local",
+    address: str | None = None,
 ) -> TrackReport:
     """``sctmot track``: every source tracked live (detector + tracker) or, with ``detections`` (a folder of
     ``<SEQ>.txt`` files, or ``"public"`` for each sequence's ``det/det.txt``), on given detections.
 
     Without ``detections``, a MOT sequence that has no images (ground-truth-only data such as the UAVSwarm
     annotations) is tracked on its own ``det/det.txt``. Every input is checked before the first frame is read.
+
+    ``workers`` > 1 tracks up to that many sources at once in a process pool, ``engine="ray"`` as one Ray task per
+    source (on the cluster at ``address``, else on a local instance of ``workers`` CPUs; :mod:`sctmot.parallel`);
+    each worker runs torch on ``config.threads`` threads (1 when 0) and the files are those of one worker with as
+    many threads (``workers=1``, ``threads=1`` by default), byte for byte. There a source that fails while tracked
+    is listed in
+    ``TrackReport.failed`` and the others go on; with one worker (in this process) the first failure is raised.
     """
     from sctmot.export import runtime
     from sctmot.io.mot import Sequence as MotSequence
@@ -555,6 +569,7 @@ def run_track(
     cfg = config or PipelineConfig()
     if not items:
         raise SctmotError("no source given: pass a video, an image folder or a MOT sequence (root)")
+    _check_workers(workers, engine, cfg.threads)
     shared_predictor(cfg.tracker.predictor, cfg.tracker.weights)  # a bad predictor or weights file fails first
     onnx = runtime.check_backend(cfg.backend) == "onnxruntime"
     branch = runtime.onnx_appearance(cfg.appearance) if onnx else load_branch(cfg.appearance)
@@ -574,6 +589,13 @@ def run_track(
     sources = resolve_sources([*(s.path for s in live_seqs), *other]) if live_seqs or other else []
     out_dir = check_output_dir(out_dir)
     report = TrackReport(out_dir, predictor=cfg.tracker.predictor)
+    if workers > 1 or engine == "ray":
+        if sources:  # the detector is checked here (and its ONNX export cached) before a worker starts
+            Pipeline(cfg, appearance=branch)
+        if public and onnx:
+            runtime.onnx_predictor(tracker_config(cfg.tracker, branch))
+        _track_in_workers(report, cfg, public, dets, sources, save_video, workers, engine, address, progress)
+        return report
     if public:
         tracker_cfg = tracker_config(cfg.tracker, branch)
         predictor = runtime.onnx_predictor(tracker_cfg) if onnx else None
@@ -584,6 +606,54 @@ def run_track(
         for name, src in sources:
             report.live.append(track_source(pipe, src, name, out_dir, save_video, progress))
     return report
+
+
+def _check_workers(workers: int, engine: str, threads: int) -> None:
+    """``run_track``'s ``workers`` (>= 1) and ``engine`` (``local``, ``ray``: installed), before any work; a local
+    pool's fork server is started here, to import what the workers need while the inputs are checked."""
+    from sctmot.parallel import ENGINES, require_ray
+
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise SctmotError(f"--workers {workers}: must be a whole number >= 1")
+    if engine not in ENGINES:
+        raise SctmotError(f"--engine {engine}: must be one of {', '.join(ENGINES)}")
+    if engine == "ray":
+        require_ray()
+    elif workers > 1:
+        from sctmot.parallel import warm_up, worker_threads
+
+        warm_up(worker_threads(threads))  # the workers' imports run beside this process's checks
+
+
+def _track_in_workers(
+    report: TrackReport,
+    cfg: PipelineConfig,
+    public: list[Sequence],
+    dets: dict[str, MotTable],
+    sources: list[tuple[str, FrameSource]],
+    save_video: bool,
+    workers: int,
+    engine: str,
+    address: str | None,
+    progress: bool,
+) -> None:
+    """``run_track``'s sources, one job each, on ``engine``; each worker pins its CPU threads to ``cfg.threads``
+    (1 when 0). Fills ``report`` in the serial run's order; failures go to ``report.failed``."""
+    from dataclasses import replace
+
+    from sctmot.parallel import SourceJob, WorkerSetup, track_all, worker_threads
+
+    jobs = [SourceJob(s.name, sequence=s, detections=dets[s.name]) for s in public]
+    jobs += [SourceJob(name, source=src) for name, src in sources]
+    setup = WorkerSetup(replace(cfg, threads=worker_threads(cfg.threads)), report.out, save_video)
+    for job, res in zip(jobs, track_all(jobs, setup, workers, engine, address, progress), strict=True):
+        if res.error is not None:
+            report.failed.append((job.name, res.error))
+        elif job.source is not None:
+            report.live.append(res.summary)
+        else:
+            report.public_sequences += 1
+            report.public_frames += res.frames
 
 
 def _is_mot(path: Path) -> bool:

@@ -4,10 +4,12 @@ Examples:
     sctmot track flight.mp4 --out runs/flight --save-video
     sctmot track data/synthswarm/test --out runs/test
     sctmot track ../shared/data/uavswarm/train --split uavswarm-val --detections runs/det-medium --out runs/res
+    sctmot track clips/*.mp4 --out runs/clips --workers 4
 """
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import click
@@ -83,6 +85,29 @@ from sctmot.cli.options import (
     "exports through onnxruntime (exported once and cached; the export extra; same tracks to float rounding, "
     "faster on the CPU). Default: the config's (torch).",
 )
+@click.option(
+    "--workers",
+    type=click.IntRange(min=1),
+    default=1,
+    show_default=True,
+    help="Sources tracked at once, each in its own process on one torch thread (--threads T: T), writing the files "
+    "of --workers 1 --threads 1 (T). A source that fails is reported and the others go on (exit 1). 1: all in this "
+    "process.",
+)
+@click.option(
+    "--engine",
+    type=click.Choice(["local", "ray"]),
+    default="local",
+    show_default=True,
+    help="local: this machine (--workers processes); ray: one Ray task per source (the ray extra), on the "
+    "cluster at --ray-address or $RAY_ADDRESS, else on a local Ray instance of --workers CPUs.",
+)
+@click.option(
+    "--ray-address",
+    default=None,
+    help="With --engine ray: the running cluster to submit to (e.g. ray://head:10001 or auto); its nodes must "
+    "see the inputs and --out at the same paths.",
+)
 @split_option("With a dataset root: track only this named split of its sequences.")
 def track(
     sources: tuple[Path, ...],
@@ -103,6 +128,9 @@ def track(
     no_appearance: bool,
     threads: int | None,
     backend: str | None,
+    workers: int,
+    engine: str,
+    ray_address: str | None,
     split: str,
 ) -> None:
     """Track every SOURCE (a video file, an image folder, a MOT sequence or a folder of them) with SCT-MOT.
@@ -110,6 +138,10 @@ def track(
     Writes OUT/<name>.txt as frame,id,x,y,w,h,score,-1,-1,-1 (score it with `sctmot eval`), <name> being the
     sequence name or the video's stem, frame by frame: an interrupted run keeps the frames done. With
     --detections, the given detection files are tracked instead of running the detector (public detections).
+
+    With --workers N (or --engine ray) the sources are tracked in parallel, one source per worker; every input
+    is still checked first (a mistake: exit 2, nothing tracked). A source that fails while tracked gets a
+    "NAME: failed: REASON" line, the others are tracked, and the exit status is 1.
     """
     from sctmot.config import parse_overrides
     from sctmot.pipeline import load_pipeline_config, run_track
@@ -123,4 +155,10 @@ def track(
         params["tracker.weights"] = None  # a swapped predictor does not inherit the config's weights file
     cfg = load_pipeline_config(config, params)
     cfg = check_pipeline_config(with_appearance(cfg, appearance, no_appearance))
-    click.echo(run_track(items, out, cfg, detections, save_video, split).format())
+    if ray_address is not None and engine != "ray":
+        raise click.UsageError("--ray-address needs --engine ray")
+    report = run_track(items, out, cfg, detections, save_video, split, workers=workers, engine=engine,
+                       address=ray_address)  # fmt: skip
+    click.echo(report.format())
+    if report.failed:
+        sys.exit(1)  # the others' results are written; 2 stays a mistake found before any work
