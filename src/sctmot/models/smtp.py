@@ -236,6 +236,19 @@ class Affine:
         return x @ self.a + self.b  # (…, f)
 
 
+#: How many parameters and submodules any module of the process has registered (the fold cache's parameter lists
+#: are read again when it changes).
+_REGISTRATIONS = [0]
+
+
+def _count_registration(*_: Any) -> None:
+    _REGISTRATIONS[0] += 1
+
+
+nn.modules.module.register_module_parameter_registration_hook(_count_registration)
+nn.modules.module.register_module_module_registration_hook(_count_registration)
+
+
 @dataclass
 class _Folds:
     """SMTP's weight-only products: M and A (Eq. 3, 6), their key/value projections (Eq. 4, 7) and the
@@ -265,10 +278,14 @@ def attention(
     def heads(x: torch.Tensor) -> torch.Tensor:  # (…, L, f) -> (…, h, L, f/h)
         return x.unflatten(-1, (h, -1)).transpose(-3, -2)
 
-    lead = torch.broadcast_shapes(q.shape[:-2], k.shape[:-2])
+    exporting = torch.compiler.is_exporting()
+    if exporting:  # symbolic sizes: torch's rules
+        lead = torch.broadcast_shapes(q.shape[:-2], k.shape[:-2])
+    else:  # the same shape without torch.broadcast_shapes's per-call cost (the shapes are compatible)
+        lead = tuple(b if a == 1 else a for a, b in zip(q.shape[:-2], k.shape[:-2], strict=True))
     q, k, v = (x.expand(*lead, *x.shape[-2:]) for x in (q, k, v))
     q, k, v = heads(q), heads(k), heads(v)  # (…, h, L, f/h)
-    if torch.compiler.is_exporting() and q.dim() != 4:  # ONNX's attention takes one batch dim: fold the others
+    if exporting and q.dim() != 4:  # ONNX's attention takes one batch dim: fold the others
         mask = sdpa.get("attn_mask")
         if mask is not None:
             sdpa = {**sdpa, "attn_mask": mask.expand(*q.shape[:-1], k.shape[-2]).flatten(0, -4)}
@@ -331,6 +348,7 @@ class SMTP(nn.Module):
             nn.init.zeros_(self.decoder[-1].weight)
             nn.init.zeros_(self.decoder[-1].bias)
         self._fold_cache: tuple[tuple[tuple[int, int], ...], _Folds] | None = None
+        self._fold_params: tuple[int, list[nn.Parameter]] | None = None  # (registration count, parameters)
 
     def forward(
         self, positions: torch.Tensor, mask: torch.Tensor, embeddings: torch.Tensor | None = None
@@ -399,12 +417,19 @@ class SMTP(nn.Module):
         through autograd-visible ops bumps (optimiser steps, ``load_state_dict``, ``.to()``, EMA updates). Writes
         that bypass it (``p.data.copy_``, fused optimisers) are not seen: run such a step with grad enabled, or
         set ``model._fold_cache = None``. Parameters created under ``torch.inference_mode`` have no version
-        counter, so such a model rebuilds the folds on every call.
+        counter, so such a model rebuilds the folds on every call. The list of parameters checked is kept between
+        calls and read again whenever any module registers a parameter or a submodule (assigning a new
+        ``nn.Parameter`` or layer, ``load_state_dict(assign=True)``; torch's global registration hooks), so a call
+        does not walk the module tree.
         """
-        params = list(self.parameters())
-        if torch.is_grad_enabled() or any(p.is_inference() for p in params):
+        if torch.is_grad_enabled():
             return self._build_folds()
-        key = tuple((p.data_ptr(), p._version) for p in params)
+        if self._fold_params is None or self._fold_params[0] != _REGISTRATIONS[0]:
+            self._fold_params = (_REGISTRATIONS[0], list(self.parameters()))
+        try:
+            key = tuple((p.data_ptr(), p._version) for p in self._fold_params[1])
+        except RuntimeError:  # an inference tensor: no version counter
+            return self._build_folds()
         if self._fold_cache is None or self._fold_cache[0] != key:
             self._fold_cache = (key, self._build_folds())
         return self._fold_cache[1]

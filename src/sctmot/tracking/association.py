@@ -36,6 +36,11 @@ def assign(similarity: np.ndarray, min_similarity: float) -> tuple[np.ndarray, n
     rows, cols = linear_sum_assignment(cost)
     ok = allowed[rows, cols]
     matches = np.stack([rows[ok], cols[ok]], 1).astype(np.int64)
-    unmatched_t = np.setdiff1d(np.arange(k), matches[:, 0])
-    unmatched_d = np.setdiff1d(np.arange(n), matches[:, 1])
-    return matches, unmatched_t, unmatched_d
+    return matches, _unmatched(k, matches[:, 0]), _unmatched(n, matches[:, 1])
+
+
+def _unmatched(size: int, matched: np.ndarray) -> np.ndarray:
+    """The indices ``0 … size-1`` not in ``matched``, ascending (``np.setdiff1d`` without its sort)."""
+    free = np.ones(size, bool)
+    free[matched] = False
+    return np.flatnonzero(free)

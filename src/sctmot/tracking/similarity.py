@@ -61,6 +61,10 @@ def spatial_similarity(
 ) -> np.ndarray:
     """M_S ``(K, N)`` from windowed predictions.
 
+    Only the pairs that can pass the gate are evaluated (:func:`gate_candidates`), so the cost grows with the
+    swarm, not with K·N; a pair that passes has the value the formula gives it (the window's terms summed in age
+    order), every other pair is 0.
+
     Args:
         predicted: ``(K, A, 2)`` centres of the current frame predicted at the last A frames.
         valid: ``(K, A)`` which of those predictions exist.
@@ -70,17 +74,84 @@ def spatial_similarity(
         params: sigma, gate, recency, lost_growth, min_size.
     """
     k, n = predicted.shape[0], det_centers.shape[0]
+    out = np.zeros((k, n))
     if k == 0 or n == 0:
-        return np.zeros((k, n))
-    scale = np.maximum(track_scale, params.min_size)[:, None, None]  # (K, 1, 1)
-    diff = predicted[:, :, None, :] - det_centers[None, None, :, :]  # (K, A, N, 2)
-    dist = np.sqrt((diff**2).sum(-1)) / scale  # (K, A, N)
-    sigma = params.sigma * (1.0 + params.lost_growth * lost)[:, None, None]  # (K, 1, 1)
+        return out
+    scale = np.maximum(track_scale, params.min_size)  # (K,)
+    sigma = params.sigma * (1.0 + params.lost_growth * lost)  # (K,)
     weights = np.where(valid, params.recency ** np.arange(valid.shape[1]), 0.0)  # (K, A)
-    weights = weights / np.maximum(weights.sum(1, keepdims=True), 1e-12)
-    sim = np.einsum("ka,kan->kn", weights, np.exp(-0.5 * (dist / sigma) ** 2))
-    mean_dist = np.einsum("ka,kan->kn", weights, dist)
-    return np.where(mean_dist <= params.gate * sigma[:, :, 0], sim, 0.0)
+    weights = (weights / np.maximum(weights.sum(1, keepdims=True), 1e-12)).T  # (A, K)
+    by_age = predicted.transpose(1, 0, 2)  # (A, K, 2)
+    if k * n <= _ALL_PAIRS:  # a small frame: looking for candidates would cost more than it saves
+        col = (slice(None), slice(None), None)
+        return _gated(by_age[col], det_centers, scale[:, None], sigma[:, None], weights[col], params.gate)
+    rows, cols = gate_candidates(predicted, weights.T, det_centers, params.gate * sigma * scale)
+    if len(rows):
+        take = np.take  # (a copy like fancy indexing, several times faster on these layouts)
+        g = take(by_age, rows, 1), take(det_centers, cols, 0), scale[rows], sigma[rows], take(weights, rows, 1)
+        out[rows, cols] = _gated(*g, params.gate)
+    return out
+
+
+def _gated(
+    predicted: np.ndarray, centers: np.ndarray, scale: np.ndarray, sigma: np.ndarray, w: np.ndarray, gate: float
+) -> np.ndarray:
+    """M_S of the pairs laid out by broadcasting ``predicted`` ``(A, *X, 2)`` against ``centers`` ``(*X, 2)``, with
+    ``scale``, ``sigma`` ``X`` and the normalised weights ``w`` ``(A, *X)``: ``X`` is ``(K, N)`` for every pair or
+    ``(C,)`` for a list of pairs. A pair's value does not depend on the layout: every step is elementwise and the
+    sums over the window are running sums (``np.add.accumulate``), one age after the other."""
+    dist = np.sqrt(_squared_norm(predicted - centers)) / scale  # (A, *X)
+    sim = np.add.accumulate(w * np.exp(-0.5 * (dist / sigma) ** 2), 0)[-1]
+    mean_dist = np.add.accumulate(w * dist, 0)[-1]
+    return np.where(mean_dist <= gate * sigma, sim, 0.0)
+
+
+#: Up to this many (tracklet, detection) pairs M_S evaluates them all instead of looking for candidates.
+_ALL_PAIRS = 128
+
+
+def gate_candidates(
+    predicted: np.ndarray, weights: np.ndarray, det_centers: np.ndarray, radius: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Every (tracklet, detection) pair that can pass M_S's gate, as index arrays ``(C,)`` (and some that cannot).
+
+    Pair (k, j) passes when ``sum_a w_a d_a <= gate * sigma_k`` (``d_a = D_a / scale_k`` with ``D_a`` the pixel
+    distance from prediction a to the detection). With ``r`` the tracklet's first weighted prediction and ``e_a``
+    the distance from prediction a to it, the triangle inequality gives ``D_a >= D_r - e_a``, so a pair that passes
+    has ``D_r <= (radius_k + sum_a w_a e_a) / sum_a w_a`` (the weights sum to 1 unless all are below 1e-12),
+    ``radius_k = gate * sigma_k * scale_k``: a disc around one point per tracklet (the weights favour the recent
+    predictions, so older and farther ones widen it little). The discs
+    are searched through the detections sorted along their wider axis (one strip per tracklet), with a relative
+    margin of 1e-6 for rounding. A tracklet with no weighted prediction or a non-finite one (its row of M_S is 0)
+    has no candidates.
+
+    Args:
+        predicted: ``(K, A, 2)`` predictions; weights: ``(K, A)`` their normalised weights (0: not valid).
+        det_centers: ``(N, 2)`` detections.
+        radius: ``(K,)`` the gate's radius in pixels.
+    """
+    has = weights > 0
+    if has[:, 0].all():  # the tracker's case: every tracklet has this frame's forecast
+        ref = predicted[:, 0]
+    else:
+        ref = predicted[np.arange(len(predicted)), has.argmax(1)]  # (K, 2)
+    with np.errstate(invalid="ignore", over="ignore", divide="ignore"):  # non-finite: the tracklet is dropped below
+        spread = (weights * np.sqrt(_squared_norm(predicted - ref[:, None]))).sum(1)
+        reach = (radius + spread) / weights.sum(1) * (1 + 1e-6) + 1e-6
+    trk = np.flatnonzero(np.isfinite(reach) & np.isfinite(ref).all(1) & has.any(1))
+    axis = int(np.ptp(det_centers[:, 1]) > np.ptp(det_centers[:, 0]))
+    order = np.argsort(det_centers[:, axis], kind="stable")
+    xs = det_centers[:, axis][order]
+    x, r = ref[trk, axis], reach[trk]
+    lo, hi = np.searchsorted(xs, x - r, "left"), np.searchsorted(xs, x + r, "right")
+    count = hi - lo
+    total = int(count.sum())
+    if total == 0:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    rows = np.repeat(trk, count)
+    cols = order[np.arange(total) + np.repeat(lo - np.cumsum(count) + count, count)]  # strip k: lo_k, lo_k + 1, ...
+    near = _squared_norm(np.take(det_centers, cols, 0) - np.take(ref, rows, 0)) <= reach[rows] ** 2
+    return rows[near], cols[near]
 
 
 def appearance_similarity(
@@ -112,6 +183,12 @@ def appearance_similarity(
 def fuse(m_a: np.ndarray | None, m_s: np.ndarray) -> np.ndarray:
     """``M_F = M_A ⊗ M_S`` (paper Eq. 24, element-wise product); ``M_A = 1`` when absent."""
     return m_s if m_a is None else m_a * m_s
+
+
+def _squared_norm(v: np.ndarray) -> np.ndarray:
+    """``(v ** 2).sum(-1)`` over a last axis of 2 (the same one addition), without a reduction's cost per row."""
+    sq = v**2
+    return sq[..., 0] + sq[..., 1]
 
 
 def _unit(x: np.ndarray) -> np.ndarray:
