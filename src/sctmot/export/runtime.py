@@ -127,16 +127,18 @@ class OnnxPredictor(MotionPredictor):
         b, n = m.shape
         pad = max(self.min_agents - n, 0)  # the graph's top-k needs neighbours + 1 agents: add masked ones
         scale = np.asarray(image_size, np.float32)
-        feeds = {
-            "positions": np.pad(pos / scale, ((0, 0), (0, pad), (0, 0), (0, 0))),
-            "mask": np.pad(m, ((0, 0), (0, pad))),
-        }
+        feeds = {"positions": _pad_agents(pos / scale, pad), "mask": _pad_agents(m, pad)}
         if self.uses_embeddings:
             e = np.zeros((*pos.shape[:3], self.embed_dim), np.float32)  # E = 0, as the torch model's None
             e = e if embeddings is None else np.asarray(embeddings, np.float32).reshape(e.shape)
-            feeds["embeddings"] = np.pad(e, ((0, 0), (0, pad), (0, 0), (0, 0)))
+            feeds["embeddings"] = _pad_agents(e, pad)
         out = self.session.run(None, feeds)[0][:, :n] * scale  # (B, N, P, 2) px
         return np.where(m[..., None, None], out, 0.0).astype(np.float64)
+
+
+def _pad_agents(x: np.ndarray, pad: int) -> np.ndarray:
+    """``x`` ``(B, N, ...)`` with ``pad`` zero (masked) agents appended (``x`` itself when ``pad`` is 0)."""
+    return x if not pad else np.pad(x, [(0, 0), (0, pad)] + [(0, 0)] * (x.ndim - 2))
 
 
 class OnnxAppearance:
