@@ -57,8 +57,8 @@ def threads_per_worker(workers: int, threads: int | None) -> int:
 
 
 def rows_differing(a: dict[str, bytes], b: dict[str, bytes]) -> int:
-    """Result rows in one set of files and not in the other (both ways)."""
-    return sum(len(set(a[n].splitlines()) ^ set(b[n].splitlines())) for n in a)
+    """Result rows of ``a`` that ``b`` does not hold (the files have as many rows: see the table's note)."""
+    return sum(len(set(a[n].splitlines()) - set(b[n].splitlines())) for n in a)
 
 
 def run_case(data: Path, out: Path, workers: int, threads: int | None) -> float:
