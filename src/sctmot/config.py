@@ -151,7 +151,7 @@ def load_yaml(path: str | Path) -> dict[str, Any]:
         SctmotError: no such file.
         InputFileError: not UTF-8 text, not YAML, or not a mapping with text keys (file and line).
     """
-    from sctmot.io.mot import read_text_file
+    from sctmot.textfile import read_text_file
 
     path = Path(path)
     if not path.is_file():
