@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from sctmot.cli.options import output_file
+from sctmot.cli.options import json_option
 
 
 @click.command("appearance")
@@ -23,14 +23,7 @@ from sctmot.cli.options import output_file
     show_default=True,
     help="torch threads of the detector (the appearance branch keeps its own, 1, as in the pipeline).",
 )
-@click.option(
-    "--json",
-    "json_out",
-    type=click.Path(path_type=Path),
-    default=None,
-    callback=output_file,
-    help="Also write the rows here.",
-)
+@json_option("Also write the rows here.")
 def bench_appearance(
     data: Path,
     n_frames: int,

@@ -14,7 +14,7 @@ from pathlib import Path
 import click
 
 from sctmot.bench import DEFAULT_TRACKERS
-from sctmot.cli.options import output_file, set_option, split_option
+from sctmot.cli.options import json_option, set_option, split_option
 
 
 @click.command("backend")
@@ -54,14 +54,7 @@ from sctmot.cli.options import output_file, set_option, split_option
     multiple=True,
     help="Reuse the tuned parameters stored in earlier --json files instead of tuning (repeatable; later wins).",
 )
-@click.option(
-    "--json",
-    "json_out",
-    type=click.Path(path_type=Path),
-    default=None,
-    callback=output_file,
-    help="Write rows + notes here.",
-)
+@json_option("Write rows + notes here.")
 def bench_backend(
     gt_root: Path,
     detections: Path,

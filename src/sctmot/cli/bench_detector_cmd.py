@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from sctmot.cli.options import check_device, input_size_option, output_file
+from sctmot.cli.options import check_device, input_size_option, json_option
 
 
 @click.command("detector")
@@ -37,14 +37,7 @@ from sctmot.cli.options import check_device, input_size_option, output_file
     help="Time the whole detect() (letterbox, forward, NMS) on evenly spaced frames of these MOT sequences "
     "(a dataset root or one sequence) instead of on a random frame.",
 )
-@click.option(
-    "--json",
-    "json_out",
-    type=click.Path(path_type=Path),
-    default=None,
-    callback=output_file,
-    help="Also write the results as JSON.",
-)
+@json_option("Also write the results as JSON.")
 def bench_detector(
     presets: str,
     weights: str | None,

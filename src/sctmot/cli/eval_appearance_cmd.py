@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from sctmot.cli.options import output_file, split_option
+from sctmot.cli.options import json_option, split_option
 
 
 @click.command("eval-appearance")
@@ -24,14 +24,7 @@ from sctmot.cli.options import output_file, split_option
 @click.option("--max-ids", type=click.IntRange(min=1), default=16, show_default=True, help="Identities per clip.")
 @click.option("--seed", type=int, default=0, show_default=True, help="Seed of the clip draw and the box jitter.")
 @click.option("--threads", type=click.IntRange(min=1), default=1, show_default=True, help="torch CPU threads.")
-@click.option(
-    "--json",
-    "json_out",
-    type=click.Path(path_type=Path),
-    default=None,
-    callback=output_file,
-    help="Also write the rows as JSON.",
-)
+@json_option("Also write the rows as JSON.")
 def eval_appearance(
     data: str,
     split: str,

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from sctmot.cli.options import FiniteFloat, input_size_option, output_file, split_option
+from sctmot.cli.options import FiniteFloat, input_size_option, json_option, split_option
 
 
 @click.command("eval-detector")
@@ -39,14 +39,7 @@ from sctmot.cli.options import FiniteFloat, input_size_option, output_file, spli
 @click.option(
     "--threads", type=click.IntRange(min=0), default=1, show_default=True, help="torch CPU threads (0: default)."
 )
-@click.option(
-    "--json",
-    "json_out",
-    type=click.Path(path_type=Path),
-    default=None,
-    callback=output_file,
-    help="Also write the figures as JSON.",
-)
+@json_option("Also write the figures as JSON.")
 def eval_detector(
     data: str,
     split: str,

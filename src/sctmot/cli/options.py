@@ -134,6 +134,12 @@ def output_file(ctx: click.Context, param: click.Parameter, value: Path | None) 
     return None if value is None else check_output_file(value, max(param.opts, key=len))
 
 
+def json_option(help: str) -> Callable:
+    """The ``--json`` option of a reporting verb (parameter ``json_out``), checked writable before any work."""
+    return click.option("--json", "json_out", type=click.Path(path_type=Path), default=None, callback=output_file,
+                        help=help)  # fmt: skip
+
+
 def check_device(ctx: click.Context, param: click.Parameter, value: str) -> str:
     """click callback of ``--device``: ``cpu``, ``cuda`` or ``cuda:N``, a CUDA device only where torch sees one."""
     if not re.fullmatch(r"cpu|cuda(:\d+)?", value):
