@@ -29,9 +29,10 @@ from sctmot.sim.scene import make_scene
 from sctmot.tracking.cmc import CameraMotion, CMCConfig
 
 
-def true_motion(meta: dict, n_frames: int) -> list[np.ndarray]:
-    """The ``(2, 3)`` background motion from frame f-1 to f, f = 2..n, of the scene ``meta`` describes."""
-    cfg = load_preset(meta["preset"])
+def true_motion(meta: dict, n_frames: int, preset: str | None = None) -> list[np.ndarray]:
+    """The ``(2, 3)`` background motion from frame f-1 to f, f = 2..n, of the scene ``meta`` describes (drawn from
+    ``preset``, default the bundled preset ``meta`` names)."""
+    cfg = load_preset(preset or meta["preset"])
     seed, split, i = meta["seed"], meta["split"], meta["index"]
     rng = sequence_rng(seed, split, i)
     rng.integers(cfg.scene.frames[0], cfg.scene.frames[1] + 1)  # the length draw of simulate_dataset
@@ -53,6 +54,7 @@ def main() -> None:
     ap.add_argument("--seqs", required=True, help="Root of SynthSwarm sequences (with synthswarm.json).")
     ap.add_argument("--methods", default="sparse,ecc")
     ap.add_argument("--cmc-set", action="append", default=[], metavar="KEY=VALUE", help="CMCConfig overrides.")
+    ap.add_argument("--preset", default=None, help="The YAML preset the sequences were simulated from, if not bundled.")
     ap.add_argument("--json", default=None)
     args = ap.parse_args()
     fields = parse_overrides(args.cmc_set, "--cmc-set")
@@ -60,7 +62,7 @@ def main() -> None:
     for seq in discover_sequences(args.seqs):
         meta = json.loads((Path(seq.path) / "synthswarm.json").read_text())
         images = [img for _, img in MotSequenceSource(seq.path)]
-        truth = true_motion(meta, len(images))
+        truth = true_motion(meta, len(images), args.preset)
         gt = seq.load_gt()
         centre = np.array([[seq.info.im_width / 2, seq.info.im_height / 2]])
         pts = [gt.at_frame(f).centers if len(gt.at_frame(f)) else centre for f in range(1, len(images))]

@@ -7,7 +7,7 @@ update, measured in the same run (one process, frames read before the clock star
 
 Usage:
     python benchmarks/cmc_by_camera.py --seqs data/synthswarm/test --detections runs/cmc/det \\
-        [--methods none,sparse,ecc] [--config tracker] [--json runs/cmc/cmc.json]
+        [--methods none,sparse,ecc] [--config tracker] [--per-sequence] [--json runs/cmc/cmc.json]
 """
 
 from __future__ import annotations
@@ -41,6 +41,7 @@ def main() -> None:
         metavar="KEY=VALUE",
         help="Override a CMCConfig field for every method but none (repeatable), e.g. quality=0.001.",
     )
+    ap.add_argument("--per-sequence", action="store_true", help="Also one row per sequence (named MODE:SEQ).")
     ap.add_argument("--json", default=None)
     args = ap.parse_args()
     cfg = load_config(TrackerConfig, args.config)
@@ -65,6 +66,8 @@ def main() -> None:
     for s in seqs:
         groups[mode[s.name]].append(s.name)
     groups["all"] = [s.name for s in seqs]
+    if args.per_sequence:
+        groups |= {f"{mode[s.name]}:{s.name}": [s.name] for s in seqs}
     rows = []
     for g, names in sorted(groups.items()):
         for m in methods:
@@ -73,7 +76,8 @@ def main() -> None:
                          "IDSW": sc["IDSW"]})  # fmt: skip
     frames = sum(s.info.seq_length for s in seqs)
     cost = {m: {k: 1000 * sw.seconds / frames for k, sw in timing[m].items()} for m in methods}
-    cols = [Column("camera", width=8, fmt="", align="<"), Column("sequences", "seqs", 5, "d"),
+    width = 32 if args.per_sequence else 8
+    cols = [Column("camera", width=width, fmt="", align="<"), Column("sequences", "seqs", 5, "d"),
             Column("cmc", width=8, fmt="", align=">"), Column("HOTA"), Column("IDF1"), Column("MOTA"),
             Column("IDSW", width=6, fmt="d")]  # fmt: skip
     print(format_table(rows, cols))

@@ -1,5 +1,6 @@
 """The detector's thread policy on a quiet and on a busy machine: torch with 1 or 2 intra-op threads, OpenMP's
-default (spinning) or passive waiting, and onnxruntime with 1 or 2 threads.
+default (spinning) or passive waiting, onnxruntime with 1 or 2 threads, spinning or not, and sctmot's default
+(what ``sctmot track`` runs: ``--backend auto`` with the ``sctmot.threads`` policy).
 
 Each setting runs in its own subprocess (``OMP_WAIT_POLICY`` is read once, when OpenMP starts), detects the same
 SynthSwarm frame ``--frames`` times after a warm-up (median ms); settings alternate, ``--rounds`` times
@@ -21,13 +22,19 @@ import subprocess
 import sys
 import time
 
+#: setting -> (backend, threads, environment, onnxruntime spinning). "torch 2 threads" (OpenMP spinning) is torch
+#: eager as it ran before the policy; the last row is whatever the pipeline's defaults build, as the CLI runs it.
+UNSET, PASSIVE = {"OMP_WAIT_POLICY": None}, {"OMP_WAIT_POLICY": "PASSIVE"}  # unset: OpenMP's default (spins)
 SETTINGS = {
-    "torch 1 thread": ("torch", 1, {}),
-    "torch 2 threads": ("torch", 2, {}),
-    "torch 2 threads, OMP passive": ("torch", 2, {"OMP_WAIT_POLICY": "PASSIVE"}),
-    "onnxruntime 1 thread": ("onnxruntime", 1, {}),
-    "onnxruntime 2 threads": ("onnxruntime", 2, {}),
+    "torch 1 thread": ("torch", 1, UNSET, False),
+    "torch 2 threads": ("torch", 2, UNSET, False),
+    "torch 2 threads, OMP passive": ("torch", 2, PASSIVE, False),
+    "onnxruntime 1 thread": ("onnxruntime", 1, UNSET, False),
+    "onnxruntime 2 threads, spinning": ("onnxruntime", 2, UNSET, True),
+    "onnxruntime 2 threads": ("onnxruntime", 2, UNSET, False),
+    "sctmot default": ("default", 0, PASSIVE, False),
 }
+BASELINE = "torch 2 threads"
 
 
 def _burn() -> None:
@@ -49,22 +56,36 @@ def worker(setting: str, frames: int) -> None:
     from sctmot.io.frames import MotSequenceSource
     from sctmot.sim import simulate_dataset
 
-    backend, threads, _ = SETTINGS[setting]
+    backend, threads, _, spin = SETTINGS[setting]
     seq = simulate_dataset(Path(tempfile.mkdtemp()), "synthswarm", seed=0, sequences=1, frames=2)[0]
     image = next(iter(MotSequenceSource(seq)))[1]
     if backend == "torch":
         torch.set_num_threads(threads)
         det = SctmotDetector()
+    elif backend == "default":
+        from sctmot.pipeline import Pipeline, PipelineConfig
+
+        det = Pipeline(PipelineConfig(appearance=None)).detector
     else:
         det = OnnxDetector(cached_export("detector-nano-synthswarm"), threads=threads)
-    print(json.dumps({"ms": median_time(lambda: det.detect(image), frames, warmup=3) * 1e3}))
+        if spin:  # onnxruntime's own default, which sctmot.threads turns off
+            import onnxruntime as ort
+
+            opts = ort.SessionOptions()
+            opts.intra_op_num_threads = threads
+            det.session = ort.InferenceSession(str(det.path), opts, providers=["CPUExecutionProvider"])
+    print(
+        json.dumps(
+            {"ms": median_time(lambda: det.detect(image), frames, warmup=3) * 1e3, "detector": type(det).__name__}
+        )
+    )
 
 
-def run(setting: str, frames: int) -> float:
-    env = {**os.environ, **SETTINGS[setting][2]}
+def run(setting: str, frames: int) -> dict:
+    env = {k: v for k, v in {**os.environ, **SETTINGS[setting][2]}.items() if v is not None}
     out = subprocess.run([sys.executable, __file__, "--worker", setting, "--frames", str(frames)], env=env,
                          capture_output=True, text=True, check=True)  # fmt: skip
-    return json.loads(out.stdout.strip().splitlines()[-1])["ms"]
+    return json.loads(out.stdout.strip().splitlines()[-1])
 
 
 def main() -> None:
@@ -89,18 +110,24 @@ def main() -> None:
         time.sleep(0.5)
         try:
             times: dict[str, list[float]] = {s: [] for s in SETTINGS}
+            kind: dict[str, str] = {}
             for _ in range(args.rounds):
                 for s in SETTINGS:
-                    times[s].append(run(s, args.frames))
+                    out = run(s, args.frames)
+                    times[s].append(out["ms"])
+                    kind[s] = out["detector"]
         finally:
             for p in procs:
                 p.terminate()
-        rows += [{"phase": phase, "setting": s, "ms": min(t), "runs": t} for s, t in times.items()]
-    base = {r["phase"]: r["ms"] for r in rows if r["setting"] == "torch 1 thread"}
+        rows += [{"phase": phase, "setting": s, "detector": kind[s], "ms": min(t), "runs": t} for s, t in times.items()]
+    base = {r["phase"]: r["ms"] for r in rows if r["setting"] == BASELINE}
+    quiet = {r["setting"]: r["ms"] for r in rows if r["phase"] == "quiet"}
     for r in rows:
-        r["vs_torch1"] = base[r["phase"]] / r["ms"]
-    cols = [Column("phase", width=7, fmt="", align="<"), Column("setting", width=30, fmt="", align="<"),
-            Column("ms", "ms/frame", 9, ".1f"), Column("vs_torch1", "speed vs torch 1 thread", 24, ".2f")]  # fmt: skip
+        r["speedup"] = base[r["phase"]] / r["ms"]
+        r["vs_quiet"] = r["ms"] / quiet[r["setting"]]
+    cols = [Column("phase", width=7, fmt="", align="<"), Column("setting", width=32, fmt="", align="<"),
+            Column("ms", "ms/frame", 9, ".1f"), Column("speedup", f"speed vs {BASELINE}", 24, ".2f"),
+            Column("vs_quiet", "time vs quiet", 14, ".2f")]  # fmt: skip
     print(format_table(rows, cols))
     if args.json:
         meta = {"machine": platform.processor() or platform.machine(), "cpus": os.cpu_count(), "load": args.load,

@@ -118,7 +118,8 @@ def test_the_onnxruntime_pipeline_tracks_what_the_torch_one_does(cache, tmp_path
     onnx = Pipeline(PipelineConfig(backend="onnxruntime", input_size=SMALL))
     assert isinstance(onnx.detector, OnnxDetector) and isinstance(onnx.appearance, OnnxAppearance)
     assert isinstance(onnx.tracker.motion.predictor, OnnxPredictor)
-    runs = [list(pipe.run(MotSequenceSource(seq))) for pipe in (Pipeline(PipelineConfig(input_size=SMALL)), onnx)]
+    torch_pipe = Pipeline(PipelineConfig(backend="torch", input_size=SMALL))
+    runs = [list(pipe.run(MotSequenceSource(seq))) for pipe in (torch_pipe, onnx)]
     tracked = 0
     for a, b in zip(*runs, strict=True):
         assert a.tracks.shape == b.tracks.shape
@@ -144,10 +145,39 @@ def test_detect_on_onnxruntime_writes_the_torch_detections(cache, tmp_path):
 def test_the_onnxruntime_backend_refuses_a_fused_detector_and_unknown_backends():
     from sctmot.pipeline import Pipeline, PipelineConfig
 
-    with pytest.raises(SctmotError, match="runs unfused detectors"):
+    with pytest.raises(SctmotError, match="runs unfused detector weights"):
         Pipeline(PipelineConfig(backend="onnxruntime", fusion="tgstff"))
-    with pytest.raises(SctmotError, match="expected torch or onnxruntime"):
+    with pytest.raises(SctmotError, match="expected auto, torch or onnxruntime"):
         Pipeline(PipelineConfig(backend="tensorrt"))
+
+
+def test_auto_is_onnxruntime_with_the_export_extra_else_torch(monkeypatch):
+    import importlib.util
+
+    from sctmot.export.runtime import resolve_backend
+
+    assert resolve_backend("auto") == "onnxruntime"  # this environment has the export extra
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "onnxruntime" else real(name))
+    assert resolve_backend("auto") == "torch" and resolve_backend("onnxruntime") == "onnxruntime"
+
+
+def test_auto_runs_a_fused_detector_in_torch_and_the_rest_on_onnxruntime(cache):
+    from sctmot.detectors import SctmotDetector
+    from sctmot.export.runtime import OnnxAppearance
+    from sctmot.pipeline import Pipeline, PipelineConfig
+
+    pipe = Pipeline(PipelineConfig(fusion="tgstff", input_size=SMALL))  # backend auto, the default
+    assert isinstance(pipe.detector, SctmotDetector) and pipe.detector.uses_priors
+    assert isinstance(pipe.appearance, OnnxAppearance)
+
+
+def test_onnxruntime_sessions_do_not_spin():
+    from sctmot.threads import ort_session_options
+
+    opts = ort_session_options(2)
+    assert opts.intra_op_num_threads == 2 and opts.inter_op_num_threads == 1
+    assert opts.get_session_config_entry("session.intra_op.allow_spinning") == "0"
 
 
 def test_export_refuses_what_it_cannot_write(tmp_path, capsys):

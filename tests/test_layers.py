@@ -27,7 +27,7 @@ import pytest
 SRC = Path(__file__).resolve().parents[1] / "src" / "sctmot"
 
 LAYERS: list[tuple[str, ...]] = [
-    ("sctmot.errors", "sctmot.registry", "sctmot.config", "sctmot.boxes", "sctmot.textfile"),
+    ("sctmot.errors", "sctmot.registry", "sctmot.config", "sctmot.boxes", "sctmot.textfile", "sctmot.threads"),
     ("sctmot.io",),
     ("sctmot.sim", "sctmot.detections", "sctmot.motion"),
     ("sctmot.models",),

@@ -38,6 +38,7 @@ import numpy as np
 
 from sctmot.errors import SctmotError
 from sctmot.registry import Registry
+from sctmot.threads import ort_session_options
 
 __all__ = [
     "DETECTORS",
@@ -145,11 +146,10 @@ class OnnxDetector:
         self.path = Path(path)
         if not self.path.is_file():
             raise SctmotError(f"{self.path}: no such ONNX file")
-        opts = ort.SessionOptions()
-        if threads:
-            opts.intra_op_num_threads = threads
         try:
-            self.session = ort.InferenceSession(str(self.path), opts, providers=["CPUExecutionProvider"])
+            self.session = ort.InferenceSession(
+                str(self.path), ort_session_options(threads), providers=["CPUExecutionProvider"]
+            )
         except Exception as exc:  # onnxruntime raises its own types for corrupt or unsupported graphs
             raise SctmotError(f"{self.path}: not a usable ONNX model ({str(exc).splitlines()[0]})") from None
         inp = self.session.get_inputs()[0]

@@ -169,7 +169,7 @@ def _branch(setup: WorkerSetup) -> Any:
         from sctmot.pipeline import load_branch
 
         cfg = setup.config
-        onnx = runtime.check_backend(cfg.backend) == "onnxruntime"
+        onnx = runtime.uses_onnx(cfg.backend)
         state["branch"] = runtime.onnx_appearance(cfg.appearance) if onnx else load_branch(cfg.appearance)
     return state["branch"]
 
@@ -183,7 +183,7 @@ def _public(setup: WorkerSetup) -> tuple[Any, Any, Any]:
 
         cfg, branch = setup.config, _branch(setup)
         tracker_cfg = tracker_config(cfg.tracker, branch)
-        predictor = runtime.onnx_predictor(tracker_cfg) if runtime.check_backend(cfg.backend) == "onnxruntime" else None
+        predictor = runtime.onnx_predictor(tracker_cfg) if runtime.uses_onnx(cfg.backend) else None
         state["public"] = (tracker_cfg, branch, predictor)
     return state["public"]
 

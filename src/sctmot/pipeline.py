@@ -72,8 +72,9 @@ class PipelineConfig:
         input_size: the detector's network input ``(W, H)`` (``None``: the weights' own).
         min_score: detections scored below it are dropped (the detector keeps >= 0.01; the tracker ignores
             detections below its ``low_thresh``).
-        threads: torch CPU threads for the detector (0: leave the process's setting). The tracker's learned
-            predictor runs with one thread whatever this is.
+        threads: CPU threads for the detector (0: the process's setting, one per core; onnxruntime: its own
+            pool of as many). The tracker's learned predictor and the appearance branch run on one thread whatever
+            this is (:mod:`sctmot.threads`).
         fusion: the detector's fusion hook (``none``, ``tgstff``, ``ima``; ``None``: the weights' own). A module the
             weights do not hold starts as initialised (TG-STFF and IMA: the identity until trained); ``none`` runs a
             fused detector unfused.
@@ -83,11 +84,12 @@ class PipelineConfig:
             ``None``: motion only (M_A = 1). It embeds the detections scored at or above the tracker's
             ``high_thresh`` (the others are matched by IoU).
         tracker: the tracker's settings (its ``posture_temperature`` is taken from the appearance weights).
-        backend: ``torch`` (PyTorch eager) or ``onnxruntime``: our detector (unfused), the appearance branch and
-            a learned predictor run from their ONNX exports, exported on first use and cached
-            (:mod:`sctmot.export.runtime`; needs the ``export`` extra). Outputs match PyTorch's to float32
-            rounding; faster on the CPU (BENCHMARKS.md, "onnxruntime back-end"). Other detectors (``.onnx``,
-            ultralytics, callables) run as they are.
+        backend: ``auto`` (onnxruntime when the ``export`` extra is installed, else torch), ``torch`` (PyTorch
+            eager) or ``onnxruntime``: our detector (unfused; ``auto`` keeps a fused one in PyTorch), the appearance
+            branch and a learned predictor run from their ONNX exports, exported on first use and cached
+            (:mod:`sctmot.export.runtime`). Outputs match PyTorch's to float32 rounding; faster on the CPU, quiet
+            or busy (BENCHMARKS.md, "onnxruntime back-end"). Other detectors (``.onnx``, ultralytics, callables) run
+            as they are.
     """
 
     detector: str = DEFAULT_DETECTOR
@@ -98,7 +100,7 @@ class PipelineConfig:
     cmc: CMCConfig = field(default_factory=CMCConfig)
     appearance: str | None = DEFAULT_APPEARANCE
     tracker: TrackerConfig = field(default_factory=TrackerConfig)
-    backend: str = "torch"
+    backend: str = "auto"
 
 
 @dataclass
@@ -197,8 +199,9 @@ class Pipeline:
         self.config = c = config or PipelineConfig()
         if c.threads:
             torch.set_num_threads(c.threads)
-        onnx = runtime.check_backend(c.backend) == "onnxruntime"
-        if detector is None and onnx and detector_kind(c.detector) == "sctmot":  # our weights: their export
+        onnx = runtime.uses_onnx(c.backend)
+        ours = detector is None and detector_kind(c.detector) == "sctmot"
+        if ours and onnx and (c.backend == "onnxruntime" or runtime.fused_module(c.detector, c.fusion) is None):
             detector = OnnxDetector(runtime.onnx_detector(c.detector, c.input_size, c.fusion), threads=c.threads)
         self.detector = build_detector(detector if detector is not None else c.detector, c.input_size, c.fusion)
         if appearance is None:
@@ -571,7 +574,7 @@ def run_track(
         raise SctmotError("no source given: pass a video, an image folder or a MOT sequence (root)")
     _check_workers(workers, engine, cfg.threads)
     shared_predictor(cfg.tracker.predictor, cfg.tracker.weights)  # a bad predictor or weights file fails first
-    onnx = runtime.check_backend(cfg.backend) == "onnxruntime"
+    onnx = runtime.uses_onnx(cfg.backend)
     branch = runtime.onnx_appearance(cfg.appearance) if onnx else load_branch(cfg.appearance)
     seq_items = [Path(i) for i in items if Path(i).is_dir() and _is_mot(Path(i))]
     other = [i for i in items if Path(i) not in seq_items]

@@ -107,6 +107,9 @@ def main(argv: list[str] | None = None) -> None:
     """Entry point of the ``sctmot`` console script (warnings print as one ``warning:`` line)."""
     import warnings
 
+    from sctmot.threads import passive_openmp
+
+    passive_openmp()  # before torch starts: its CPU pool sleeps, not spins, while it waits (sctmot.threads)
     warnings.formatwarning = _one_line_warning
     try:
         cli.main(args=argv, prog_name="sctmot", standalone_mode=False)

@@ -45,14 +45,15 @@ from sctmot.pipeline import DEFAULT_DETECTOR
 )
 @input_size_option()
 @click.option("--batch", type=click.IntRange(1, 64), default=4, show_default=True, help="Frames per forward pass.")
-@click.option("--threads", type=click.IntRange(1, 256), default=None, help="torch CPU threads (default: torch's).")
+@click.option("--threads", type=click.IntRange(1, 256), default=None, help="CPU threads (default: one per core).")
 @click.option(
     "--backend",
-    type=click.Choice(["torch", "onnxruntime"]),
-    default="torch",
+    type=click.Choice(["auto", "torch", "onnxruntime"]),
+    default="auto",
     show_default=True,
     help="Run --weights in PyTorch or from its ONNX export through onnxruntime (exported once and cached; the "
-    "export extra; one frame per call, --batch does not apply; same boxes to 1e-4 px).",
+    "export extra; one frame per call, --batch does not apply; same boxes to 1e-4 px). auto: onnxruntime when the "
+    "export extra is installed and the weights are unfused, else torch.",
 )
 @split_option("Named sequence split.")
 def detect(
@@ -75,6 +76,7 @@ def detect(
     import torch
 
     from sctmot.detectors import build_detector
+    from sctmot.export import runtime
     from sctmot.io.report import check_output_dir
     from sctmot.io.splits import discover_roots
     from sctmot.models.detector import load_detector
@@ -84,11 +86,11 @@ def detect(
         torch.set_num_threads(threads)
     seqs = discover_roots([seqs_root], split, "--seqs")
     check_output_dir(out)
-    if detector is None and backend == "onnxruntime":
+    ours = detector is None and runtime.uses_onnx(backend)
+    if ours and (backend == "onnxruntime" or runtime.fused_module(weights) is None):
         from sctmot.detectors import OnnxDetector
-        from sctmot.export.runtime import onnx_detector
 
-        model = OnnxDetector(onnx_detector(weights, input_size), threads=threads or 0)
+        model = OnnxDetector(runtime.onnx_detector(weights, input_size), threads=threads or 0)
     elif detector is None:
         model = load_detector(weights, input_size=input_size).fuse_for_inference()
     else:

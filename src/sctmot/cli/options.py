@@ -164,8 +164,8 @@ def check_pipeline_config(cfg: Any) -> Any:
         raise SctmotError(f"pipeline config: min_score = {cfg.min_score} is out of range [0, 1]")
     if cfg.threads < 0:
         raise SctmotError(f"pipeline config: threads = {cfg.threads} must be >= 0 (0: torch's own)")
-    if cfg.backend not in ("torch", "onnxruntime"):
-        raise SctmotError(f"pipeline config: backend = {cfg.backend!r} must be torch or onnxruntime")
+    if cfg.backend not in ("auto", "torch", "onnxruntime"):
+        raise SctmotError(f"pipeline config: backend = {cfg.backend!r} must be auto, torch or onnxruntime")
     size = cfg.input_size
     if size is not None and not (
         isinstance(size, (list, tuple))

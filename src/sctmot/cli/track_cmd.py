@@ -75,15 +75,15 @@ from sctmot.cli.options import (
 @appearance_options
 @click.option("--min-score", type=FiniteFloat(0.0, 1.0), default=None, help="Drop detections below (0.05).")
 @click.option(
-    "--threads", type=click.IntRange(min=0), default=None, help="torch threads for the detector (0: torch's own)."
+    "--threads", type=click.IntRange(min=0), default=None, help="CPU threads for the detector (0: one per core)."
 )
 @click.option(
     "--backend",
-    type=click.Choice(["torch", "onnxruntime"]),
+    type=click.Choice(["auto", "torch", "onnxruntime"]),
     default=None,
     help="Run our detector (unfused), the appearance branch and a learned predictor in PyTorch or from their ONNX "
     "exports through onnxruntime (exported once and cached; the export extra; same tracks to float rounding, "
-    "faster on the CPU). Default: the config's (torch).",
+    "faster on the CPU). auto: onnxruntime when the export extra is installed. Default: the config's (auto).",
 )
 @click.option(
     "--workers",

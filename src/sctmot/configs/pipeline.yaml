@@ -3,7 +3,7 @@
 detector: detector-nano-synthswarm   # bundled weights (a path works too); fusion hook: the weights' own (identity)
 input_size: null                     # the weights' own network input (704x416 for the bundled detector)
 min_score: 0.05                      # detections below are dropped before tracking
-threads: 0                           # torch threads for the detector (0: the process's setting)
+threads: 0                           # CPU threads for the detector (0: one per core, in a passive pool)
 fusion: null                         # the detector's fusion hook: none, tgstff, ima (null: the weights' own)
 cmc:                                 # camera-motion compensation (sctmot.tracking.cmc.CMCConfig)
   method: sparse                     # none | sparse | ecc
@@ -41,4 +41,4 @@ tracker:
   posture_temperature: 0.1
   refind_similarity: 0.9
   refind_radius: 6.0
-backend: torch                       # torch, or onnxruntime: the ONNX exports of detector, appearance, SMTP (cached)
+backend: auto                        # auto (onnxruntime if the export extra is installed), torch, onnxruntime

@@ -25,6 +25,7 @@ import numpy as np
 
 from sctmot.errors import SctmotError
 from sctmot.motion.base import MotionPredictor
+from sctmot.threads import ort_session_options
 
 __all__ = [
     "BACKENDS",
@@ -33,14 +34,18 @@ __all__ = [
     "cache_dir",
     "cached_export",
     "check_backend",
+    "fused_module",
     "onnx_appearance",
     "onnx_detector",
     "onnx_predictor",
     "onnx_session",
+    "resolve_backend",
+    "uses_onnx",
 ]
 
-#: The ways a model can run: PyTorch eager, or its ONNX export through onnxruntime.
-BACKENDS = ("torch", "onnxruntime")
+#: The ways a model can run: ``auto`` (the default: onnxruntime when the ``export`` extra is installed, else
+#: PyTorch), PyTorch eager, or its ONNX export through onnxruntime.
+BACKENDS = ("auto", "torch", "onnxruntime")
 
 
 def cache_dir() -> Path:
@@ -84,13 +89,8 @@ def onnx_session(path: str | Path, threads: int = 1) -> tuple[Any, dict[str, Any
     path = Path(path)
     if not path.is_file():
         raise SctmotError(f"{path}: no such ONNX file")
-    opts = ort.SessionOptions()
-    if threads:
-        opts.intra_op_num_threads = threads
-    opts.inter_op_num_threads = 1
-    opts.log_severity_level = 3  # errors only: not its notes on fp16 nodes it cannot constant-fold
     try:
-        session = ort.InferenceSession(str(path), opts, providers=["CPUExecutionProvider"])
+        session = ort.InferenceSession(str(path), ort_session_options(threads), providers=["CPUExecutionProvider"])
     except Exception as exc:  # onnxruntime raises its own types for corrupt or unsupported graphs
         raise SctmotError(f"{path}: not a usable ONNX model ({str(exc).splitlines()[0]})") from None
     meta = json.loads(session.get_modelmeta().custom_metadata_map.get("sctmot", "{}"))
@@ -172,21 +172,54 @@ class OnnxAppearance:
 def check_backend(backend: str) -> str:
     """``backend`` when it is one of :data:`BACKENDS`, else one error naming the choices."""
     if backend not in BACKENDS:
-        raise SctmotError(f"backend {backend!r}: expected {' or '.join(BACKENDS)}")
+        raise SctmotError(f"backend {backend!r}: expected {', '.join(BACKENDS[:-1])} or {BACKENDS[-1]}")
     return backend
+
+
+def resolve_backend(backend: str) -> str:
+    """The back-end ``backend`` runs on: ``auto`` is ``onnxruntime`` when onnx, onnxscript and onnxruntime (the
+    ``export`` extra) are importable, else ``torch``; the others are themselves.
+
+    onnxruntime is the CPU default because it is faster there for every model of ours and stays fast on a busy
+    machine (BENCHMARKS.md, "onnxruntime back-end" and "The detector's thread policy"), with outputs equal to
+    PyTorch's to float32 rounding.
+
+    Example:
+        >>> resolve_backend("torch")
+        'torch'
+    """
+    if check_backend(backend) != "auto":
+        return backend
+    from importlib.util import find_spec
+
+    return "onnxruntime" if all(find_spec(m) for m in ("onnx", "onnxscript", "onnxruntime")) else "torch"
+
+
+def uses_onnx(backend: str) -> bool:
+    """Whether ``backend`` (:data:`BACKENDS`) runs our models from their ONNX exports."""
+    return resolve_backend(backend) == "onnxruntime"
+
+
+def fused_module(weights: str | Path, fusion: str | None = None) -> str | None:
+    """The fusion module (TG-STFF, IMA) our detector ``weights`` hold or ``fusion`` asks for, else ``None``.
+    onnxruntime runs unfused weights only: a fusion's inputs change every frame, and the export of weights that
+    hold one is refused even when ``fusion`` is ``none``."""
+    from sctmot.io.weights import load_weights
+
+    unfused = (None, "none", "identity")
+    own = load_weights(weights, kinds=("detector",)).config.get("fusion", "identity")
+    return own if own not in unfused else fusion if fusion not in unfused else None
 
 
 def onnx_detector(weights: str | Path, input_size: tuple[int, int] | None = None, fusion: str | None = None) -> Path:
     """The cached export of our detector ``weights`` for :class:`~sctmot.detectors.OnnxDetector`; a fusion module
     other than the identity (the weights' own or ``fusion``) stays in PyTorch: one error asking for the torch
     backend."""
-    from sctmot.io.weights import load_weights
-
-    own = load_weights(weights, kinds=("detector",)).config.get("fusion", "identity")
-    if (fusion or own) not in ("none", "identity"):
+    fused = fused_module(weights, fusion)
+    if fused is not None:
         raise SctmotError(
-            f"the onnxruntime backend runs unfused detectors; {weights} with the {fusion or own!r} fusion needs "
-            "--backend torch (or --fusion none)"
+            f"the onnxruntime backend runs unfused detector weights; {weights} with the {fused!r} fusion needs "
+            "--backend torch or auto"
         )
     return cached_export(weights, None if input_size is None else (int(input_size[0]), int(input_size[1])))
 
