@@ -124,6 +124,10 @@ def inputs(tmp_path_factory) -> dict[str, str]:
         p[key] = d / f"{key}.yaml"
     (d / "y_latin.yaml").write_bytes(b"high_thresh: 0.5  # r\xe9glage\n")
     p["y_latin"] = d / "y_latin.yaml"
+    (d / "j_latin.json").write_bytes(b'{"tuned": {}, "note": "r\xe9glage"}\n')
+    p["j_latin"] = d / "j_latin.json"
+    (d / "j_tuned_list.json").write_text('{"tuned": [1, 2]}\n')
+    p["j_tuned_list"] = d / "j_tuned_list.json"
     return {k: str(v) for k, v in p.items()}
 
 
@@ -304,6 +308,8 @@ CASES: dict[str, tuple[str, str]] = {
     ),
     "bench backend weights mismatch": (BACKEND + " --weights eqmotion={smtp} --json {json}", "eqmotion"),
     "bench backend params-from missing": (BACKEND + " --params-from {out}/nope.json --json {json}", "nope.json"),
+    "bench backend params-from not UTF-8": (BACKEND + " --params-from {j_latin} --json {json}", "j_latin.json"),
+    "bench backend params-from tuned list": (BACKEND + " --params-from {j_tuned_list} --json {json}", "'tuned'"),
     "bench backend tune-seqs 0": (BACKEND + " --tune-on {gt} --tune-seqs 0 --json {json}", "--tune-seqs"),
     # ---------------------------------------------------------------- bench pipeline
     "bench pipeline out is a file": ("bench pipeline --data {mini} --out {afile} --trackers sctmot", "afile"),

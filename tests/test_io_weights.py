@@ -1,5 +1,7 @@
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
 from sctmot.errors import SctmotError
@@ -86,3 +88,24 @@ def test_forecast_rejects_weights_of_another_kind_under_a_registered_name(tmp_pa
     with pytest.raises(SctmotError, match="analytic and takes no weights"):
         build_predictors([], {"kalman": "smtp"}, 8, 12)
     assert build_predictors([], {"mine": "smtp"}, 8, 12)["mine"].kind == "smtp"  # a new label takes any kind
+
+
+def test_save_weights_is_atomic_a_failed_write_keeps_the_old_file(tmp_path, monkeypatch):
+    import safetensors.torch
+    import torch
+
+    from sctmot.io.weights import load_weights, save_weights
+
+    out = tmp_path / "w.safetensors"
+    save_weights(out, {"a": torch.ones(2)}, "smtp", {"x": 1})
+    before = out.read_bytes()
+
+    def dies(tensors, filename, metadata=None):
+        Path(filename).write_bytes(b"half a file")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(safetensors.torch, "save_file", dies)
+    with pytest.raises(KeyboardInterrupt):
+        save_weights(out, {"a": torch.zeros(2)}, "smtp", {"x": 2})
+    assert out.read_bytes() == before and [p.name for p in tmp_path.iterdir()] == ["w.safetensors"]
+    assert load_weights(out).config == {"x": 1}

@@ -404,14 +404,19 @@ class BackendReport:
 
 def load_tuned(paths: Iterable[Path]) -> dict[str, dict[str, Any]]:
     """The tuned parameters stored in earlier ``--json`` reports (later files win)."""
+    from sctmot.textfile import read_text_file
+
     tuned: dict[str, dict[str, Any]] = {}
     for path in paths:
         if not Path(path).is_file():
             raise SctmotError(f"{path}: no such file")
         try:
-            tuned.update(json.loads(Path(path).read_text()).get("tuned", {}))
+            found = json.loads(read_text_file(path)).get("tuned", {})
         except (json.JSONDecodeError, AttributeError) as exc:
             raise SctmotError(f"{path}: not a bench backend JSON report ({exc})") from None
+        if not isinstance(found, dict) or not all(isinstance(v, dict) for v in found.values()):
+            raise SctmotError(f"{path}: not a bench backend JSON report ('tuned' is not a table of settings)")
+        tuned.update(found)
     return tuned
 
 

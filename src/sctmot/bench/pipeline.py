@@ -10,6 +10,9 @@ detector's output, with the pipeline's speed next to the detector's alone.
    pipeline does, with its camera-motion compensation and, when the config names one, its appearance branch (both
    timed with the tracker); the baselines track without.
 
+Every model runs on the PyTorch back-end here, whatever the config's ``backend`` (the baselines' trackers are
+PyTorch and NumPy too); ``benchmarks/pipeline_speed.py`` times the real ``Pipeline`` per back-end.
+
 Example::
 
     sctmot bench pipeline --data data/synthswarm/test --tune-on data/synthswarm/train --json runs/table7.json

@@ -10,7 +10,7 @@ from sctmot.bench import DEFAULT_TRACKERS
 from sctmot.cli.options import (
     appearance_options,
     check_pipeline_config,
-    output_file,
+    json_option,
     set_option,
     split_option,
     with_appearance,
@@ -31,8 +31,7 @@ from sctmot.cli.options import (
 @click.option("--tune-seqs", type=click.IntRange(min=1), default=8, show_default=True,
               help="Training sequences used for tuning (evenly spread).")  # fmt: skip
 @appearance_options
-@click.option("--json", "json_out", type=click.Path(path_type=Path), default=None, callback=output_file,
-              help="Write rows + speed here.")  # fmt: skip
+@json_option("Write rows + speed here.")
 def bench_pipeline(
     data: Path,
     out: Path,
@@ -48,7 +47,7 @@ def bench_pipeline(
 ) -> None:
     """Run the detector once over --data, every tracker on its output (default and tuned), and print HOTA,
     DetA, AssA, MOTA, IDF1, IDSW, FP, FN with each tracker's time, and the pipeline's frames/s next to the
-    detector's alone (both measured in this run).
+    detector's alone (both measured in this run). Every model runs in PyTorch here, whatever --set backend says.
 
     Example: sctmot bench pipeline --data data/synthswarm/test --out runs/table7 --tune-on data/synthswarm/train
     """

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from sctmot.cli.options import output_file
+from sctmot.cli.options import json_option
 
 
 @click.command("simulator")
@@ -22,16 +22,9 @@ from sctmot.cli.options import output_file
     default=None,
     help="Force this many UAVs per sequence (default: the preset's 2-40 range).",
 )
-@click.option(
-    "--json",
-    "json_path",
-    type=click.Path(dir_okay=False, path_type=Path),
-    default=None,
-    callback=output_file,
-    help="Also write the result as JSON to this file.",
-)
+@json_option("Also write the result as JSON to this file.")
 def bench_simulator(
-    preset: str, size: str, frames: int, sequences: int, seed: int, uavs: int | None, json_path: Path | None
+    preset: str, size: str, frames: int, sequences: int, seed: int, uavs: int | None, json_out: Path | None
 ) -> None:
     """Time SynthSwarm rendering (one OpenCV thread; frames / process CPU time; target >= 50 frames/s/core).
 
@@ -48,7 +41,7 @@ def bench_simulator(
     click.echo(f"  incl. setup     {r['fps_with_scene_setup_per_core']:8.1f} frames/s per core")
     click.echo(f"  ms/frame: render {ms['render']:.2f}, jpeg {ms['jpeg']:.2f}, scene setup {ms['scene_setup']:.2f}")
     click.echo(f"  wall clock      {r['wall_fps']:8.1f} frames/s ({r['machine']})")
-    if json_path is not None:
-        json_path.parent.mkdir(parents=True, exist_ok=True)
-        json_path.write_text(json.dumps(r, indent=2) + "\n")
-        click.echo(f"wrote {json_path}")
+    if json_out is not None:
+        json_out.parent.mkdir(parents=True, exist_ok=True)
+        json_out.write_text(json.dumps(r, indent=2) + "\n")
+        click.echo(f"wrote {json_out}")

@@ -18,6 +18,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -70,6 +71,7 @@ def cached_export(weights: str | Path, input_size: tuple[int, int] | None = None
     h.update(json.dumps([__version__, list(input_size) if input_size else None, fp16]).encode())
     out = cache_dir() / f"{path.stem}-{h.hexdigest()[:16]}.onnx"
     if not out.is_file():
+        print(f"note: exporting {path.name} for onnxruntime (first use only; cached in {out.parent})", file=sys.stderr)
         tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")
         try:
             export_onnx(path, tmp, input_size, fp16)

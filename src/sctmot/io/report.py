@@ -82,9 +82,16 @@ def json_safe(x: Any) -> Any:
 
 def write_json(path: str | Path, doc: Any) -> Path:
     """Write ``doc`` as indented JSON (parent folders created, undefined figures ``null``); returns the path."""
+    import os
+
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(json_safe(doc), indent=2) + "\n")
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")  # renamed into place: a kill never leaves half a report
+    try:
+        tmp.write_text(json.dumps(json_safe(doc), indent=2) + "\n")
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
     return path
 
 
