@@ -13,7 +13,15 @@ import torch
 
 from _detector_helpers import render_dataset
 from sctmot.cli import main
-from sctmot.eval.detection import FrameResult, coco_ap, matched_gt, nms_survivors, size_bin, summarize
+from sctmot.eval.detection import (
+    FrameResult,
+    coco_ap,
+    gt_contrast,
+    matched_gt,
+    nms_survivors,
+    size_bin,
+    summarize,
+)
 from sctmot.io.mot import discover_sequences
 from sctmot.io.weights import load_weights
 from sctmot.models.detector.data import AugmentConfig, FrameIndex, TrainAugment
@@ -42,6 +50,23 @@ def test_recall_per_bin_at_thresholds() -> None:
     assert rep.recall["low@0.1"]["<8"] == 1.0 and rep.recall["low@0.1"][">=8"] == 0.5
     assert rep.recall["high@0.65"]["8-16"] == 0.0 and math.isnan(rep.recall["high@0.65"]["16-32"])
     assert size_bin(np.array([7.99, 8.0, 16.0, 32.0, 32.1])).tolist() == [0, 1, 2, 3, 3]
+
+
+def test_recall_by_contrast_bin() -> None:
+    # a grey frame with one dark 6 px UAV (contrast 0.4), one faint 6 px UAV (0.02) and one faint 20 px UAV
+    img = np.full((60, 120), 128, np.uint8)
+    img[10:16, 10:16] = 26
+    img[10:16, 40:46] = 123
+    img[30:50, 70:90] = 123
+    gt = np.array([[10, 10, 16, 16], [40, 10, 46, 16], [70, 30, 90, 50]], float)
+    c = gt_contrast(img, gt)
+    np.testing.assert_allclose(c, [0.4, 0.0196, 0.0196], atol=1e-3)
+    found = FrameResult(gt, gt[[0, 2]], np.array([0.9, 0.9]), c)  # the faint small one is missed
+    rep = summarize([found], {"low": 0.1})
+    r = rep.recall["low@0.1"]
+    assert r["contrast low"] == 0.5 and r["<8 contrast low"] == 0.0 and r["contrast high"] == 1.0
+    assert math.isnan(r["contrast mid"]) and rep.counts["<8 contrast low"] == 1
+    assert "contrast low" not in summarize([FrameResult(gt, gt, np.ones(3))], {"low": 0.1}).recall["low@0.1"]
 
 
 def test_nms_ceiling_counts_gt_that_nms_would_remove() -> None:

@@ -40,18 +40,56 @@ def size_bin(sizes: np.ndarray) -> np.ndarray:
     return np.searchsorted(_BIN_EDGES, sizes, side="right")
 
 
+#: Contrast bins of a gt UAV against its surroundings (:func:`gt_contrast`): about the lowest quarter of the
+#: SynthSwarm test split's UAVs is ``low`` (quartiles 0.083 / 0.156 / 0.217).
+CONTRAST_BINS = ("low", "mid", "high")
+_CONTRAST_EDGES = np.array([0.08, 0.16])
+
+
+def gt_contrast(image: np.ndarray, gt: np.ndarray) -> np.ndarray:
+    """``(G,)`` contrast of each gt box ``(G, 4)`` xyxy in ``image`` (BGR or grey uint8): the absolute difference
+    of the mean grey level inside the box and in a ring around it (half the box's ``sqrt(w h)`` wide, at least 2
+    px), over 255. A box with no pixel inside the frame has contrast 0.
+
+    Example:
+        >>> img = np.zeros((20, 20), np.uint8); img[8:12, 8:12] = 255
+        >>> gt_contrast(img, np.array([[8.0, 8.0, 12.0, 12.0]])).round(2).tolist()
+        [1.0]
+    """
+    import cv2
+
+    grey = (image if image.ndim == 2 else cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)).astype(np.float64)
+    h, w = grey.shape
+    out = np.zeros(len(gt))
+    for k, (x1, y1, x2, y2) in enumerate(np.asarray(gt, np.float64).reshape(-1, 4)):
+        m = max(2, round(0.5 * np.sqrt(max((x2 - x1) * (y2 - y1), 0.0))))
+        a, b = int(np.clip(np.floor(x1), 0, w)), int(np.clip(np.floor(y1), 0, h))
+        c, d = int(np.clip(np.ceil(x2), 0, w)), int(np.clip(np.ceil(y2), 0, h))
+        if c <= a or d <= b:
+            continue
+        inner = grey[b:d, a:c]
+        outer = grey[max(0, b - m) : min(h, d + m), max(0, a - m) : min(w, c + m)]
+        ring = outer.size - inner.size
+        if ring > 0:
+            out[k] = abs(inner.mean() - (outer.sum() - inner.sum()) / ring) / 255.0
+    return out
+
+
 @dataclass
 class FrameResult:
-    """Ground truth and detections of one frame, corner boxes in original pixels."""
+    """Ground truth and detections of one frame, corner boxes in original pixels; ``contrast`` (optional, ``(G,)``,
+    :func:`gt_contrast`) adds recall by contrast bin to :func:`summarize`."""
 
     gt: np.ndarray
     boxes: np.ndarray
     scores: np.ndarray
+    contrast: np.ndarray | None = None
 
 
 @dataclass
 class DetectorReport:
-    """Aggregate figures; ``recall[thr][bin]`` with bins of :data:`SIZE_BINS` plus ``">=8"`` and ``"all"``.
+    """Aggregate figures; ``recall[thr][bin]`` with bins of :data:`SIZE_BINS` plus ``">=8"`` and ``"all"`` (and
+    ``"contrast low"`` ... and ``"<8 contrast low"`` ... of :data:`CONTRAST_BINS` when every frame has contrasts).
 
     ``nms_ceiling[bin]`` (empty unless :func:`summarize` got ``nms_iou``) is the recall of perfect boxes after NMS.
     """
@@ -169,6 +207,11 @@ def summarize(
     bins = size_bin(np.sqrt((all_gt[:, 2] - all_gt[:, 0]) * (all_gt[:, 3] - all_gt[:, 1])))
     groups = {name: bins == i for i, name in enumerate(SIZE_BINS)}
     groups[">=8"] = bins >= 1
+    if results and all(r.contrast is not None for r in results):  # recall by contrast too, also among < 8 px
+        cbin = np.searchsorted(_CONTRAST_EDGES, np.concatenate([r.contrast for r in results if len(r.gt)]), "right")
+        for i, name in enumerate(CONTRAST_BINS):
+            groups[f"contrast {name}"] = cbin == i
+            groups[f"<8 contrast {name}"] = (cbin == i) & (bins == 0)
     groups["all"] = np.ones(len(bins), dtype=bool)
     recall = {}
     for tname, thr in thresholds.items():
