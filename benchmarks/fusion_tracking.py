@@ -9,7 +9,8 @@ back-end (a fused detector runs only there).
 
 Usage:
     python benchmarks/fusion_tracking.py --seqs data/synthswarm/test \\
-        --detectors detector-nano-synthswarm,runs/fusion/detector-tgstff.safetensors --json runs/fusion/test.json
+        --detectors detector-nano-synthswarm,runs/fusion/detector-tgstff.safetensors [--set tracker.association=iou] \\
+        --json runs/fusion/test.json
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from pathlib import Path
 
 import torch
 
+from sctmot.config import parse_overrides, with_overrides
 from sctmot.eval.detection import FrameResult, gt_contrast, summarize
 from sctmot.eval.mot_metrics import evaluate_tables
 from sctmot.io.mot import MotTable, discover_sequences
@@ -36,14 +38,18 @@ def main() -> None:
     ap.add_argument("--detectors", default="detector-nano-synthswarm")
     ap.add_argument("--limit", type=int, default=None, help="Use the first N sequences.")
     ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="PipelineConfig override for every row, e.g. tracker.association=iou.")  # fmt: skip
     ap.add_argument("--json", default=None)
     args = ap.parse_args()
+    overrides = parse_overrides(args.set, "--set")
     torch.set_num_threads(args.threads)
     seqs = discover_sequences(args.seqs)[: args.limit]
     gts = {s.name: (s.load_gt(), s.info) for s in seqs}
     rows = []
     for spec in args.detectors.split(","):
-        pipe = Pipeline(replace(PipelineConfig(), detector=spec, backend="torch"))  # every row on one back-end
+        cfg = with_overrides(PipelineConfig(), overrides)
+        pipe = Pipeline(replace(cfg, detector=spec, backend="torch"))  # every row on one back-end
         frames, tracks = [], {}
         for s in seqs:
             gt = gts[s.name][0]
@@ -75,7 +81,7 @@ def main() -> None:
         "sctmot.eval.detection.gt_contrast) at the tracker's low threshold (R) and at its high one (high R)"
     )
     if args.json:
-        write_json(args.json, {"seqs": args.seqs, "detectors": args.detectors, "rows": rows})
+        write_json(args.json, {"seqs": args.seqs, "detectors": args.detectors, "set": args.set, "rows": rows})
 
 
 if __name__ == "__main__":

@@ -151,6 +151,25 @@ def test_bad_detections_get_a_clear_error_naming_the_frame(bad, what):
         trk.update(np.array(bad, dtype=float))
 
 
+def test_iou_association_tracks_what_overlaps_and_loses_what_jumps():
+    # the general IoU base (association=iou): 20 px UAVs moving 3 px/frame overlap their forecast box and keep ids
+    gt = linear_scene([(50, 50), (300, 60), (100, 300)], [(3, 1), (-2, 2), (3, -1)], 40, size=20)
+    info = SeqInfo("SYN", 40, 640, 480)
+    assert hota(gt, info, run(make(association="iou", smoothing=0.0), gt_frames(gt, 40))) == pytest.approx(100.0)
+    # a 4 px UAV that starts moving 3 px/frame: IoU 0.14 with its still forecast, then a new id; M_S keeps it
+    x = 100.0 + 3.0 * np.clip(np.arange(30) - 19, 0, None)  # still, then 3 px/frame from frame 21
+    box = np.stack([x - 2, np.full(30, 98.0), np.full(30, 4.0), np.full(30, 4.0)], 1)
+    turn = MotTable.from_arrays(np.arange(1.0, 31), np.ones(30), box)
+    runs = {a: run(make(association=a), gt_frames(turn, 30)) for a in ("iou", "spatial")}
+    ids = {a: {int(i) for o in out for i in o[:, 4]} for a, out in runs.items()}
+    assert len(ids["spatial"]) == 1 and len(ids["iou"]) > 1
+
+
+def test_bad_association_is_one_error():
+    with pytest.raises(SctmotError, match="association = 'giou' must be spatial or iou"):
+        make(association="giou")
+
+
 def test_bad_embeddings_and_config():
     trk = make()
     with pytest.raises(SctmotError, match="frame 1: embeddings must be"):

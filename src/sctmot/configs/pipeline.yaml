@@ -41,4 +41,5 @@ tracker:
   posture_temperature: 0.1
   refind_similarity: 0.9
   refind_radius: 6.0
+  association: spatial
 backend: auto                        # auto (onnxruntime if the export extra is installed), torch, onnxruntime

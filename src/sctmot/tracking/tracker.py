@@ -65,6 +65,9 @@ from sctmot.tracking.similarity import (
 )
 from sctmot.tracking.tracklet import TrackletBank
 
+#: The spatial similarities M_S can be (:attr:`TrackerConfig.association`).
+ASSOCIATIONS = ("spatial", "iou")
+
 
 @dataclass
 class TrackerConfig:
@@ -97,6 +100,10 @@ class TrackerConfig:
         refind_margin: ... and by how much that M_A must exceed the detection's M_A to every other confirmed
             tracklet: where embeddings carry no identity (one look for the whole swarm) nothing is re-found.
         refind_radius: the re-find stage's reach in box sizes (grows with ``sqrt(1 + frames lost)``).
+        association: M_S of the high-confidence and tentative stages: ``spatial`` (SCT-MOT's Gaussian similarity
+            to the forecast centre, :func:`~sctmot.tracking.similarity.spatial_similarity`) or ``iou`` (the IoU of
+            the last box moved to the forecast centre with the detection: the general IoU/score base of the
+            paper's fusion ablation, standing for FairMOT; the same predictor, appearance and stages).
     """
 
     predictor: str = "smtp"
@@ -119,6 +126,7 @@ class TrackerConfig:
     refind_similarity: float = 0.9
     refind_margin: float = 0.05
     refind_radius: float = 6.0
+    association: str = "spatial"
 
     def check(self) -> TrackerConfig:
         """``self`` when every field is in range (NaN fails every range); else one error naming the first field that
@@ -140,6 +148,8 @@ class TrackerConfig:
                 "tracker config: need window >= 2, min_hits >= 1, max_lost >= 1; got "
                 f"window={self.window}, min_hits={self.min_hits}, max_lost={self.max_lost}"
             )
+        if self.association not in ASSOCIATIONS:
+            raise SctmotError(f"tracker config: association = {self.association!r} must be {' or '.join(ASSOCIATIONS)}")
         _check_ranges(self)
         return self
 
@@ -392,11 +402,14 @@ class SCTTracker:
         assert bank is not None
         if len(trk) == 0 or len(det_boxes) == 0:
             return np.zeros((len(trk), len(det_boxes)))
-        predicted, valid = bank.current_predictions()
-        scale = np.sqrt(np.prod(bank.last_size()[trk], axis=1))
-        lost = (self.frame - 1) - bank.last_seen[trk]
-        det_centers = (det_boxes[:, :2] + det_boxes[:, 2:]) / 2
-        m_s = spatial_similarity(predicted[trk], valid[trk], det_centers, scale, lost, self.config.spatial)
+        if self.config.association == "iou":  # the general base: IoU of the moved last box
+            m_s = iou_matrix(self._predicted_boxes(trk), det_boxes)
+        else:
+            predicted, valid = bank.current_predictions()
+            scale = np.sqrt(np.prod(bank.last_size()[trk], axis=1))
+            lost = (self.frame - 1) - bank.last_seen[trk]
+            det_centers = (det_boxes[:, :2] + det_boxes[:, 2:]) / 2
+            m_s = spatial_similarity(predicted[trk], valid[trk], det_centers, scale, lost, self.config.spatial)
         m_a = None
         if embeds is not None and bank.embed_dim:
             c = self.config
