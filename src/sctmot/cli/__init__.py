@@ -63,6 +63,7 @@ def train() -> None:
         "simulator": "sctmot.cli.bench_simulator_cmd:bench_simulator",
         "detector": "sctmot.cli.bench_detector_cmd:bench_detector",
         "pipeline": "sctmot.cli.bench_pipeline_cmd:bench_pipeline",
+        "paper": "sctmot.cli.bench_paper_cmd:bench_paper",
         "appearance": "sctmot.cli.bench_appearance_cmd:bench_appearance",
     },
 )
