@@ -147,7 +147,7 @@ def test_the_onnxruntime_backend_refuses_a_fused_detector_and_unknown_backends()
 
     with pytest.raises(SctmotError, match="runs unfused detector weights"):
         Pipeline(PipelineConfig(backend="onnxruntime", fusion="tgstff"))
-    with pytest.raises(SctmotError, match="expected auto, torch or onnxruntime"):
+    with pytest.raises(SctmotError, match="auto, torch or onnxruntime"):
         Pipeline(PipelineConfig(backend="tensorrt"))
 
 

@@ -102,6 +102,35 @@ class PipelineConfig:
     tracker: TrackerConfig = field(default_factory=TrackerConfig)
     backend: str = "auto"
 
+    def check(self) -> PipelineConfig:
+        """``self`` when every field is in range (the tracker's too), else one error naming the field. The verbs
+        call it as soon as they have read ``--config`` and ``--set``, before any work; :class:`Pipeline` calls it.
+
+        Example:
+            >>> PipelineConfig(min_score=2.0).check()
+            Traceback (most recent call last):
+            ...
+            sctmot.errors.SctmotError: pipeline config: min_score = 2.0 is out of range [0, 1]
+        """
+        from sctmot.export.runtime import BACKENDS
+
+        if not 0 <= self.min_score <= 1:  # NaN fails too
+            raise SctmotError(f"pipeline config: min_score = {self.min_score} is out of range [0, 1]")
+        if self.threads < 0:
+            raise SctmotError(f"pipeline config: threads = {self.threads} must be >= 0 (0: one per core)")
+        if self.backend not in BACKENDS:
+            raise SctmotError(f"pipeline config: backend = {self.backend!r} must be auto, torch or onnxruntime")
+        size = self.input_size
+        if size is not None and not (
+            isinstance(size, (list, tuple))
+            and len(size) == 2
+            and all(isinstance(v, int) and not isinstance(v, bool) and v > 0 and v % 32 == 0 for v in size)
+        ):
+            raise SctmotError(f"pipeline config: input_size = {size!r} must be [W, H], positive multiples of 32")
+        if self.tracker is not None:
+            self.tracker.check()
+        return self
+
 
 @dataclass
 class FrameTracks:
@@ -196,7 +225,7 @@ class Pipeline:
         from sctmot.detectors import OnnxDetector, build_detector, detector_kind
         from sctmot.export import runtime
 
-        self.config = c = config or PipelineConfig()
+        self.config = c = (config or PipelineConfig()).check()
         if c.threads:
             torch.set_num_threads(c.threads)
         onnx = runtime.uses_onnx(c.backend)

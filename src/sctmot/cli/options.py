@@ -157,24 +157,9 @@ def check_device(ctx: click.Context, param: click.Parameter, value: str) -> str:
 
 def check_pipeline_config(cfg: Any) -> Any:
     """``cfg`` (a :class:`~sctmot.pipeline.PipelineConfig` from ``--config`` and ``--set``) when its values are in
-    range, else one error naming the field; the verbs call it before any work."""
-    from sctmot.errors import SctmotError
-
-    if not 0 <= cfg.min_score <= 1:
-        raise SctmotError(f"pipeline config: min_score = {cfg.min_score} is out of range [0, 1]")
-    if cfg.threads < 0:
-        raise SctmotError(f"pipeline config: threads = {cfg.threads} must be >= 0 (0: torch's own)")
-    if cfg.backend not in ("auto", "torch", "onnxruntime"):
-        raise SctmotError(f"pipeline config: backend = {cfg.backend!r} must be auto, torch or onnxruntime")
-    size = cfg.input_size
-    if size is not None and not (
-        isinstance(size, (list, tuple))
-        and len(size) == 2
-        and all(isinstance(v, int) and not isinstance(v, bool) and v > 0 and v % 32 == 0 for v in size)
-    ):
-        raise SctmotError(f"pipeline config: input_size = {size!r} must be [W, H], positive multiples of 32")
-    cfg.tracker.check()
-    return cfg
+    range (:meth:`~sctmot.pipeline.PipelineConfig.check`), else one error naming the field; the verbs call it
+    before any work."""
+    return cfg.check()
 
 
 def recipe_field(name: str, text: str, kind: Any = float) -> Callable:
