@@ -105,3 +105,21 @@ def test_posture_follows_acceleration(kind: str) -> None:
         assert tilt(6.0) > tilt(0.0) + 0.05 and tilt(-6.0) < tilt(0.0) - 0.05
     else:  # tilts its thrust axis: accelerating right lowers the right side
         assert tilt(5.0) > 0.05 and tilt(-5.0) < -0.05
+
+
+def test_identical_look_gives_the_whole_swarm_one_sprite_model() -> None:
+    from dataclasses import replace
+
+    from sctmot.sim.presets import load_preset
+    from sctmot.sim.scene import make_scene, scene_summary
+
+    cfg = replace(load_preset("synthswarm").scene, mixed_types_prob=1.0)  # would mix airframes if it could
+    same = make_scene(replace(cfg, identical_look=True), np.random.default_rng(3), index=1, n_frames=10)
+    assert len(same.models) > 1 and all(m is same.models[0] for m in same.models)
+    assert len(set(same.types)) == 1 and scene_summary(same)["identical_look"] is True
+    mixed = make_scene(cfg, np.random.default_rng(3), index=1, n_frames=10)
+    assert scene_summary(mixed)["identical_look"] is False and len({id(m) for m in mixed.models}) == len(mixed.models)
+    # the same random draws: the swarm size, the first UAV's type and the sky are the other scene's (the geometry
+    # follows the models' spans, so it differs)
+    assert same.n_uav == mixed.n_uav and same.types[0] == mixed.types[0]
+    assert same.background.style == mixed.background.style

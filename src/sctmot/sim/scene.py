@@ -37,6 +37,8 @@ class SceneConfig:
         types: UAV types, cycled by sequence index for the main type and drawn from for mixed swarms
             (repeat a type to weight it; real swarm datasets are mostly quadrotors).
         mixed_types_prob: probability that a swarm mixes types (otherwise one type per sequence).
+        identical_look: every UAV of a swarm is the same sprite model (airframe, colours, span; no mixed swarms): a
+            swarm whose looks carry no identity, where appearance cannot tell its members apart.
         spacing_spans: inclusive range of formation spacing in spans of the largest UAV (shrinks mildly for
             large swarms).
         fixedwing_speedup: speed factor of all-fixed-wing swarms.
@@ -58,6 +60,7 @@ class SceneConfig:
     sprite_clip: tuple[float, float] = (4.0, 60.0)
     types: tuple[str, ...] = ("quadrotor", "hexarotor", "quadrotor", "fixedwing")
     mixed_types_prob: float = 0.25
+    identical_look: bool = False
     spacing_spans: tuple[float, float] = (4.0, 10.0)
     fixedwing_speedup: float = 2.0
     birds: tuple[int, int] = (0, 4)
@@ -187,6 +190,8 @@ def make_scene(
     mixed = rng.random() < cfg.mixed_types_prob
     types = [str(rng.choice(list(cfg.types))) if mixed else primary for _ in range(n)]
     models = [make_model(t, rng) for t in types]
+    if cfg.identical_look:  # the whole swarm takes its first UAV's model (the random stream is unchanged)
+        mixed, types, models = False, [types[0]] * n, [models[0]] * n
     f0 = W / np.deg2rad(cfg.camera.hfov_deg)
     size_mean = float(np.exp(rng.uniform(np.log(cfg.sprite_px[0]), np.log(cfg.sprite_px[1]))))
     span_mean = float(np.mean([m.span_m for m in models]))
@@ -260,7 +265,8 @@ def make_scene(
 def scene_summary(scene: Scene) -> dict[str, object]:
     """JSON-ready description of a scene's conditions (for slicing results by condition).
 
-    Keys: camera mode, sky style, ground, UAV types (per track id), sub-swarm count changes
+    Keys: camera mode, sky style, ground, UAV types (per track id), whether every UAV is one sprite model
+    (``identical_look``), sub-swarm count changes
     (``[frame, groups]`` at frame 1 and at each split/merge, 1-based frames), the main sub-swarm's formation
     changes (``[frame, name]``), blur exposure, noise sigma, JPEG quality and distractor counts.
     """
@@ -275,6 +281,7 @@ def scene_summary(scene: Scene) -> dict[str, object]:
         "fg_clouds": scene.background.fg_alpha is not None,
         "n_uav": scene.n_uav,
         "types": {str(i + 1): t for i, t in enumerate(scene.types)},
+        "identical_look": len(scene.models) > 1 and all(m is scene.models[0] for m in scene.models),
         "groups": [[f + 1, int(g)] for f, g in enumerate(groups) if f == 0 or g != groups[f - 1]],
         "formations": [[f + 1, FORMATIONS[int(k)]] for f, k in enumerate(forms) if f == 0 or k != forms[f - 1]],
         "exposure": round(float(scene.exposure), 3),
