@@ -15,22 +15,14 @@ import numpy as np
 import pytest
 import torch
 
+from _cli_helpers import run_cli
 from sctmot import parallel
-from sctmot.cli import main
 from sctmot.errors import SctmotError
 from sctmot.io import MotTable, SeqInfo, read_gt, write_det, write_gt, write_seqinfo
 from sctmot.io.frames import FrameSource
 from sctmot.parallel import SourceJob, WorkerSetup, one_line, track_job
 from sctmot.pipeline import PipelineConfig, TrackReport, run_track
 from sctmot.sim import simulate_dataset
-
-
-def run_cli(args: list[str]) -> int:
-    try:
-        main(args)
-    except SystemExit as exc:
-        return int(exc.code or 0)
-    return 0
 
 
 @pytest.fixture(scope="module")

@@ -8,6 +8,7 @@ import json
 import numpy as np
 import pytest
 
+from _cli_helpers import run_cli
 from _tracking_helpers import gt_frames, linear_scene
 from sctmot.cli import main
 from sctmot.config import parse_overrides, with_overrides
@@ -33,15 +34,6 @@ def dataset(tmp_path, write_mot_seq):
         write_mot_seq(gt, name=name, size=(320, 240))
         write_det(det_table(gt), tmp_path / "det" / f"{name}.txt")
     return tmp_path / "gt", tmp_path / "det", scenes
-
-
-def run_cli(args: list[str]) -> int:
-    """The exit status of ``sctmot ARGS`` (0 also when ``main`` returns without raising ``SystemExit``)."""
-    try:
-        main(args)
-    except SystemExit as exc:
-        return int(exc.code or 0)
-    return 0
 
 
 def test_track_writes_results_for_every_sequence(dataset, tmp_path, capsys):

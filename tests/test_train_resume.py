@@ -18,9 +18,9 @@ import pytest
 import torch
 from safetensors.torch import load_file
 
+from _cli_helpers import run_cli
 from _detector_helpers import render_dataset
 from _motion_helpers import TINY_EQ, TINY_SMTP, write_swarm_root
-from sctmot.cli import main
 from sctmot.io.mot import discover_sequences
 
 pytestmark = pytest.mark.filterwarnings("ignore::UserWarning")
@@ -206,14 +206,6 @@ def test_fusion_resume_after_a_kill_mid_epoch_gives_the_uninterrupted_weights(im
 
 
 # ---- bad checkpoints and outputs through the CLI: one error line, exit 2 -----------------------------------------
-
-
-def run_cli(args: list[str]) -> int:
-    try:
-        main(args)
-    except SystemExit as exc:
-        return int(exc.code or 0)
-    return 0
 
 
 MOTION = ["train", "motion", "--horizon", "6", "--epochs", "1", "--batch-size", "64", "--threads", "1"]

@@ -230,7 +230,7 @@ class Pipeline:
             torch.set_num_threads(c.threads)
         onnx = runtime.uses_onnx(c.backend)
         ours = detector is None and detector_kind(c.detector) == "sctmot"
-        if ours and onnx and (c.backend == "onnxruntime" or runtime.fused_module(c.detector, c.fusion) is None):
+        if ours and runtime.detector_on_onnx(c.backend, c.detector, c.fusion):
             detector = OnnxDetector(runtime.onnx_detector(c.detector, c.input_size, c.fusion), threads=c.threads)
         self.detector = build_detector(detector if detector is not None else c.detector, c.input_size, c.fusion)
         if appearance is None:

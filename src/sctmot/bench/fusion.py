@@ -11,7 +11,6 @@ low (``R``) and high (``H``) thresholds per ``sqrt(w h)`` bin and for low-contra
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -39,19 +38,13 @@ FUSION_COLUMNS = [
 ]  # fmt: skip
 
 
-def fusion_row(
-    detector: str,
-    seqs: list[Sequence],
-    overrides: dict[str, Any] | None = None,
-    progress: Callable[[int], None] | None = None,
-) -> dict[str, Any]:
+def fusion_row(detector: str, seqs: list[Sequence], overrides: dict[str, Any] | None = None) -> dict[str, Any]:
     """One row of the ablation: ``detector`` (weights) in the whole pipeline over ``seqs`` (with images and gt).
 
     Args:
         detector: the detector's weights (a path or a bundled name).
         seqs: the scored sequences.
         overrides: :class:`~sctmot.pipeline.PipelineConfig` fields (dotted) for this row.
-        progress: called with 1 after each frame.
     """
     cfg = with_overrides(PipelineConfig(), dict(overrides or {}))
     pipe = Pipeline(replace(cfg, detector=detector, backend="torch"))
@@ -64,8 +57,6 @@ def fusion_row(
             d, g = out.detections, gt_xyxy(gt.at_frame(out.frame))
             frames.append(FrameResult(g, d[:, :4], d[:, 4], gt_contrast(image, g)))
             parts.append(out.table())
-            if progress is not None:
-                progress(1)
         tracks[s.name] = MotTable.concat(parts) if parts else MotTable.empty()
     hi, lo = pipe.tracker.config.high_thresh, pipe.tracker.config.low_thresh
     rep = summarize(frames, {"low": lo, "high": hi})

@@ -108,7 +108,7 @@ def run_paper_bench(
     """
     out = Path(out)
     t7, t4 = T7_TRACKERS, T4_TRACKERS
-    fusion_rows: dict[str, tuple[str, dict[str, Any]]] = {}
+    fusion_rows: dict[str, tuple[str, dict[str, Any]]] = {name: (w, {}) for name, w in (fusion or {}).items()}
     if quick:
         from sctmot.sim import simulate_dataset
 
@@ -117,8 +117,6 @@ def run_paper_bench(
             simulate_dataset(data, "mini", seed=0, sequences=2, frames=30)
         t7, t4 = "sctmot,bytetrack", "sctmot+smtp,sctmot+kalman"
         fusion_rows = {"tgstff (untrained)": (PipelineConfig().detector, {"fusion": "tgstff"})}
-    else:
-        fusion_rows = {name: (weights, {}) for name, weights in (fusion or {}).items()}
     assert data is not None
     seqs = with_images(discover_sequences(data), "the detector runs on frames")
     report = PaperReport()

@@ -9,7 +9,6 @@ import click
 from sctmot.bench import DEFAULT_TRACKERS
 from sctmot.cli.options import (
     appearance_options,
-    check_pipeline_config,
     json_option,
     set_option,
     split_option,
@@ -57,7 +56,7 @@ def bench_pipeline(
     from sctmot.pipeline import load_pipeline_config
 
     cfg = with_appearance(load_pipeline_config(config, parse_overrides(overrides, "--set")), appearance, no_appearance)
-    check_pipeline_config(cfg)
+    cfg.check()
     check_output_dir(out)
     report = run_pipeline_bench(data, out, split, trackers, cfg, tune_on, tune_seqs)
     click.echo(report.format())

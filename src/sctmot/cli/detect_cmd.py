@@ -86,8 +86,7 @@ def detect(
         torch.set_num_threads(threads)
     seqs = discover_roots([seqs_root], split, "--seqs")
     check_output_dir(out)
-    ours = detector is None and runtime.uses_onnx(backend)
-    if ours and (backend == "onnxruntime" or runtime.fused_module(weights) is None):
+    if detector is None and runtime.detector_on_onnx(backend, weights):
         from sctmot.detectors import OnnxDetector
 
         model = OnnxDetector(runtime.onnx_detector(weights, input_size), threads=threads or 0)

@@ -155,13 +155,6 @@ def check_device(ctx: click.Context, param: click.Parameter, value: str) -> str:
     return value
 
 
-def check_pipeline_config(cfg: Any) -> Any:
-    """``cfg`` (a :class:`~sctmot.pipeline.PipelineConfig` from ``--config`` and ``--set``) when its values are in
-    range (:meth:`~sctmot.pipeline.PipelineConfig.check`), else one error naming the field; the verbs call it
-    before any work."""
-    return cfg.check()
-
-
 def recipe_field(name: str, text: str, kind: Any = float) -> Callable:
     """An option of a ``train`` verb that overrides its recipe's field only when given (default: the recipe's)."""
     return click.option(name, type=kind, default=None, help=f"{text} Default: the recipe's.")

@@ -17,7 +17,6 @@ import click
 from sctmot.cli.options import (
     FiniteFloat,
     appearance_options,
-    check_pipeline_config,
     input_size_option,
     set_option,
     split_option,
@@ -154,7 +153,7 @@ def track(
     if predictor is not None and weights is None:
         params["tracker.weights"] = None  # a swapped predictor does not inherit the config's weights file
     cfg = load_pipeline_config(config, params)
-    cfg = check_pipeline_config(with_appearance(cfg, appearance, no_appearance))
+    cfg = with_appearance(cfg, appearance, no_appearance).check()
     if ray_address is not None and engine != "ray":
         raise click.UsageError("--ray-address needs --engine ray")
     report = run_track(items, out, cfg, detections, save_video, split, workers=workers, engine=engine,

@@ -35,6 +35,7 @@ __all__ = [
     "cache_dir",
     "cached_export",
     "check_backend",
+    "detector_on_onnx",
     "fused_module",
     "onnx_appearance",
     "onnx_detector",
@@ -211,6 +212,15 @@ def fused_module(weights: str | Path, fusion: str | None = None) -> str | None:
     unfused = (None, "none", "identity")
     own = load_weights(weights, kinds=("detector",)).config.get("fusion", "identity")
     return own if own not in unfused else fusion if fusion not in unfused else None
+
+
+def detector_on_onnx(backend: str, weights: str | Path, fusion: str | None = None) -> bool:
+    """Whether our detector ``weights`` run from their export on ``backend``: ``onnxruntime`` always (a fused one
+    is then refused by :func:`onnx_detector`), ``auto`` when the export extra is installed and the weights are
+    unfused (a fused detector stays in PyTorch), ``torch`` never."""
+    if not uses_onnx(backend):
+        return False
+    return backend == "onnxruntime" or fused_module(weights, fusion) is None
 
 
 def onnx_detector(weights: str | Path, input_size: tuple[int, int] | None = None, fusion: str | None = None) -> Path:
