@@ -15,12 +15,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import multiprocessing as mp
 import os
 import platform
 import subprocess
 import sys
-import time
 
 #: setting -> (backend, threads, environment, onnxruntime spinning). "torch 2 threads" (OpenMP spinning) is torch
 #: eager as it ran before the policy; the last row is whatever the pipeline's defaults build, as the CLI runs it.
@@ -35,12 +33,6 @@ SETTINGS = {
     "sctmot default": ("default", 0, PASSIVE, False),
 }
 BASELINE = "torch 2 threads"
-
-
-def _burn() -> None:
-    x = 0
-    while True:
-        x = (x * 1103515245 + 12345) % 2**31
 
 
 def worker(setting: str, frames: int) -> None:
@@ -98,17 +90,14 @@ def main() -> None:
     args = ap.parse_args()
     if args.worker:
         return worker(args.worker, args.frames)
+    from sctmot.bench.timer import busy_load
     from sctmot.export.runtime import cached_export
     from sctmot.io.report import Column, format_table, write_json
 
     cached_export("detector-nano-synthswarm")  # exported once, before any timing
     rows = []
     for phase in ("quiet", "loaded"):
-        procs = [mp.Process(target=_burn, daemon=True) for _ in range(args.load if phase == "loaded" else 0)]
-        for p in procs:
-            p.start()
-        time.sleep(0.5)
-        try:
+        with busy_load(args.load if phase == "loaded" else 0):
             times: dict[str, list[float]] = {s: [] for s in SETTINGS}
             kind: dict[str, str] = {}
             for _ in range(args.rounds):
@@ -116,9 +105,6 @@ def main() -> None:
                     out = run(s, args.frames)
                     times[s].append(out["ms"])
                     kind[s] = out["detector"]
-        finally:
-            for p in procs:
-                p.terminate()
         rows += [{"phase": phase, "setting": s, "detector": kind[s], "ms": min(t), "runs": t} for s, t in times.items()]
     base = {r["phase"]: r["ms"] for r in rows if r["setting"] == BASELINE}
     quiet = {r["setting"]: r["ms"] for r in rows if r["phase"] == "quiet"}

@@ -14,21 +14,15 @@ Usage:
 from __future__ import annotations
 
 import argparse
-import multiprocessing as mp
 import os
 import platform
 
 import torch
 
 from sctmot.bench.backend import load_bench_inputs, perturbed_frames, run_tracker
+from sctmot.bench.timer import busy_load
 from sctmot.io.report import Column, format_table, write_json
 from sctmot.tracking import SCTTracker, TrackerConfig, shared_predictor
-
-
-def _burn() -> None:
-    x = 0
-    while True:
-        x = (x * 1103515245 + 12345) % 2**31
 
 
 def time_setting(frames, threads: int, rounds: int) -> float:
@@ -56,16 +50,8 @@ def main() -> None:
     pool = torch.get_num_threads()
     rows = []
     for phase in ("quiet", "loaded"):
-        procs = []
-        if phase == "loaded":
-            procs = [mp.Process(target=_burn, daemon=True) for _ in range(args.load)]
-            for p in procs:
-                p.start()
-        try:
+        with busy_load(args.load if phase == "loaded" else 0):
             one, default = time_setting(frames, 1, args.rounds), time_setting(frames, 0, args.rounds)
-        finally:
-            for p in procs:
-                p.terminate()
         rows.append({"phase": phase, "one": one, "pool": default, "ratio": default / one})
     cols = [
         Column("phase", width=8, fmt="", align="<"),

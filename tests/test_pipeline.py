@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+import threading
 from pathlib import Path
 
 import cv2
@@ -98,6 +100,59 @@ def test_a_failure_mid_video_leaves_the_results_of_the_frames_done(clip, pipe, t
     info = discover_sequences(clip)[0].info
     res = read_results(tmp_path / "c.txt", info)  # a valid file
     assert len(res) and res.frame.max() <= 10
+
+
+@pytest.mark.parametrize("overlap", [True, False])
+def test_every_frame_before_a_failure_is_tracked_and_handed_on(clip, overlap):
+    pipe = Pipeline(dataclasses.replace(CV, overlap=overlap))
+    done = []
+    with pytest.raises(SctmotError, match="frame 11: cannot decode"):
+        for out in pipe.run(_Breaks(MotSequenceSource(clip), 10)):
+            done.append(out.frame)
+    assert done == list(range(1, 11))  # the look-ahead's frame 10 is finished before the error surfaces
+
+
+class _Recording:
+    """A callable detector that notes which thread ran it (boxes from the bundled detector)."""
+
+    def __init__(self, detector) -> None:
+        self.detector, self.threads = detector, set()
+
+    def __call__(self, image: np.ndarray):
+        self.threads.add(threading.current_thread().name)
+        return self.detector.detect(image)
+
+
+def test_overlap_detects_in_a_second_thread_with_the_same_results(clip, pipe):
+    serial = [pipe.step(img, f) for f, img in (pipe.reset() or MotSequenceSource(clip))]
+    rec = _Recording(pipe.detector)
+    overlapped = Pipeline(CV, detector=rec)
+    out = list(overlapped.run(clip))
+    assert {t.split("_")[0] for t in rec.threads} == {"sctmot-detect"}
+    assert [o.frame for o in out] == [o.frame for o in serial] == list(range(1, 25))
+    for a, b in zip(serial, out, strict=True):
+        assert np.array_equal(a.tracks, b.tracks) and np.array_equal(a.detections, b.detections)
+    rec.threads.clear()
+    off = Pipeline(dataclasses.replace(CV, overlap=False), detector=rec)
+    assert all(np.array_equal(a.tracks, b.tracks) for a, b in zip(serial, off.run(clip), strict=True))
+    assert rec.threads == {threading.current_thread().name}
+
+
+def test_a_run_stopped_early_leaves_the_pipeline_usable(clip, pipe):
+    first = pipe.run(clip)
+    next(first)
+    first.close()  # the caller breaks out of its loop: the look-ahead thread is joined
+    assert len(list(pipe.run(clip))) == 24
+
+
+def test_a_frame_of_another_size_mid_run_ends_it_after_the_frames_before(pipe):
+    frames = [(1, np.zeros((96, 160, 3), np.uint8)), (2, np.zeros((96, 160, 3), np.uint8)),
+              (3, np.zeros((96, 128, 3), np.uint8))]  # fmt: skip
+    done = []
+    with pytest.raises(SctmotError, match="frame 3: size 128x96 differs"):
+        for out in pipe.run(frames):
+            done.append(out.frame)
+    assert done == [1, 2]
 
 
 def test_reset_between_sources_restarts_ids(clip, pipe):

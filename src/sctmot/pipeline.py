@@ -90,6 +90,9 @@ class PipelineConfig:
             (:mod:`sctmot.export.runtime`). Outputs match PyTorch's to float32 rounding; faster on the CPU, quiet
             or busy (BENCHMARKS.md, "onnxruntime back-end"). Other detectors (``.onnx``, ultralytics, callables) run
             as they are.
+        overlap: in :meth:`Pipeline.frames` and :meth:`Pipeline.run`, detect frame t+1 in a second thread while
+            frame t is tracked (the same results; ignored for a detector whose fusion reads track priors, which
+            need frame t's tracks first). ``False``: one thread, frame after frame.
     """
 
     detector: str = DEFAULT_DETECTOR
@@ -101,6 +104,7 @@ class PipelineConfig:
     appearance: str | None = DEFAULT_APPEARANCE
     tracker: TrackerConfig = field(default_factory=TrackerConfig)
     backend: str = "auto"
+    overlap: bool = True
 
     def check(self) -> PipelineConfig:
         """``self`` when every field is in range (the tracker's too), else one error naming the field. The verbs
@@ -262,16 +266,79 @@ class Pipeline:
     def step(self, image: np.ndarray, frame: int | None = None) -> FrameTracks:
         """Detect and track one ``(H, W, 3)`` uint8 BGR frame; ``frame`` defaults to the previous one + 1."""
         frame = self.frame + 1 if frame is None else int(frame)
+        self._check_size(image, frame)
+        self._compensate(image)
+        priors = self._priors(self._size) if self.detector.uses_priors else None
+        return self._track(image, frame, *self.detector.detect(image, priors))
+
+    def run(self, source: str | Path | Iterable[tuple[int, np.ndarray]]) -> Iterator[FrameTracks]:
+        """:meth:`step` over every frame of ``source`` (a video file, image folder or MOT sequence, or any iterable
+        of ``(frame number, image)`` such as a :class:`~sctmot.io.frames.FrameSource`), after :meth:`reset`."""
+        for out, _ in self.frames(source):
+            yield out
+
+    def frames(self, source: str | Path | Iterable[tuple[int, np.ndarray]]) -> Iterator[tuple[FrameTracks, np.ndarray]]:
+        """:meth:`run` with each frame's image next to its result (for drawing).
+
+        With ``config.overlap`` and a detector that reads no track priors, frame t+1 is detected in a second
+        thread while frame t is embedded, tracked and handed to the caller: the same results as :meth:`step` frame
+        by frame, in less time where the detector leaves a core idle (BENCHMARKS.md, "Pipeline vs detector").
+        """
+        frames = open_frames(source) if isinstance(source, (str, Path)) else source
+        self.reset()
+        if not self.config.overlap or self.detector.uses_priors:
+            for f, image in frames:
+                yield self.step(image, f), image
+            return
+        yield from self._overlapped(frames)
+
+    def _overlapped(self, frames: Iterable[tuple[int, np.ndarray]]) -> Iterator[tuple[FrameTracks, np.ndarray]]:
+        """:meth:`frames` with a one-frame detection look-ahead in a worker thread. A frame that fails to read
+        or has the wrong size ends the run after the frame before it is tracked and handed on."""
+        from concurrent.futures import Future, ThreadPoolExecutor
+
+        def finish(f: int, image: np.ndarray, detected: Future) -> tuple[FrameTracks, np.ndarray]:
+            boxes, scores = detected.result()
+            self._compensate(image)
+            return self._track(image, f, boxes, scores), image
+
+        it = iter(frames)
+        pending: tuple[int, np.ndarray, Future] | None = None
+        with ThreadPoolExecutor(1, thread_name_prefix="sctmot-detect") as pool:
+            while True:
+                try:
+                    f, image = next(it)
+                    self._check_size(image, f)
+                except StopIteration:
+                    break
+                except Exception:
+                    if pending is not None:
+                        yield finish(*pending)
+                    raise
+                detected = pool.submit(self.detector.detect, image)  # runs while `pending` is tracked
+                if pending is not None:
+                    yield finish(*pending)
+                pending = (f, image, detected)
+            if pending is not None:
+                yield finish(*pending)
+
+    def _check_size(self, image: np.ndarray, frame: int) -> None:
+        """Fix the video's frame size on its first frame (the tracker's image size); reject a frame of another."""
         size = (int(image.shape[1]), int(image.shape[0]))
         if self._size is None:
             self._size = size
             self.tracker.reset(size)
         elif size != self._size:
             raise SctmotError(f"frame {frame}: size {size[0]}x{size[1]} differs from the video's {self._size}")
+
+    def _compensate(self, image: np.ndarray) -> None:
+        """Warp the tracklets by the camera motion from the previous frame to ``image`` (when CMC is on)."""
         if self.cmc.config.method != "none":
             self.tracker.apply_camera_motion(self.cmc.estimate(image))
-        priors = self._priors(size) if self.detector.uses_priors else None
-        boxes, scores = self.detector.detect(image, priors)
+
+    def _track(self, image: np.ndarray, frame: int, boxes: np.ndarray, scores: np.ndarray) -> FrameTracks:
+        """Everything after detection for one frame: embed the confident detections, update the tracker, mask the
+        tracks out of CMC's next estimate, record TG-STFF's RoI history."""
         keep = scores >= self.config.min_score
         dets = file_precision(boxes[keep], scores[keep])
         embeds = None
@@ -281,22 +348,9 @@ class Pipeline:
         if self.cmc.config.method != "none":
             self.cmc.mask_boxes(tracks[:, :4])
         if self.roi_history is not None:
-            self._record_history(tracks, size)
+            self._record_history(tracks, self._size)
         self.frame = frame
         return FrameTracks(frame, tracks, self.tracker.coasting.copy(), dets)
-
-    def run(self, source: str | Path | FrameSource) -> Iterator[FrameTracks]:
-        """:meth:`step` over every frame of ``source`` (a video file, image folder or MOT sequence), after
-        :meth:`reset`."""
-        for out, _ in self.frames(source):
-            yield out
-
-    def frames(self, source: str | Path | FrameSource) -> Iterator[tuple[FrameTracks, np.ndarray]]:
-        """:meth:`run` with each frame's image next to its result (for drawing)."""
-        frames = source if isinstance(source, FrameSource) else open_frames(source)
-        self.reset()
-        for f, image in frames:
-            yield self.step(image, f), image
 
     def _letterbox(self, image_size: tuple[int, int]) -> Any:
         from sctmot.models.detector import Letterbox

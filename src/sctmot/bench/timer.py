@@ -1,4 +1,5 @@
-"""The one timer of every speed figure: a :class:`Stopwatch` that accumulates, and :func:`median_time`.
+"""The one timer of every speed figure: a :class:`Stopwatch` that accumulates, :func:`median_time`, and
+:func:`busy_load` for the loaded half of a quiet/loaded pair.
 
 Speed figures on a shared machine are ratios against a baseline timed in the same run; the median of repeats
 (:func:`median_time`) resists other jobs' bursts. A :class:`Stopwatch` adds up the time spent in the code run
@@ -18,11 +19,13 @@ Example:
 
 from __future__ import annotations
 
+import contextlib
+import multiprocessing as mp
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from typing import Any
 
-__all__ = ["Stopwatch", "median_time"]
+__all__ = ["Stopwatch", "busy_load", "median_time"]
 
 
 class Stopwatch:
@@ -62,3 +65,26 @@ def median_time(fn: Callable[[], Any], repeats: int, warmup: int = 0, sync: Call
         times.append(time.perf_counter() - t)
     times.sort()
     return times[len(times) // 2]
+
+
+def _burn() -> None:
+    x = 0
+    while True:
+        x = (x * 1103515245 + 12345) % 2**31
+
+
+@contextlib.contextmanager
+def busy_load(processes: int, settle: float = 0.5) -> Iterator[None]:
+    """Run the block beside ``processes`` busy-looping processes (each keeps one core busy, as another user's job
+    would), started ``settle`` seconds before it and terminated after it; ``0``: a quiet run."""
+    procs = [mp.Process(target=_burn, daemon=True) for _ in range(processes)]
+    for p in procs:
+        p.start()
+    if procs:
+        time.sleep(settle)
+    try:
+        yield
+    finally:
+        for p in procs:
+            p.terminate()
+            p.join()

@@ -43,3 +43,4 @@ tracker:
   refind_radius: 6.0
   association: spatial
 backend: auto                        # auto (onnxruntime if the export extra is installed), torch, onnxruntime
+overlap: true                        # detect frame t+1 in a second thread while frame t is tracked (same results)

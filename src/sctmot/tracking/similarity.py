@@ -169,12 +169,14 @@ def appearance_similarity(
     import torch
 
     from sctmot.models.appearance import posture_attention
+    from sctmot.models.threads import intra_op_threads
 
     k, n = bank.shape[0], det_embeds.shape[0]
     if k == 0 or n == 0 or weight == 0:
         return np.ones((k, n))
     valid = torch.from_numpy(bank_valid)
-    pooled = posture_attention(torch.from_numpy(_unit(bank)), valid, temperature).numpy()  # (K, n, d)
+    with intra_op_threads(1):  # a few small ops: half the time of waking a pool, the same numbers
+        pooled = posture_attention(torch.from_numpy(_unit(bank)), valid, temperature).numpy()  # (K, n, d)
     cos = np.einsum("jpd,kpd->kj", _unit(det_embeds), pooled) / det_embeds.shape[1]  # (K, N), mean over parts
     m_a = ((1.0 + cos) / 2.0) ** weight
     return np.where(bank_valid.any(1, keepdims=True), m_a, 1.0)
