@@ -207,10 +207,10 @@ def fused_module(weights: str | Path, fusion: str | None = None) -> str | None:
     """The fusion module (TG-STFF, IMA) our detector ``weights`` hold or ``fusion`` asks for, else ``None``.
     onnxruntime runs unfused weights only: a fusion's inputs change every frame, and the export of weights that
     hold one is refused even when ``fusion`` is ``none``."""
-    from sctmot.io.weights import load_weights
+    from sctmot.io.weights import read_header
 
     unfused = (None, "none", "identity")
-    own = load_weights(weights, kinds=("detector",)).config.get("fusion", "identity")
+    own = read_header(weights, kinds=("detector",))[2].get("fusion", "identity")
     return own if own not in unfused else fusion if fusion not in unfused else None
 
 

@@ -45,7 +45,15 @@ from sctmot.errors import SctmotError
 if TYPE_CHECKING:
     import torch
 
-__all__ = ["BUNDLED_DIR", "WeightsFile", "bundled_weights", "load_weights", "resolve_weights", "save_weights"]
+__all__ = [
+    "BUNDLED_DIR",
+    "WeightsFile",
+    "bundled_weights",
+    "load_weights",
+    "read_header",
+    "resolve_weights",
+    "save_weights",
+]
 
 BUNDLED_DIR = Path(str(resources.files("sctmot") / "weights"))
 FORMAT = "sctmot"
@@ -119,15 +127,22 @@ def read_metadata(name_or_path: str | Path) -> tuple[Path, dict[str, str]]:
         raise SctmotError(f"{path}: not a readable safetensors file ({_first_line(exc)})") from None
 
 
-def load_weights(name_or_path: str | Path, kinds: Iterable[str] | None = None) -> WeightsFile:
-    """Read a weights file (path or bundled name), checking that it holds one of ``kinds`` (any when ``None``)."""
-    from safetensors.torch import load_file
-
+def read_header(name_or_path: str | Path, kinds: Iterable[str] | None = None) -> tuple[Path, str, dict, dict]:
+    """``(path, kind, config, info)`` of a weights file's header (tensors are not read), checking that it holds
+    one of ``kinds`` (any when ``None``)."""
     path, meta = read_metadata(name_or_path)
     kind, config, info = _parse(path, meta)
     allowed = None if kinds is None else tuple(kinds)
     if allowed is not None and kind not in allowed:
         raise SctmotError(f"{path}: holds {kind!r} weights, expected {' or '.join(allowed)}")
+    return path, kind, config, info
+
+
+def load_weights(name_or_path: str | Path, kinds: Iterable[str] | None = None) -> WeightsFile:
+    """Read a weights file (path or bundled name), checking that it holds one of ``kinds`` (any when ``None``)."""
+    from safetensors.torch import load_file
+
+    path, kind, config, info = read_header(name_or_path, kinds)
     try:
         tensors = load_file(str(path))
     except Exception as exc:

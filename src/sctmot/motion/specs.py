@@ -21,7 +21,7 @@ from collections.abc import Iterable
 from pathlib import Path
 
 from sctmot.errors import SctmotError
-from sctmot.io.weights import read_metadata
+from sctmot.io.weights import read_header
 from sctmot.motion.base import PREDICTORS, MotionPredictor, build_predictor
 from sctmot.motion.learned import LearnedPredictor, is_learned
 
@@ -42,11 +42,7 @@ def parse_weight_specs(items: Iterable[str], flag: str = "--weights") -> dict[st
 
 
 def _kind_of(path: str) -> str:
-    resolved, meta = read_metadata(path)
-    kind = meta.get("kind") or ("detector" if meta.get("format") == "sctmot-detector" else "")
-    if not kind:
-        raise SctmotError(f"{resolved}: not an sctmot weights file (no kind/config metadata)")
-    return kind
+    return read_header(path)[1]
 
 
 def load_labelled(name: str, path: str | Path) -> LearnedPredictor:
