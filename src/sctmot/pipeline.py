@@ -297,6 +297,8 @@ class Pipeline:
         or has the wrong size ends the run after the frame before it is tracked and handed on."""
         from concurrent.futures import Future, ThreadPoolExecutor
 
+        import torch
+
         def finish(f: int, image: np.ndarray, detected: Future) -> tuple[FrameTracks, np.ndarray]:
             boxes, scores = detected.result()
             self._compensate(image)
@@ -304,7 +306,10 @@ class Pipeline:
 
         it = iter(frames)
         pending: tuple[int, np.ndarray, Future] | None = None
-        with ThreadPoolExecutor(1, thread_name_prefix="sctmot-detect") as pool:
+        # the worker's torch threads are fixed when it starts: this thread's setting, not whatever a small model's
+        # one-thread block (sctmot.threads) has set globally at the moment of its first op
+        threads = torch.get_num_threads()
+        with ThreadPoolExecutor(1, "sctmot-detect", torch.set_num_threads, (threads,)) as pool:
             while True:
                 try:
                     f, image = next(it)
