@@ -8,7 +8,9 @@ detector's output, with the pipeline's speed next to the detector's alone.
 3. Pipeline frames/s = frames / (detector time + the sctmot row's tracker time), both measured in this run; the
    ratio to detector-only frames/s says what tracking costs on top of detection. The sctmot rows track as the
    pipeline does, with its camera-motion compensation and, when the config names one, its appearance branch (both
-   timed with the tracker); the baselines track without.
+   timed with the tracker); the baselines track without. The sum is the frame-after-frame cost: ``sctmot track``
+   detects the next frame while tracking this one (``PipelineConfig.overlap``), which only
+   ``benchmarks/pipeline_speed.py`` times.
 
 Every model runs on the PyTorch back-end here, whatever the config's ``backend`` (the baselines' trackers are
 PyTorch and NumPy too); ``benchmarks/pipeline_speed.py`` times the real ``Pipeline`` per back-end.

@@ -46,7 +46,8 @@ def bench_pipeline(
 ) -> None:
     """Run the detector once over --data, every tracker on its output (default and tuned), and print HOTA,
     DetA, AssA, MOTA, IDF1, IDSW, FP, FN with each tracker's time, and the pipeline's frames/s next to the
-    detector's alone (both measured in this run). Every model runs in PyTorch here, whatever --set backend says.
+    detector's alone (both measured in this run; the pipeline's as detector + tracker time, frame after frame,
+    while `sctmot track` overlaps the two). Every model runs in PyTorch here, whatever --set backend says.
 
     Example: sctmot bench pipeline --data data/synthswarm/test --out runs/table7 --tune-on data/synthswarm/train
     """
