@@ -9,6 +9,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
+import torch
 
 from sctmot.cli import main
 from sctmot.errors import SctmotError
@@ -138,11 +139,71 @@ def test_overlap_detects_in_a_second_thread_with_the_same_results(clip, pipe):
     assert rec.threads == {threading.current_thread().name}
 
 
+def _detect_threads() -> list[threading.Thread]:
+    return [t for t in threading.enumerate() if t.name.startswith("sctmot-detect")]
+
+
 def test_a_run_stopped_early_leaves_the_pipeline_usable(clip, pipe):
     first = pipe.run(clip)
     next(first)
+    assert _detect_threads()
     first.close()  # the caller breaks out of its loop: the look-ahead thread is joined
+    assert not _detect_threads()
     assert len(list(pipe.run(clip))) == 24
+
+
+def test_frame_numbers_are_read_as_step_reads_them(clip, pipe):
+    images = [img for _, img in MotSequenceSource(clip)][:6]
+    given = [np.int64(1), 2.0, None, "4", None, 6]  # None: the previous + 1
+    out = list(pipe.run(zip(given, images, strict=True)))
+    assert [o.frame for o in out] == list(range(1, 7)) and all(type(o.frame) is int for o in out)
+    assert all(len(o.table()) == len(o.tracks) for o in out)
+
+
+def test_a_source_that_refills_one_buffer_is_an_error_not_wrong_tracks(clip, pipe):
+    buf = np.zeros_like(next(iter(MotSequenceSource(clip)))[1])
+
+    def refilled():
+        for f, img in MotSequenceSource(clip):
+            buf[:] = img
+            yield f, buf
+
+    with pytest.raises(SctmotError, match="frame 2: the source handed back the previous frame's image buffer"):
+        list(pipe.run(refilled()))
+    serial = Pipeline(dataclasses.replace(CV, overlap=False))
+    assert len(list(serial.run(refilled()))) == 24  # frame after frame a refilled buffer is fine
+
+
+def test_a_detector_error_ends_the_run_after_the_frames_before(clip, pipe):
+    def detect(image):
+        detect.calls += 1
+        if detect.calls == 4:
+            raise SctmotError("detector failed on frame 4")
+        return pipe.detector.detect(image)
+
+    detect.calls = 0
+    done = []
+    with pytest.raises(SctmotError, match="detector failed on frame 4"):
+        for out in Pipeline(CV, detector=detect).run(clip):
+            done.append(out.frame)
+    assert done == [1, 2, 3]
+
+
+def test_the_detection_thread_runs_in_the_callers_grad_mode(clip, pipe):
+    modes = set()
+
+    def detect(image):
+        modes.add(torch.is_grad_enabled())
+        return pipe.detector.detect(image)
+
+    with torch.no_grad():
+        list(Pipeline(CV, detector=detect).run(clip))
+    assert modes == {False}
+
+
+def test_a_camera_index_is_opened_as_a_camera(pipe):
+    with pytest.raises(SctmotError, match="camera"):
+        list(pipe.run(97))  # no such camera: one error, not "'int' object is not iterable"
 
 
 def test_a_frame_of_another_size_mid_run_ends_it_after_the_frames_before(pipe):

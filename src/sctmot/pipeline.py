@@ -25,6 +25,8 @@ Example:
 
 from __future__ import annotations
 
+import os
+import threading
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -245,6 +247,7 @@ class Pipeline:
             tracker = SCTTracker(tracker_config(c.tracker, self.appearance), predictor=predictor)
         self.tracker = tracker
         self.cmc = CameraMotion(c.cmc)
+        self._detecting = threading.Lock()  # one detection at a time: step() and frames()' worker share the model
         self.roi_history = None  # TG-STFF's F_D (Eq. 12), when the detector's fusion reads RoI histories
         fusion = getattr(getattr(self.detector, "model", None), "fusion", None)
         if self.detector.uses_priors and getattr(fusion, "uses_history", False):
@@ -269,22 +272,29 @@ class Pipeline:
         self._check_size(image, frame)
         self._compensate(image)
         priors = self._priors(self._size) if self.detector.uses_priors else None
-        return self._track(image, frame, *self.detector.detect(image, priors))
+        with self._detecting:  # a suspended frames() may still be detecting its next frame
+            boxes, scores = self.detector.detect(image, priors)
+        return self._track(image, frame, boxes, scores)
 
-    def run(self, source: str | Path | Iterable[tuple[int, np.ndarray]]) -> Iterator[FrameTracks]:
-        """:meth:`step` over every frame of ``source`` (a video file, image folder or MOT sequence, or any iterable
-        of ``(frame number, image)`` such as a :class:`~sctmot.io.frames.FrameSource`), after :meth:`reset`."""
+    def run(self, source: str | int | os.PathLike | Iterable[tuple[int, np.ndarray]]) -> Iterator[FrameTracks]:
+        """:meth:`step` over every frame of ``source`` (a video file, image folder, MOT sequence or camera index, or
+        any iterable of ``(frame number, image)`` such as a :class:`~sctmot.io.frames.FrameSource`), after
+        :meth:`reset`."""
         for out, _ in self.frames(source):
             yield out
 
-    def frames(self, source: str | Path | Iterable[tuple[int, np.ndarray]]) -> Iterator[tuple[FrameTracks, np.ndarray]]:
+    def frames(
+        self, source: str | int | os.PathLike | Iterable[tuple[int, np.ndarray]]
+    ) -> Iterator[tuple[FrameTracks, np.ndarray]]:
         """:meth:`run` with each frame's image next to its result (for drawing).
 
-        With ``config.overlap`` and a detector that reads no track priors, frame t+1 is detected in a second
-        thread while frame t is embedded, tracked and handed to the caller: the same results as :meth:`step` frame
-        by frame, in less time where the detector leaves a core idle (BENCHMARKS.md, "Pipeline vs detector").
+        With ``config.overlap`` and a detector that reads no track priors, a second thread reads and detects frame
+        t+1 while frame t is embedded, tracked and handed to the caller: the same results as :meth:`step` frame by
+        frame, in less time where the detector leaves a core idle (BENCHMARKS.md, "Pipeline vs detector,
+        overlapped"). Each image must then be an array of its own, not a buffer the source refills (our sources,
+        ``cv2.imread`` and ``VideoCapture.read()`` give new arrays; a refilled buffer is an error, not wrong tracks).
         """
-        frames = open_frames(source) if isinstance(source, (str, Path)) else source
+        frames = open_frames(source) if isinstance(source, (str, int, os.PathLike)) else source
         self.reset()
         if not self.config.overlap or self.detector.uses_priors:
             for f, image in frames:
@@ -293,39 +303,46 @@ class Pipeline:
         yield from self._overlapped(frames)
 
     def _overlapped(self, frames: Iterable[tuple[int, np.ndarray]]) -> Iterator[tuple[FrameTracks, np.ndarray]]:
-        """:meth:`frames` with a one-frame detection look-ahead in a worker thread. A frame that fails to read
-        or has the wrong size ends the run after the frame before it is tracked and handed on."""
-        from concurrent.futures import Future, ThreadPoolExecutor
+        """:meth:`frames` with a one-frame look-ahead: a worker thread reads and detects frame t+1 while this one
+        tracks frame t and hands it on. A frame that fails to read or has the wrong size ends the run after the
+        frame before it is handed on. The worker runs in the caller's torch grad/inference mode and threads."""
+        from concurrent.futures import ThreadPoolExecutor
 
         import torch
 
-        def finish(f: int, image: np.ndarray, detected: Future) -> tuple[FrameTracks, np.ndarray]:
-            boxes, scores = detected.result()
-            self._compensate(image)
-            return self._track(image, f, boxes, scores), image
-
         it = iter(frames)
-        pending: tuple[int, np.ndarray, Future] | None = None
+        last: dict[str, Any] = {"frame": self.frame, "image": None}
+        grad, inference = torch.is_grad_enabled(), torch.is_inference_mode_enabled()
+
+        def read_and_detect() -> tuple[int, np.ndarray, np.ndarray, np.ndarray] | None:
+            try:
+                f, image = next(it)
+            except StopIteration:
+                return None
+            f = last["frame"] + 1 if f is None else int(f)
+            if last["image"] is not None and np.may_share_memory(image, last["image"]):
+                raise SctmotError(
+                    f"frame {f}: the source handed back the previous frame's image buffer; the pipeline detects "
+                    "frame t+1 while it tracks frame t, so each frame needs its own array (copy it, or set "
+                    "overlap: false)"
+                )
+            last.update(frame=f, image=image)
+            # the caller's mode (entering inference_mode(False) would turn grad mode on)
+            mode = torch.inference_mode() if inference else torch.set_grad_enabled(grad)
+            with mode, self._detecting:
+                return (f, image, *self.detector.detect(image))
+
         # the worker's torch threads are fixed when it starts: this thread's setting, not whatever a small model's
         # one-thread block (sctmot.threads) has set globally at the moment of its first op
         threads = torch.get_num_threads()
         with ThreadPoolExecutor(1, "sctmot-detect", torch.set_num_threads, (threads,)) as pool:
-            while True:
-                try:
-                    f, image = next(it)
-                    self._check_size(image, f)
-                except StopIteration:
-                    break
-                except Exception:
-                    if pending is not None:
-                        yield finish(*pending)
-                    raise
-                detected = pool.submit(self.detector.detect, image)  # runs while `pending` is tracked
-                if pending is not None:
-                    yield finish(*pending)
-                pending = (f, image, detected)
-            if pending is not None:
-                yield finish(*pending)
+            ahead = pool.submit(read_and_detect)
+            while (item := ahead.result()) is not None:  # a read or detection error surfaces here, in order
+                f, image, boxes, scores = item
+                self._check_size(image, f)
+                ahead = pool.submit(read_and_detect)  # frame t+1, while frame t is tracked and handed on
+                self._compensate(image)
+                yield self._track(image, f, boxes, scores), image
 
     def _check_size(self, image: np.ndarray, frame: int) -> None:
         """Fix the video's frame size on its first frame (the tracker's image size); reject a frame of another."""

@@ -78,13 +78,14 @@ def busy_load(processes: int, settle: float = 0.5) -> Iterator[None]:
     """Run the block beside ``processes`` busy-looping processes (each keeps one core busy, as another user's job
     would), started ``settle`` seconds before it and terminated after it; ``0``: a quiet run."""
     procs = [mp.Process(target=_burn, daemon=True) for _ in range(processes)]
-    for p in procs:
-        p.start()
-    if procs:
-        time.sleep(settle)
     try:
+        for p in procs:
+            p.start()
+        if procs:
+            time.sleep(settle)
         yield
     finally:
         for p in procs:
-            p.terminate()
-            p.join()
+            if p.pid is not None:
+                p.terminate()
+                p.join()

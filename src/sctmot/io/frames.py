@@ -232,14 +232,14 @@ class MotSequenceSource(FrameSource):
         yield from _decoded(paths, self)
 
 
-def open_frames(path: str | Path) -> FrameSource:
+def open_frames(path: str | int | Path) -> FrameSource:
     """The frame source for ``path``: a MOT sequence folder (has ``seqinfo.ini``), an image folder, a video, or a
     camera index (a number that names no file, e.g. ``0``).
 
     Raises:
         SctmotError: missing path, empty folder, an unreadable video or a camera that cannot be opened.
     """
-    if str(path).isdecimal() and not Path(path).exists():
+    if isinstance(path, int) or (str(path).isdecimal() and not Path(path).exists()):
         return CameraSource(int(str(path)))
     path = Path(path)
     if path.is_dir():

@@ -132,6 +132,8 @@ def read_header(name_or_path: str | Path, kinds: Iterable[str] | None = None) ->
     one of ``kinds`` (any when ``None``)."""
     path, meta = read_metadata(name_or_path)
     kind, config, info = _parse(path, meta)
+    if not kind:
+        raise SctmotError(f"{path}: not an sctmot weights file (no kind/config metadata)")
     allowed = None if kinds is None else tuple(kinds)
     if allowed is not None and kind not in allowed:
         raise SctmotError(f"{path}: holds {kind!r} weights, expected {' or '.join(allowed)}")
