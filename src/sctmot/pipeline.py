@@ -125,7 +125,8 @@ class PipelineConfig:
         if self.threads < 0:
             raise SctmotError(f"pipeline config: threads = {self.threads} must be >= 0 (0: one per core)")
         if self.backend not in BACKENDS:
-            raise SctmotError(f"pipeline config: backend = {self.backend!r} must be auto, torch or onnxruntime")
+            choices = f"{', '.join(BACKENDS[:-1])} or {BACKENDS[-1]}"
+            raise SctmotError(f"pipeline config: backend = {self.backend!r} must be {choices}")
         size = self.input_size
         if size is not None and not (
             isinstance(size, (list, tuple))
@@ -311,22 +312,23 @@ class Pipeline:
         import torch
 
         it = iter(frames)
-        last: dict[str, Any] = {"frame": self.frame, "image": None}
+        last_frame, last_image = self.frame, None
         grad, inference = torch.is_grad_enabled(), torch.is_inference_mode_enabled()
 
         def read_and_detect() -> tuple[int, np.ndarray, np.ndarray, np.ndarray] | None:
+            nonlocal last_frame, last_image
             try:
                 f, image = next(it)
             except StopIteration:
                 return None
-            f = last["frame"] + 1 if f is None else int(f)
-            if last["image"] is not None and np.may_share_memory(image, last["image"]):
+            f = last_frame + 1 if f is None else int(f)
+            if last_image is not None and np.may_share_memory(image, last_image):
                 raise SctmotError(
                     f"frame {f}: the source handed back the previous frame's image buffer; the pipeline detects "
                     "frame t+1 while it tracks frame t, so each frame needs its own array (copy it, or set "
                     "overlap: false)"
                 )
-            last.update(frame=f, image=image)
+            last_frame, last_image = f, image
             # the caller's mode (entering inference_mode(False) would turn grad mode on)
             mode = torch.inference_mode() if inference else torch.set_grad_enabled(grad)
             with mode, self._detecting:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import click
@@ -42,6 +41,6 @@ def bench_simulator(
     click.echo(f"  ms/frame: render {ms['render']:.2f}, jpeg {ms['jpeg']:.2f}, scene setup {ms['scene_setup']:.2f}")
     click.echo(f"  wall clock      {r['wall_fps']:8.1f} frames/s ({r['machine']})")
     if json_out is not None:
-        json_out.parent.mkdir(parents=True, exist_ok=True)
-        json_out.write_text(json.dumps(r, indent=2) + "\n")
-        click.echo(f"wrote {json_out}")
+        from sctmot.io.report import write_json
+
+        click.echo(f"wrote {write_json(json_out, r)}")

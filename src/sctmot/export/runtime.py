@@ -65,6 +65,7 @@ def cached_export(weights: str | Path, input_size: tuple[int, int] | None = None
     """
     from sctmot import __version__
     from sctmot.export.onnx import export_onnx
+    from sctmot.io.atomic import atomic_path
     from sctmot.io.weights import resolve_weights
 
     path = resolve_weights(weights)
@@ -73,12 +74,8 @@ def cached_export(weights: str | Path, input_size: tuple[int, int] | None = None
     out = cache_dir() / f"{path.stem}-{h.hexdigest()[:16]}.onnx"
     if not out.is_file():
         print(f"note: exporting {path.name} for onnxruntime (first use only; cached in {out.parent})", file=sys.stderr)
-        tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")
-        try:
+        with atomic_path(out) as tmp:
             export_onnx(path, tmp, input_size, fp16)
-            os.replace(tmp, out)
-        finally:
-            tmp.unlink(missing_ok=True)
     return out
 
 

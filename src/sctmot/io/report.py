@@ -82,16 +82,11 @@ def json_safe(x: Any) -> Any:
 
 def write_json(path: str | Path, doc: Any) -> Path:
     """Write ``doc`` as indented JSON (parent folders created, undefined figures ``null``); returns the path."""
-    import os
+    from sctmot.io.atomic import atomic_path
 
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")  # renamed into place: a kill never leaves half a report
-    try:
+    with atomic_path(path) as tmp:  # a kill never leaves half a report
         tmp.write_text(json.dumps(json_safe(doc), indent=2) + "\n")
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
     return path
 
 

@@ -33,7 +33,6 @@ Example:
 from __future__ import annotations
 
 import json
-import os
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from importlib import resources
@@ -41,6 +40,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from sctmot.errors import SctmotError
+from sctmot.io.atomic import atomic_path
 
 if TYPE_CHECKING:
     import torch
@@ -104,14 +104,9 @@ def save_weights(
     from safetensors.torch import save_file
 
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     meta = {"format": FORMAT, "kind": kind, "config": json.dumps(dict(config)), "info": json.dumps(dict(info or {}))}
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")  # renamed into place: a kill never leaves half a file
-    try:
+    with atomic_path(path) as tmp:  # a kill never leaves half a file
         save_file({k: v.detach().cpu().contiguous() for k, v in tensors.items()}, str(tmp), metadata=meta)
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
     return path
 
 

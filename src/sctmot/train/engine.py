@@ -32,6 +32,7 @@ import torch.distributed as dist
 from torch import nn
 
 from sctmot.errors import SctmotError
+from sctmot.io.atomic import atomic_path
 
 
 @dataclass
@@ -160,12 +161,9 @@ def restore_rng_state(
 
 
 def save_checkpoint(path: str | Path, state: dict[str, Any]) -> None:
-    """Atomically write a checkpoint (write to ``.tmp`` then rename), so a kill never leaves a torn file."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    torch.save(state, tmp)
-    os.replace(tmp, path)
+    """Atomically write a checkpoint (:func:`~sctmot.io.atomic.atomic_path`), so a kill never leaves a torn file."""
+    with atomic_path(path) as tmp:
+        torch.save(state, tmp)
 
 
 def _first_line(exc: BaseException) -> str:
