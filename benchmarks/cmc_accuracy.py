@@ -5,10 +5,11 @@ background is ``A_t A_{t-1}^-1``. Each sequence's scene is drawn again from the 
 ``synthswarm.json`` records (the simulator is deterministic), and every CMC method's estimate is compared with the
 truth where it matters, at the UAVs: the mean distance, over the ground-truth box centres of the previous frame,
 between where the estimate and the truth send them (pixels). ``identity`` (no compensation) is the baseline: a
-method helps only where its error is below the identity's.
+method helps only where its error is below the identity's. With ``--mask-gt`` each frame's ground-truth boxes are
+kept out of the next estimate, as the tracker keeps its tracked boxes out (without it nothing is masked).
 
 Usage:
-    python benchmarks/cmc_accuracy.py --seqs data/synthswarm/val [--methods sparse,ecc] [--cmc-set KEY=VALUE] [--json F]
+    python benchmarks/cmc_accuracy.py --seqs data/synthswarm/val [--methods sparse,ecc] [--cmc-set KEY=VALUE] [--mask-gt] [--json F]
 """
 
 from __future__ import annotations
@@ -55,6 +56,7 @@ def main() -> None:
     ap.add_argument("--methods", default="sparse,ecc")
     ap.add_argument("--cmc-set", action="append", default=[], metavar="KEY=VALUE", help="CMCConfig overrides.")
     ap.add_argument("--preset", default=None, help="The YAML preset the sequences were simulated from, if not bundled.")
+    ap.add_argument("--mask-gt", action="store_true", help="Keep the gt boxes out of the estimates (as tracks are).")
     ap.add_argument("--json", default=None)
     args = ap.parse_args()
     fields = parse_overrides(args.cmc_set, "--cmc-set")
@@ -70,9 +72,10 @@ def main() -> None:
             errs[(meta["camera"], "identity")].append(error(np.eye(2, 3), t, p))
         for m in [x for x in args.methods.split(",") if x]:
             cmc = CameraMotion(with_overrides(CMCConfig(m), fields))
-            cmc.estimate(images[0])
-            for img, t, p in zip(images[1:], truth, pts, strict=True):
-                errs[(meta["camera"], m)].append(error(cmc.estimate(img), t, p))
+            boxes = [gt.at_frame(f + 1).xyxy if args.mask_gt else None for f in range(len(images))]
+            cmc.estimate(images[0], boxes[0])
+            for img, b, t, p in zip(images[1:], boxes[1:], truth, pts, strict=True):
+                errs[(meta["camera"], m)].append(error(cmc.estimate(img, b), t, p))
     rows = []
     for camera in sorted({c for c, _ in errs} | {"all"}):
         for m in ["identity", *[x for x in args.methods.split(",") if x]]:
@@ -89,7 +92,7 @@ def main() -> None:
     ]
     print(format_table(rows, cols))
     if args.json:
-        write_json(args.json, {"rows": rows, "seqs": args.seqs, "cmc_set": fields})
+        write_json(args.json, {"rows": rows, "seqs": args.seqs, "cmc_set": fields, "mask_gt": args.mask_gt})
 
 
 if __name__ == "__main__":

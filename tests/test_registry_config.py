@@ -98,6 +98,7 @@ def _defaults_written_out():
     from sctmot.detections import PerturbConfig
     from sctmot.models.appearance import AppearanceConfig
     from sctmot.models.detector import DetectorConfig
+    from sctmot.pipeline import PipelineConfig
     from sctmot.tracking import TrackerConfig
     from sctmot.train.appearance import TrainAppearanceConfig
     from sctmot.train.assoc import TrainAssocConfig
@@ -105,6 +106,7 @@ def _defaults_written_out():
     return [
         ("train-assoc", TrainAssocConfig, None),
         ("tracker", TrackerConfig, None),
+        ("pipeline", PipelineConfig, None),
         ("appearance", AppearanceConfig, None),
         ("train-appearance", TrainAppearanceConfig, None),
         ("perturb-medium", PerturbConfig, None),

@@ -42,6 +42,49 @@ def test_a_textureless_frame_is_the_identity_and_counted():
     assert np.allclose(cmc.estimate(flat), np.eye(2, 3)) and cmc.failures == 1
 
 
+def _noisy_sky(rng: np.random.Generator) -> np.ndarray:
+    """A hazy, textureless sky: a faint vertical gradient under fresh sensor noise (what the corners lie on)."""
+    sky = np.linspace(165, 185, 384)[:, None].repeat(640, 1) + rng.normal(0, 3, (384, 640))
+    return cv2.cvtColor(sky.clip(0, 255).astype(np.uint8), cv2.COLOR_GRAY2BGR)
+
+
+def test_an_estimate_fitted_to_sensor_noise_is_rejected_as_explaining_nothing():
+    rng = np.random.default_rng(3)
+    frames = [_noisy_sky(rng) for _ in range(21)]
+    grid = np.stack(np.meshgrid(np.linspace(0, 640, 9), np.linspace(0, 384, 5)), -1).reshape(-1, 2)
+    loose, checked = CameraMotion(CMCConfig("sparse", verify=False)), CameraMotion(CMCConfig("sparse"))
+    err = {"loose": [], "checked": []}  # the camera is still: any motion an estimate reports is its error
+    for f in frames:
+        for name, cmc in (("loose", loose), ("checked", checked)):
+            err[name].append(np.linalg.norm(apply_affine(cmc.estimate(f), grid) - grid, axis=1).mean())
+    assert loose.failures == 0 and np.mean(err["loose"]) > 0.8  # the fit on noise gives motion: the case to guard
+    assert checked.rejected >= 15 and np.mean(err["checked"]) < 0.2
+
+
+def test_verify_keeps_a_true_motion_on_a_textured_frame():
+    img = _texture()
+    moved = cv2.warpAffine(img, np.float32([[1, 0, 3.0], [0, 1, 2.0]]), (320, 240), borderMode=cv2.BORDER_REFLECT)
+    cmc = CameraMotion(CMCConfig("sparse", verify=True))
+    cmc.estimate(img)
+    assert np.abs(cmc.estimate(moved)[:, 2] - [3.0, 2.0]).max() < 0.5 and cmc.rejected == 0
+
+
+@pytest.mark.parametrize("pan", [True, False])
+def test_a_rejected_estimate_keeps_the_pan_going_or_is_the_identity_when_the_camera_stopped(pan, monkeypatch):
+    img = _texture()
+    step = np.float32([[1, 0, 4.0], [0, 1, 0.0]])
+    frames = [img, cv2.warpAffine(img, step, (320, 240), borderMode=cv2.BORDER_REFLECT)]
+    third = cv2.warpAffine(frames[1], step, (320, 240), borderMode=cv2.BORDER_REFLECT) if pan else frames[1]
+    cmc = CameraMotion(CMCConfig("sparse"))
+    cmc.estimate(frames[0])
+    assert np.abs(cmc.estimate(frames[1])[:, 2] - [4.0, 0.0]).max() < 0.5  # the pan, measured
+    bogus = np.array([[1.0, 0.0, -2.0], [0.0, 1.0, 2.0]])  # (downscaled px) what a fit on noise might give
+    monkeypatch.setattr(cmc, "_sparse", lambda *_: bogus.copy())
+    a = cmc.estimate(third)
+    assert cmc.rejected == 1
+    assert np.abs(a[:, 2] - ([4.0, 0.0] if pan else [0.0, 0.0])).max() < 0.5
+
+
 def test_unknown_method_is_an_error():
     with pytest.raises(SctmotError, match="cmc method"):
         CMCConfig("optical")

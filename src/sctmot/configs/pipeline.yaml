@@ -16,6 +16,7 @@ cmc:                                 # camera-motion compensation (sctmot.tracki
   min_inliers: 8
   ecc_iterations: 50
   ecc_eps: 0.0001
+  verify: true                       # keep an estimate only if it explains the frame better than none
 appearance: appearance-synthswarm    # bundled appearance branch (M_A); null: motion only (--no-appearance)
 tracker:
   predictor: smtp
@@ -40,6 +41,7 @@ tracker:
   appearance_weight: 2.0
   posture_temperature: 0.1
   refind_similarity: 0.9
+  refind_margin: 0.05
   refind_radius: 6.0
   association: spatial
 backend: auto                        # auto (onnxruntime if the export extra is installed), torch, onnxruntime

@@ -24,5 +24,6 @@ spatial:
 appearance_weight: 2.0      # M_F = M_A^w * M_S (w = 1: Eq. 24 as written); only with appearance embeddings
 posture_temperature: 0.1    # the pipeline copies the appearance weights' own
 refind_similarity: 0.9      # M_A that re-finds a lost tracklet beyond M_S's gate (0: off)
+refind_margin: 0.05         # ... by this much over the detection's M_A to every other tracklet
 refind_radius: 6.0          # re-find reach in box sizes, x sqrt(1 + frames lost)
 association: spatial        # M_S: spatial (SCT-MOT) or iou (the general IoU base of the fusion ablation)

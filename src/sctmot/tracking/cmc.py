@@ -19,6 +19,15 @@ Methods (``CMCConfig.method``):
 Frames are converted to grey and downscaled by ``downscale`` first; a failed estimate (too few corners, no
 convergence) is the identity, counted in :attr:`CameraMotion.failures`.
 
+With ``verify`` (default) an estimate must also explain the pixels: the previous frame warped by it must be closer
+to the current frame (mean absolute difference of the lightly blurred, downscaled frames outside the tracked boxes)
+than the previous frame left where it was. On a hazy, textureless sky the corners lie on sensor noise and the fit
+is noise; such an estimate explains nothing, and using it moves every history by a wrong offset, which is worse
+than no compensation (BENCHMARKS.md, "Camera-motion compensation"). A rejected estimate, counted in
+:attr:`CameraMotion.rejected`, is replaced by the previous frame's motion if that explains the frame (the camera
+keeps panning: switching between compensating and not jolts every history by the pan's step), else by the
+identity (the camera stopped).
+
 Example:
     >>> import numpy as np, cv2
     >>> rng = np.random.default_rng(0)
@@ -59,6 +68,7 @@ class CMCConfig:
         ransac_px: RANSAC reprojection threshold in (downscaled) pixels (``sparse``).
         min_inliers: fewer inlier corners than this and the estimate is the identity (``sparse``).
         ecc_iterations, ecc_eps: ECC's stopping criteria (``ecc``).
+        verify: keep an estimate only if it explains the current frame better than the identity (module docstring).
     """
 
     method: str = "sparse"
@@ -71,12 +81,33 @@ class CMCConfig:
     min_inliers: int = 8
     ecc_iterations: int = 50
     ecc_eps: float = 1e-4
+    verify: bool = True
 
     def __post_init__(self) -> None:
         if self.method not in CMC_METHODS:
             raise SctmotError(f"cmc method must be one of {', '.join(CMC_METHODS)}, got {self.method!r}")
         if not self.downscale >= 1:
             raise SctmotError(f"cmc downscale must be >= 1, got {self.downscale}")
+
+
+def _explains(prev: np.ndarray, cur: np.ndarray, mask: np.ndarray | None, a: np.ndarray) -> bool:
+    """Whether ``prev`` warped by ``a`` ``(2, 3)`` (downscaled pixels) is closer to ``cur`` than ``prev`` itself, in
+    mean absolute difference over ``mask``, at two Gaussian blurs (sigma 1 and 2 px).
+
+    Both scales must agree: at sigma 1 the bilinear resampling of the warp smooths the sensor noise of ``prev``,
+    which alone makes a warp fitted to noise look closer (a fit to pure noise passes about four times in ten); at
+    sigma 2 it rejects more true slow motion on a hazy sky (BENCHMARKS.md, "A check that the estimate explains the
+    frame").
+    """
+    size = (cur.shape[1], cur.shape[0])
+    warped = cv2.warpAffine(prev, a.astype(np.float32), size, flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    keep = slice(None) if mask is None or not mask.any() else mask > 0
+    images = [x.astype(np.float32) for x in (cur, prev, warped)]
+    for sigma in (1.0, np.sqrt(3.0)):  # sigma 1, then 1 more by sqrt(3): sigma 2 in all
+        cur_f, prev_f, warped_f = images = [cv2.GaussianBlur(x, (0, 0), sigma) for x in images]
+        if not np.abs(warped_f - cur_f)[keep].mean() < np.abs(prev_f - cur_f)[keep].mean():
+            return False
+    return True
 
 
 def apply_affine(a: np.ndarray, points: np.ndarray) -> np.ndarray:
@@ -96,6 +127,8 @@ class CameraMotion:
         self._prev: np.ndarray | None = None
         self._prev_mask: np.ndarray | None = None
         self.failures = 0
+        self.rejected = 0
+        self._last = IDENTITY.copy()  # the last motion returned, in downscaled pixels
         self.frames = 0
 
     def estimate(self, image: np.ndarray, boxes: np.ndarray | None = None) -> np.ndarray:
@@ -117,12 +150,18 @@ class CameraMotion:
         prev, prev_mask = self._prev, self._prev_mask
         self._prev, self._prev_mask = small, mask
         if prev is None or prev.shape != small.shape:
+            self._last = IDENTITY.copy()
             return IDENTITY.copy()
         a = self._sparse(prev, small, prev_mask) if c.method == "sparse" else self._ecc(prev, small)
         if a is None:
             self.failures += 1
             return IDENTITY.copy()
-        a = a.astype(np.float64)
+        if c.verify and not _explains(prev, small, prev_mask, a):
+            self.rejected += 1
+            # the camera keeps its last motion (a pan goes on) if that explains the frame, else it stopped
+            a = self._last if _explains(prev, small, prev_mask, self._last) else IDENTITY
+        self._last = a.astype(np.float64)
+        a = self._last.copy()
         a[:, 2] *= s  # translation back to full-resolution pixels (rotation and scale are resolution-free)
         return a
 
