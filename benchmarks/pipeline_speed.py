@@ -11,7 +11,7 @@ detector's.
 
 Usage:
     python benchmarks/pipeline_speed.py --seqs data/synthswarm/test [--backend auto --backend torch] [--frames 100]
-        [--threads 0] [--load 1] [--no-appearance] [--json runs/bench/pipeline_speed.json]
+        [--threads 0] [--load 1] [--no-appearance] [--set cmc.verify=false] [--json runs/bench/pipeline_speed.json]
 """
 
 from __future__ import annotations
@@ -64,10 +64,13 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=2)
     ap.add_argument("--load", type=int, default=0, help="Busy-looping processes beside the timed runs.")
     ap.add_argument("--no-appearance", action="store_true")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="Override a PipelineConfig field (dotted, e.g. cmc.verify=false); repeatable.")  # fmt: skip
     ap.add_argument("--json", default=None)
     args = ap.parse_args()
 
     from sctmot.bench.timer import busy_load
+    from sctmot.config import parse_overrides, with_overrides
     from sctmot.io.frames import MotSequenceSource
     from sctmot.io.mot import discover_sequences
     from sctmot.io.report import Column, format_table, write_json
@@ -86,7 +89,7 @@ def main() -> None:
     for backend in args.backend or ["auto", "torch"]:
         cfg = PipelineConfig(backend=backend, threads=args.threads,
                              appearance=None if args.no_appearance else DEFAULT_APPEARANCE)  # fmt: skip
-        pipe = Pipeline(cfg)
+        pipe = Pipeline(with_overrides(cfg, parse_overrides(args.set, "--set")))
         pipe.detector.detect(clips[0][0])  # warm-up
         with busy_load(args.load):
             best = time_runs(pipe, clips, args.rounds)
@@ -105,7 +108,7 @@ def main() -> None:
     if args.json:
         meta = {"machine": platform.processor() or platform.machine(), "cpus": os.cpu_count(), "frames": n,
                 "seqs": args.seqs, "threads": args.threads, "appearance": not args.no_appearance,
-                "load": args.load, "omp_wait_policy": os.environ.get("OMP_WAIT_POLICY")}  # fmt: skip
+                "load": args.load, "omp_wait_policy": os.environ.get("OMP_WAIT_POLICY"), "set": args.set}  # fmt: skip
         write_json(args.json, {"meta": meta, "rows": rows})
 
 

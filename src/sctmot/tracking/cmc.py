@@ -90,22 +90,37 @@ class CMCConfig:
             raise SctmotError(f"cmc downscale must be >= 1, got {self.downscale}")
 
 
-def _explains(prev: np.ndarray, cur: np.ndarray, mask: np.ndarray | None, a: np.ndarray) -> bool:
-    """Whether ``prev`` warped by ``a`` ``(2, 3)`` (downscaled pixels) is closer to ``cur`` than ``prev`` itself, in
-    mean absolute difference over ``mask``, at two Gaussian blurs (sigma 1 and 2 px).
+_BLURS = (1.0, float(np.sqrt(3.0)))  # sigma 1, then 1 more by sqrt(3): sigma 2 in all
+
+
+def _blurred(image: np.ndarray) -> list[np.ndarray]:
+    """``image`` as float32 after each blur of ``_BLURS`` in turn (sigma 1 and 2 px)."""
+    out, x = [], image.astype(np.float32)
+    for sigma in _BLURS:
+        x = cv2.GaussianBlur(x, (0, 0), sigma)
+        out.append(x)
+    return out
+
+
+def _explains(
+    prev: np.ndarray, prev_blur: list[np.ndarray], cur_blur: list[np.ndarray], mask: np.ndarray | None, a: np.ndarray
+) -> bool:
+    """Whether ``prev`` warped by ``a`` ``(2, 3)`` (downscaled pixels) is closer to the current frame than ``prev``
+    itself, in mean absolute difference over ``mask``, at both blurs (``prev_blur`` and ``cur_blur``: the frames'
+    :func:`_blurred`).
 
     Both scales must agree: at sigma 1 the bilinear resampling of the warp smooths the sensor noise of ``prev``,
     which alone makes a warp fitted to noise look closer (a fit to pure noise passes about four times in ten); at
     sigma 2 it rejects more true slow motion on a hazy sky (BENCHMARKS.md, "A check that the estimate explains the
     frame").
     """
-    size = (cur.shape[1], cur.shape[0])
+    size = (prev.shape[1], prev.shape[0])
     warped = cv2.warpAffine(prev, a.astype(np.float32), size, flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
     keep = slice(None) if mask is None or not mask.any() else mask > 0
-    images = [x.astype(np.float32) for x in (cur, prev, warped)]
-    for sigma in (1.0, np.sqrt(3.0)):  # sigma 1, then 1 more by sqrt(3): sigma 2 in all
-        cur_f, prev_f, warped_f = images = [cv2.GaussianBlur(x, (0, 0), sigma) for x in images]
-        if not np.abs(warped_f - cur_f)[keep].mean() < np.abs(prev_f - cur_f)[keep].mean():
+    w = warped.astype(np.float32)
+    for sigma, p, c in zip(_BLURS, prev_blur, cur_blur, strict=True):
+        w = cv2.GaussianBlur(w, (0, 0), sigma)
+        if not np.abs(w - c)[keep].mean() < np.abs(p - c)[keep].mean():
             return False
     return True
 
@@ -125,6 +140,7 @@ class CameraMotion:
     def reset(self) -> None:
         """Forget the previous frame (the next estimate is the identity)."""
         self._prev: np.ndarray | None = None
+        self._prev_blur: list[np.ndarray] = []
         self._prev_mask: np.ndarray | None = None
         self.failures = 0
         self.rejected = 0
@@ -147,8 +163,9 @@ class CameraMotion:
         s = c.downscale
         small = cv2.resize(grey, (round(grey.shape[1] / s), round(grey.shape[0] / s)), interpolation=cv2.INTER_AREA)
         mask = self._mask(small.shape, boxes, s)
-        prev, prev_mask = self._prev, self._prev_mask
+        prev, prev_mask, prev_blur = self._prev, self._prev_mask, self._prev_blur
         self._prev, self._prev_mask = small, mask
+        self._prev_blur = cur_blur = _blurred(small) if c.verify else []
         if prev is None or prev.shape != small.shape:
             self._last = IDENTITY.copy()
             return IDENTITY.copy()
@@ -156,10 +173,10 @@ class CameraMotion:
         if a is None:
             self.failures += 1
             return IDENTITY.copy()
-        if c.verify and not _explains(prev, small, prev_mask, a):
+        if c.verify and not _explains(prev, prev_blur, cur_blur, prev_mask, a):
             self.rejected += 1
             # the camera keeps its last motion (a pan goes on) if that explains the frame, else it stopped
-            a = self._last if _explains(prev, small, prev_mask, self._last) else IDENTITY
+            a = self._last if _explains(prev, prev_blur, cur_blur, prev_mask, self._last) else IDENTITY
         self._last = a.astype(np.float64)
         a = self._last.copy()
         a[:, 2] *= s  # translation back to full-resolution pixels (rotation and scale are resolution-free)
