@@ -9,7 +9,8 @@ method helps only where its error is below the identity's. With ``--mask-gt`` ea
 kept out of the next estimate, as the tracker keeps its tracked boxes out (without it nothing is masked).
 
 Usage:
-    python benchmarks/cmc_accuracy.py --seqs data/synthswarm/val [--methods sparse,ecc] [--cmc-set KEY=VALUE] [--mask-gt] [--json F]
+    python benchmarks/cmc_accuracy.py --seqs data/synthswarm/val [--methods sparse,ecc] [--cmc-set KEY=VALUE] \\
+        [--mask-gt] [--json F]
 """
 
 from __future__ import annotations
