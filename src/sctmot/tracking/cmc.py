@@ -176,7 +176,8 @@ class CameraMotion:
         if c.verify and not _explains(prev, prev_blur, cur_blur, prev_mask, a):
             self.rejected += 1
             # the camera keeps its last motion (a pan goes on) if that explains the frame, else it stopped
-            a = self._last if _explains(prev, prev_blur, cur_blur, prev_mask, self._last) else IDENTITY
+            moving = not np.array_equal(self._last, IDENTITY)  # the identity cannot explain more than itself
+            a = self._last if moving and _explains(prev, prev_blur, cur_blur, prev_mask, self._last) else IDENTITY
         self._last = a.astype(np.float64)
         a = self._last.copy()
         a[:, 2] *= s  # translation back to full-resolution pixels (rotation and scale are resolution-free)
