@@ -131,6 +131,13 @@ def inputs(tmp_path_factory) -> dict[str, str]:
     return {k: str(v) for k, v in p.items()}
 
 
+@pytest.fixture(autouse=True)
+def _empty_export_cache(tmp_path: Path, monkeypatch) -> None:
+    """Each case with an empty onnxruntime export cache, as on a fresh install: a mistake must be refused before
+    any model is exported (an export prints a note and takes seconds)."""
+    monkeypatch.setenv("SCTMOT_CACHE", str(tmp_path / "cache"))
+
+
 @pytest.fixture
 def outputs(tmp_path: Path) -> dict[str, str]:
     """Output places that already hold files: OUT/ with a result file, a JSON report, a read-only folder."""

@@ -38,26 +38,48 @@ def appearance_onnx(cache) -> Path:
     return cached_export("appearance-synthswarm")
 
 
-def _swarm(rng: np.random.Generator, n: int, t: int) -> tuple[np.ndarray, np.ndarray]:
-    pos = np.cumsum(rng.normal(0, 3, (2, n, t, 2)), 2) + rng.uniform(100, 1800, (2, n, 1, 2))
+def _swarm(rng: np.random.Generator, n: int, t: int, spread: float) -> tuple[np.ndarray, np.ndarray]:
+    """Two swarms of ``n`` random walkers spread over ``spread`` px in the far corner of a 1920x1080 image."""
+    corner = np.array([1900.0, 1070.0])
+    start = corner - rng.uniform(0, 1, (2, n, 1, 2)) * np.minimum(spread, corner - 20)
+    pos = np.cumsum(rng.normal(0, 3, (2, n, t, 2)), 2) + start
     mask = rng.random((2, n)) > 0.25
     mask[:, 0] = True
     return pos, mask
 
 
 @pytest.mark.parametrize("n", [1, 2, 3, 7, 40])
-def test_the_smtp_export_forecasts_what_pytorch_does_at_any_swarm_size(smtp_onnx, n):
+@pytest.mark.parametrize(("spread", "atol"), [(600, 1e-4), (1880, 2e-4)])
+def test_the_smtp_export_forecasts_what_pytorch_does_at_any_swarm_size(smtp_onnx, n, spread, atol):
     from sctmot.export.runtime import OnnxPredictor
     from sctmot.motion.learned import LearnedPredictor
 
     ref, onnx = LearnedPredictor.from_weights("smtp"), OnnxPredictor(smtp_onnx)
     assert (onnx.history, onnx.horizon, onnx.kind) == (ref.history, ref.horizon, "smtp")
-    pos, mask = _swarm(np.random.default_rng(n), n, ref.history)
+    pos, mask = _swarm(np.random.default_rng(n), n, ref.history, spread)
     a, b = ref.predict(pos, mask, (1920, 1080)), onnx.predict(pos, mask, (1920, 1080))
     assert a.shape == b.shape == (2, n, ref.horizon, 2)
-    # float32 in normalised units: one rounding step of a coordinate near 1 is 1.1e-4 px at 1920 px
-    np.testing.assert_allclose(b, a, atol=2e-3, rtol=0)
+    # both add a float32 displacement of swarm-relative inputs to the last centre in float64: they differ by the
+    # float32 rounding of the swarm's extent (1.1e-4 px per unit step at 1920 px only for a swarm across the image)
+    np.testing.assert_allclose(b, a, atol=atol, rtol=0)
     assert np.all(b[~mask] == 0)
+
+
+def test_a_motion_export_of_an_earlier_format_is_refused(smtp_onnx, tmp_path):
+    import json
+
+    import onnx
+
+    from sctmot.export.runtime import OnnxPredictor
+
+    model = onnx.load(str(smtp_onnx))
+    prop = next(p for p in model.metadata_props if p.key == "sctmot")
+    meta = json.loads(prop.value)
+    del meta["output"], meta["relative"]  # the absolute forecasts of exports before EXPORT_FORMAT 2
+    prop.value = json.dumps(meta)
+    onnx.save(model, str(tmp_path / "old.onnx"))
+    with pytest.raises(SctmotError, match="earlier sctmot; export it again"):
+        OnnxPredictor(tmp_path / "old.onnx")
 
 
 def test_the_appearance_export_embeds_what_pytorch_does(appearance_onnx):

@@ -1,5 +1,7 @@
 """SMTP (Eq. 1-11): shapes, masks, permutation equivariance, causality, single agent, embeddings."""
 
+import copy
+
 import numpy as np
 import pytest
 import torch
@@ -61,6 +63,30 @@ def test_translation_invariant_displacements(model):
     with torch.no_grad():
         a, b = model(pos, mask), model(pos + shift, mask)
     torch.testing.assert_close(b, a + shift, atol=1e-5, rtol=1e-5)
+
+
+def test_forward_is_the_last_position_plus_the_displacement(model):
+    pos, mask = _swarm(2, 5, seed=4), torch.tensor([[True, True, False, True, True]] * 2)
+    with torch.no_grad():
+        out, d = model(pos, mask), model.displacement(pos, mask)
+    torch.testing.assert_close(out, (pos * mask[..., None, None])[:, :, -1:] + d)
+    assert model.translation_equivariant and not SMTP(tiny_smtp(swarm_frame="image")).translation_equivariant
+
+
+def test_the_predictor_rounds_to_the_swarm_not_the_image():
+    """Pixel forecasts are the last centre in float64 plus a float32 displacement of swarm-relative inputs, so a
+    swarm in the far corner of a 1920 px image is forecast within 1e-4 px of the float64 model (a coordinate
+    near 1 in float32 alone rounds to 1.1e-4 px)."""
+    from sctmot.motion.learned import LearnedPredictor
+
+    p = LearnedPredictor.from_weights("smtp")
+    rng = np.random.default_rng(0)
+    pos = np.cumsum(rng.normal(0, 3, (2, 12, 8, 2)), 2) + rng.uniform((1400, 700), (1900, 1070), (2, 12, 1, 2))
+    mask = np.ones((2, 12), bool)
+    m64 = copy.deepcopy(p.model).double()
+    with torch.no_grad():
+        ref = m64(torch.from_numpy(pos / [1920.0, 1080.0]), torch.from_numpy(mask)).numpy() * [1920.0, 1080.0]
+    np.testing.assert_allclose(p.predict(pos, mask, (1920, 1080)), ref, atol=1e-4, rtol=0)
 
 
 @pytest.mark.parametrize("angle", [0.7, 2.5, -1.9])

@@ -470,27 +470,28 @@ def detect_frames(detector: Any, source: Iterable[tuple[int, np.ndarray]], batch
 
 def detect_sequences(
     detector: Any,
-    seqs: list[Sequence],
+    sources: list[MotSequenceSource],
     out_dir: str | Path,
     batch: int = 4,
     min_score: float = 0.05,
     progress: bool = True,
 ) -> tuple[int, int]:
-    """Run ``detector`` on every frame of ``seqs`` and write ``out_dir/<SEQ>.txt`` (MOT det files, which
-    ``sctmot track --detections`` reads); returns ``(detections, frames)``.
+    """Run ``detector`` on every frame of the MOT sequences ``sources`` and write ``out_dir/<SEQ>.txt`` (MOT det
+    files, which ``sctmot track --detections`` reads); returns ``(detections, frames)``.
 
-    Every image folder is checked before the first frame is read.
+    Opening a :class:`~sctmot.io.frames.MotSequenceSource` checks its image folder, so a caller opens them
+    before it builds (or exports) the detector.
     """
     from tqdm import tqdm
 
-    sources = [MotSequenceSource(s.path) for s in seqs]
     total = sum(len(s) for s in sources)
     n_det = 0
     with tqdm(total=total, unit="frame", desc="detect", disable=not progress) as bar:
-        for seq, src in zip(seqs, sources, strict=True):
-            bar.set_postfix_str(seq.name)
+        for src in sources:
+            name = src.sequence.name
+            bar.set_postfix_str(name)
             table = detect_frames(detector, _counting(src, bar), batch, min_score)
-            write_det(table, Path(out_dir) / f"{seq.name}.txt")
+            write_det(table, Path(out_dir) / f"{name}.txt")
             n_det += len(table)
     return n_det, total
 
@@ -681,8 +682,6 @@ def run_track(
         raise SctmotError("no source given: pass a video, an image folder or a MOT sequence (root)")
     _check_workers(workers, engine, cfg.threads)
     shared_predictor(cfg.tracker.predictor, cfg.tracker.weights)  # a bad predictor or weights file fails first
-    onnx = runtime.uses_onnx(cfg.backend)
-    branch = runtime.onnx_appearance(cfg.appearance) if onnx else load_branch(cfg.appearance)
     seq_items = [Path(i) for i in items if Path(i).is_dir() and _is_mot(Path(i))]
     other = [i for i in items if Path(i) not in seq_items]
     seqs: list[MotSequence] = [s for root in seq_items for s in select_split(discover_sequences(root), split)]
@@ -698,6 +697,8 @@ def run_track(
     dets = read_sequence_detections(public, det_dir)
     sources = resolve_sources([*(s.path for s in live_seqs), *other]) if live_seqs or other else []
     out_dir = check_output_dir(out_dir)
+    onnx = runtime.uses_onnx(cfg.backend)  # after the inputs: a first use exports the branch (seconds)
+    branch = runtime.onnx_appearance(cfg.appearance) if onnx else load_branch(cfg.appearance)
     report = TrackReport(out_dir, predictor=cfg.tracker.predictor)
     if workers > 1 or engine == "ray":
         if sources:  # the detector is checked here (and its ONNX export cached) before a worker starts

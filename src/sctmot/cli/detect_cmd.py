@@ -77,6 +77,7 @@ def detect(
 
     from sctmot.detectors import build_detector
     from sctmot.export import runtime
+    from sctmot.io.frames import MotSequenceSource
     from sctmot.io.report import check_output_dir
     from sctmot.io.splits import discover_roots
     from sctmot.models.detector import load_detector
@@ -85,6 +86,7 @@ def detect(
     if threads:
         torch.set_num_threads(threads)
     seqs = discover_roots([seqs_root], split, "--seqs")
+    sources = [MotSequenceSource(s.path) for s in seqs]  # every image folder checked before the detector loads
     check_output_dir(out)
     if detector is None and runtime.detector_on_onnx(backend, weights):
         from sctmot.detectors import OnnxDetector
@@ -94,5 +96,5 @@ def detect(
         model = load_detector(weights, input_size=input_size).fuse_for_inference()
     else:
         model = build_detector(detector, input_size)
-    n_det, total = detect_sequences(model, seqs, out, batch, min_score)
+    n_det, total = detect_sequences(model, sources, out, batch, min_score)
     click.echo(f"wrote {len(seqs)} detection file(s) to {out} ({n_det} detections, {total} frames)")

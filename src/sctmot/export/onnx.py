@@ -10,7 +10,11 @@ One entry point, :func:`export_onnx`, writes whichever model a weights file hold
     needs the tracker's priors each frame and runs in PyTorch.
 ``smtp`` / ``eqmotion``
     ``positions`` ``(B, N, T, 2)`` float32 box centres divided by the image size, ``mask`` ``(B, N)`` bool ->
-    ``forecast`` ``(B, N, P, 2)`` in the same units; ``B`` and the swarm size ``N`` are dynamic. An SMTP trained
+    ``forecast`` ``(B, N, P, 2)`` in the same units, each agent's forecast minus its last position (the model's
+    :meth:`~sctmot.motion.geometry.Forecaster.displacement`; metadata ``output: displacement``). A
+    translation-equivariant model (metadata ``relative: true``) is fed centres relative to the swarm's mean last
+    position; :func:`~sctmot.motion.learned.model_inputs` and :func:`~sctmot.motion.learned.pixel_forecast` are
+    the pre- and post-processing. ``B`` and the swarm size ``N`` are dynamic. An SMTP trained
     with appearance queries (stage 2) takes ``embeddings`` ``(B, N, T, d)`` (its E) as a third input.
 ``appearance``
     ``crops`` ``(N, 3, S, S)`` float32 BGR in ``[0, 1]`` (:func:`~sctmot.models.appearance.crop_boxes`) ->
@@ -45,6 +49,9 @@ from sctmot.errors import SctmotError
 
 __all__ = ["export_detector", "export_motion", "export_appearance", "export_onnx"]
 
+#: Version of the graphs' inputs and outputs, part of the export cache's key (2: motion models' displacement output).
+EXPORT_FORMAT = 2
+
 #: Largest batch / swarm / crop count the dynamic axes admit (torch.export needs a bound; far above any swarm).
 MAX_DYNAMIC = 1 << 16
 
@@ -69,17 +76,17 @@ class _YoloxOutput(_Export):
 
 
 class _Forecast(_Export):
-    """A motion model's ``forward(positions, mask)`` (E = 0)."""
+    """A motion model's ``displacement(positions, mask)`` (E = 0): the forecast minus the last position."""
 
     def forward(self, positions: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
-        return self.model(self.cast(positions), mask).float()
+        return self.model.displacement(self.cast(positions), mask).float()
 
 
 class _ForecastE(_Export):
-    """A motion model trained with appearance queries: ``forward(positions, mask, embeddings)``."""
+    """A motion model trained with appearance queries: ``displacement(positions, mask, embeddings)``."""
 
     def forward(self, positions: torch.Tensor, mask: torch.Tensor, embeddings: torch.Tensor) -> torch.Tensor:
-        return self.model(self.cast(positions), mask, self.cast(embeddings)).float()
+        return self.model.displacement(self.cast(positions), mask, self.cast(embeddings)).float()
 
 
 class _Parts(_Export):
@@ -179,7 +186,8 @@ def export_motion(weights: str | Path, path: str | Path, fp16: bool = False) -> 
         inputs["embeddings"] = torch.zeros(2, n, pred.history, e)
         dynamic["embeddings"] = {0: "batch", 1: "agents"}
     meta = {"kind": pred.kind, "config": asdict(model.config), "history": pred.history, "horizon": pred.horizon,
-            "embeddings": pred.uses_embeddings, "min_agents": min_agents(model)}  # fmt: skip
+            "embeddings": pred.uses_embeddings, "min_agents": min_agents(model), "output": "displacement",
+            "relative": model.translation_equivariant}  # fmt: skip
     return _write(
         _ForecastE if pred.uses_embeddings else _Forecast, model, inputs, dynamic, "forecast", path, meta, fp16
     )

@@ -59,18 +59,19 @@ def cache_dir() -> Path:
 def cached_export(weights: str | Path, input_size: tuple[int, int] | None = None, fp16: bool = False) -> Path:
     """The ONNX export of ``weights`` (a file or bundled name), written on first use and reused after.
 
-    The key hashes the weights file's bytes, ``input_size``, ``fp16`` and the sctmot version, so a retrained
-    file or a new release exports again; the file is written beside its final name and renamed into place, so
-    an interrupted export leaves nothing half-written for the next run.
+    The key hashes the weights file's bytes, ``input_size``, ``fp16``, the sctmot version and
+    :data:`~sctmot.export.onnx.EXPORT_FORMAT`, so a retrained file, a new release or a changed graph exports
+    again; the file is written beside its final name and renamed into place, so an interrupted export leaves
+    nothing half-written for the next run.
     """
     from sctmot import __version__
-    from sctmot.export.onnx import export_onnx
+    from sctmot.export.onnx import EXPORT_FORMAT, export_onnx
     from sctmot.io.atomic import atomic_path
     from sctmot.io.weights import resolve_weights
 
     path = resolve_weights(weights)
     h = hashlib.sha256(path.read_bytes())
-    h.update(json.dumps([__version__, list(input_size) if input_size else None, fp16]).encode())
+    h.update(json.dumps([__version__, EXPORT_FORMAT, list(input_size) if input_size else None, fp16]).encode())
     out = cache_dir() / f"{path.stem}-{h.hexdigest()[:16]}.onnx"
     if not out.is_file():
         print(f"note: exporting {path.name} for onnxruntime (first use only; cached in {out.parent})", file=sys.stderr)
@@ -117,23 +118,25 @@ class OnnxPredictor(MotionPredictor):
         self.history, self.horizon = int(meta["history"]), int(meta["horizon"])
         self.uses_embeddings = bool(meta.get("embeddings"))
         self.min_agents, self.embed_dim = int(meta.get("min_agents", 1)), int(meta["config"].get("embed_dim", 0))
+        if meta.get("output") != "displacement":  # earlier exports gave absolute forecasts: less precise
+            raise SctmotError(f"{path}: exported by an earlier sctmot; export it again (sctmot export)")
+        self.relative = bool(meta.get("relative"))
         self.info = {"exported": True}
 
     def predict(self, positions, mask, image_size, embeddings=None, sizes=None) -> np.ndarray:
-        pos = np.asarray(positions, np.float32)
-        if pos.shape[-2] != self.history:
-            raise SctmotError(f"{self.kind} expects T={self.history} history frames, got {pos.shape[-2]}")
-        m = np.asarray(mask, bool)
+        from sctmot.motion.learned import model_inputs, pixel_forecast
+
+        if np.shape(positions)[-2] != self.history:
+            raise SctmotError(f"{self.kind} expects T={self.history} history frames, got {np.shape(positions)[-2]}")
+        x, m = model_inputs(positions, mask, image_size, self.relative)
         b, n = m.shape
         pad = max(self.min_agents - n, 0)  # the graph's top-k needs neighbours + 1 agents: add masked ones
-        scale = np.asarray(image_size, np.float32)
-        feeds = {"positions": _pad_agents(pos / scale, pad), "mask": _pad_agents(m, pad)}
+        feeds = {"positions": _pad_agents(x, pad), "mask": _pad_agents(m, pad)}
         if self.uses_embeddings:
-            e = np.zeros((*pos.shape[:3], self.embed_dim), np.float32)  # E = 0, as the torch model's None
+            e = np.zeros((*x.shape[:3], self.embed_dim), np.float32)  # E = 0, as the torch model's None
             e = e if embeddings is None else np.asarray(embeddings, np.float32).reshape(e.shape)
             feeds["embeddings"] = _pad_agents(e, pad)
-        out = self.session.run(None, feeds)[0][:, :n] * scale  # (B, N, P, 2) px
-        return np.where(m[..., None, None], out, 0.0).astype(np.float64)
+        return pixel_forecast(self.session.run(None, feeds)[0][:, :n], positions, m, image_size)
 
 
 def _pad_agents(x: np.ndarray, pad: int) -> np.ndarray:

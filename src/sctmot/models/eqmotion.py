@@ -39,7 +39,7 @@ from dataclasses import dataclass
 import torch
 from torch import nn
 
-from sctmot.motion.geometry import anchor_forecast, first_differences
+from sctmot.motion.geometry import Forecaster, anchor_displacement, first_differences
 
 
 @dataclass
@@ -106,7 +106,7 @@ class EqLayer(nn.Module):
         return g, h
 
 
-class EqMotion(nn.Module):
+class EqMotion(Forecaster):
     """EqMotion on normalised coordinates: ``forward(positions (B, N, T, 2), mask (B, N), embeddings=None)
     -> (B, N, P, 2)``. Appearance embeddings are accepted for interface parity and ignored."""
 
@@ -122,7 +122,9 @@ class EqMotion(nn.Module):
         if c.anchor in ("cv", "kalman"):  # start from the anchor's forecast
             nn.init.zeros_(self.w_out.weight)
 
-    def forward(self, positions: torch.Tensor, mask: torch.Tensor, embeddings: torch.Tensor | None = None):
+    def displacement(
+        self, positions: torch.Tensor, mask: torch.Tensor, embeddings: torch.Tensor | None = None
+    ) -> torch.Tensor:
         c = self.config
         b, n, t, _ = positions.shape
         mask = mask.bool()
@@ -148,4 +150,4 @@ class EqMotion(nn.Module):
         for layer in self.layers:
             g, h = layer(g, h, edges, pair)
         disp = self.w_out(g.transpose(2, 3)).transpose(2, 3) / c.disp_scale  # (B, N, P, 2)
-        return anchor_forecast(pos, c.horizon, c.anchor) + disp
+        return anchor_displacement(pos, c.horizon, c.anchor) + disp

@@ -87,7 +87,7 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-from sctmot.motion.geometry import anchor_forecast, first_differences, mean_velocity, swarm_mean
+from sctmot.motion.geometry import Forecaster, anchor_displacement, first_differences, mean_velocity, swarm_mean
 
 
 @dataclass
@@ -296,12 +296,14 @@ def attention(
     return att.out_proj(out.transpose(-3, -2).flatten(-2))  # (…, L_q, f)
 
 
-class SMTP(nn.Module):
+class SMTP(Forecaster):
     """The SMTP network on normalised coordinates.
 
     ``forward(positions (B, N, T, 2), mask (B, N), embeddings (B, N, T, d) | None) -> (B, N, P, 2)``
-    predicted normalised centres. Agents are exchangeable (shared weights, masked means and
-    attention), so permuting agents permutes the output.
+    predicted normalised centres (the last position plus :meth:`displacement`). Agents are exchangeable
+    (shared weights, masked means and attention), so permuting agents permutes the output. Every input is
+    relative to the swarm except with ``swarm_frame="image"``, so the forecast moves with a shift of the
+    whole swarm (:attr:`translation_equivariant`).
     """
 
     def __init__(self, config: SMTPConfig | None = None) -> None:
@@ -350,7 +352,11 @@ class SMTP(nn.Module):
         self._fold_cache: tuple[tuple[tuple[int, int], ...], _Folds] | None = None
         self._fold_params: tuple[int, list[nn.Parameter]] | None = None  # (registration count, parameters)
 
-    def forward(
+    @property
+    def translation_equivariant(self) -> bool:
+        return self.config.swarm_frame != "image"
+
+    def displacement(
         self, positions: torch.Tensor, mask: torch.Tensor, embeddings: torch.Tensor | None = None
     ) -> torch.Tensor:
         c = self.config
@@ -407,8 +413,8 @@ class SMTP(nn.Module):
         if c.anchor == "cv-gain":
             vbar = mean_velocity(pos)  # (B, N, 2)
             steps = torch.cumsum(1 + raw[..., 2], -1)  # (B, N, P)
-            return pos[:, :, -1:] + steps[..., None] * vbar[:, :, None] + res
-        return anchor_forecast(pos, c.horizon, c.anchor) + res  # (B, N, P, 2)
+            return steps[..., None] * vbar[:, :, None] + res
+        return anchor_displacement(pos, c.horizon, c.anchor) + res  # (B, N, P, 2)
 
     def _folds(self) -> _Folds:
         """:meth:`_build_folds` of the current weights; at inference cached until a parameter changes.

@@ -18,10 +18,11 @@ import functools
 
 import numpy as np
 import torch
+from torch import nn
 
 from sctmot.motion.kalman import kalman_weights
 
-__all__ = ["anchor_forecast", "first_differences", "mean_velocity", "swarm_mean"]
+__all__ = ["Forecaster", "anchor_displacement", "anchor_forecast", "first_differences", "mean_velocity", "swarm_mean"]
 
 
 def swarm_mean(x: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
@@ -53,16 +54,51 @@ def anchor_forecast(pos: torch.Tensor, horizon: int, anchor: str) -> torch.Tenso
 
     ``last``: the last observed position repeated; ``cv``: the mean-velocity extrapolation
     ``c_{t-1} + k (c_{t-1} - c_{t-T}) / (T - 1)``; ``kalman``: the Kalman filter's forecast
-    (:func:`~sctmot.motion.kalman.kalman_weights`).
+    (:func:`~sctmot.motion.kalman.kalman_weights`). The last position plus :func:`anchor_displacement`.
     """
-    last = pos[:, :, -1:, :]
+    return pos[:, :, -1:, :] + anchor_displacement(pos, horizon, anchor)
+
+
+def anchor_displacement(pos: torch.Tensor, horizon: int, anchor: str) -> torch.Tensor:
+    """:func:`anchor_forecast` minus the last observed position, from differences of positions only.
+
+    Its float32 rounding is relative to the motion (pixels), not to the image: a normalised coordinate near 1
+    rounds to 1.1e-4 px at 1920 px, which is all PyTorch and an ONNX export of the same model disagreed by while
+    the anchor was summed over absolute positions. ``kalman`` uses that its weights sum to 1 over the history:
+    ``Σ_t w_pt c_t = c_{t-1} + Σ_t w_pt (c_t - c_{t-1})``.
+    """
     if anchor == "last":
-        return last.expand(-1, -1, horizon, -1)
+        return torch.zeros_like(pos[:, :, -1:, :]).expand(-1, -1, horizon, -1)
     if anchor == "cv":
         v = mean_velocity(pos)  # (B, N, 2)
         steps = torch.arange(1, horizon + 1, dtype=pos.dtype, device=pos.device)[:, None]
-        return last + steps * v[:, :, None]
+        return steps * v[:, :, None]
     if anchor == "kalman":
         w = torch.tensor(_kalman_anchor(pos.shape[2], horizon), dtype=pos.dtype, device=pos.device)  # (P, T)
-        return torch.einsum("pt,bntc->bnpc", w, pos)
+        return torch.einsum("pt,bntc->bnpc", w, pos - pos[:, :, -1:, :])
     raise ValueError(f"unknown anchor {anchor!r}; use 'cv', 'kalman' or 'last'")
+
+
+class Forecaster(nn.Module):
+    """A learned motion model whose forecast is the last observed position plus :meth:`displacement`.
+
+    ``forward(positions (B, N, T, 2), mask (B, N), embeddings | None) -> (B, N, P, 2)`` normalised centres, as
+    training uses it. :class:`~sctmot.motion.learned.LearnedPredictor` and the ONNX export call
+    :meth:`displacement` instead and add the last position in float64 pixels, so the float32 model never rounds
+    a coordinate the size of the image. A model that is :attr:`translation_equivariant` (its forecast moves
+    with a shift of every input) is also fed positions relative to the swarm, for the same reason.
+    """
+
+    translation_equivariant: bool = True
+
+    def displacement(
+        self, positions: torch.Tensor, mask: torch.Tensor, embeddings: torch.Tensor | None = None
+    ) -> torch.Tensor:
+        """The forecast minus each agent's last observed position: ``(B, N, T, 2)`` -> ``(B, N, P, 2)``."""
+        raise NotImplementedError
+
+    def forward(
+        self, positions: torch.Tensor, mask: torch.Tensor, embeddings: torch.Tensor | None = None
+    ) -> torch.Tensor:
+        last = positions[:, :, -1:] * mask.to(positions.dtype)[:, :, None, None]  # (B, N, 1, 2)
+        return last + self.displacement(positions, mask, embeddings)

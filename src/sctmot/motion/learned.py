@@ -35,7 +35,16 @@ from sctmot.models.smtp import SMTP, SMTPConfig
 from sctmot.models.threads import intra_op_threads
 from sctmot.motion.base import PREDICTORS, MotionPredictor
 
-__all__ = ["LearnedModel", "LearnedPredictor", "build_model", "is_learned", "load_model", "save_model"]
+__all__ = [
+    "LearnedModel",
+    "LearnedPredictor",
+    "build_model",
+    "is_learned",
+    "load_model",
+    "model_inputs",
+    "pixel_forecast",
+    "save_model",
+]
 
 
 class LearnedModel:
@@ -146,16 +155,36 @@ class LearnedPredictor(MotionPredictor):
         return cls(model, found, info, resolve_weights(path))
 
     def predict(self, positions, mask, image_size, embeddings=None, sizes=None) -> np.ndarray:
-        pos = np.asarray(positions, dtype=np.float32)
-        if pos.shape[-2] != self.history:
-            raise SctmotError(f"{self.kind} expects T={self.history} history frames, got {pos.shape[-2]}")
-        scale = np.asarray(image_size, dtype=np.float32)
+        if np.shape(positions)[-2] != self.history:
+            raise SctmotError(f"{self.kind} expects T={self.history} history frames, got {np.shape(positions)[-2]}")
+        x, m = model_inputs(positions, mask, image_size, self.model.translation_equivariant)
         with intra_op_threads(self.threads), torch.inference_mode():
-            x = torch.from_numpy(pos / scale)
-            m = torch.from_numpy(np.asarray(mask, bool))
             e = None if embeddings is None else torch.as_tensor(np.asarray(embeddings, np.float32))
-            out = self.model(x, m, e).numpy() * scale  # (B, N, P, 2) px
-        return np.where(np.asarray(mask, bool)[..., None, None], out, 0.0).astype(np.float64)
+            d = self.model.displacement(torch.from_numpy(x), torch.from_numpy(m), e).numpy()  # (B, N, P, 2)
+        return pixel_forecast(d, positions, m, image_size)
+
+
+def model_inputs(positions, mask, image_size, relative: bool) -> tuple[np.ndarray, np.ndarray]:
+    """A learned model's float32 inputs: centres ``(B, N, T, 2)`` px normalised by ``image_size`` and the mask.
+
+    With ``relative`` (a translation-equivariant model) the centres are first taken relative to the mean last
+    position of each swarm's real agents, in float64: float32 then rounds to the swarm's extent, not the image's.
+    """
+    pos = np.asarray(positions, np.float64)
+    m = np.asarray(mask, bool)
+    if relative:
+        w = m[:, :, None].astype(np.float64)  # (B, N, 1)
+        origin = (pos[:, :, -1] * w).sum(1, keepdims=True) / np.maximum(w.sum(1, keepdims=True), 1.0)  # (B, 1, 2)
+        pos = pos - origin[:, :, None]
+    return (pos / np.asarray(image_size, np.float64)).astype(np.float32), m
+
+
+def pixel_forecast(displacement: np.ndarray, positions, mask: np.ndarray, image_size) -> np.ndarray:
+    """Forecasts in px, float64: each agent's last observed centre plus the model's normalised
+    :meth:`~sctmot.motion.geometry.Forecaster.displacement` ``(B, N, P, 2)``; zeros for masked agents."""
+    last = np.asarray(positions, np.float64)[:, :, -1:]  # (B, N, 1, 2)
+    out = last + displacement.astype(np.float64) * np.asarray(image_size, np.float64)
+    return np.where(mask[..., None, None], out, 0.0)
 
 
 PREDICTORS.register("smtp")(LearnedModel("smtp", SMTP, SMTPConfig, legacy={"decode": "last"}))
