@@ -231,6 +231,8 @@ CASES: dict[str, tuple[str, str]] = {
     # ---------------------------------------------------------------- eval
     "eval json is a folder": (EVAL + " --json {out}", "--json"),
     "eval json under a file": (EVAL + " --json {afile}/s.json", "--json"),
+    "eval switches is a folder": (EVAL + " --switches {out}", "--switches"),
+    "eval switches under a file": (EVAL + " --switches {afile}/s.csv", "--switches"),
     "eval gt missing": ("eval --gt {out}/nope --results {res} --json {json}", "no such directory"),
     "eval huge result box": ("eval --gt {gt} --results {res_huge} --json {json}", "SYN-A.txt:61"),
     "eval duplicate result id": ("eval --gt {gt} --results {res_dup} --json {json}", "duplicate id"),

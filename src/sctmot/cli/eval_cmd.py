@@ -26,17 +26,30 @@ from sctmot.cli.options import dataset_root_option, output_file, split_option
     callback=output_file,
     help="Also write the scores as JSON here.",
 )
+@click.option(
+    "--switches",
+    "switches_out",
+    type=click.Path(path_type=Path),
+    callback=output_file,
+    help="Also write every identity switch (the IDSW column, one CSV row each: frame, gt id, the track before and "
+    "after, and whether the new track jumped from another UAV, was new or returned) here.",
+)
 @split_option("Evaluate only this named split of the gt sequences.")
-def eval_cmd(gt_root: Path, results_dir: Path, json_out: Path | None, split: str) -> None:
+def eval_cmd(gt_root: Path, results_dir: Path, json_out: Path | None, switches_out: Path | None, split: str) -> None:
     """Score tracker results with TrackEval: HOTA, DetA, AssA, MOTA, IDF1 (percent), IDSW, FP, FN.
 
     Every gt box counts as the evaluated class (TrackEval's class 1), gt rows with conf 0 are
     ignored. Prints one row per sequence and a COMBINED row; warns about sequences without a result
     file (scored as empty) and, with --split all, about result files that name no gt sequence.
 
+    With --switches, each identity switch is listed: "jump" (the new track had been on another UAV:
+    two identities crossed), "new" (the track had matched no UAV: the old one was lost and a new one
+    started) or "return" (the track had been on this UAV before).
+
     \b
     Example:
       sctmot eval --gt ../shared/data/uavswarm/train --results runs/res --json scores.json
+      sctmot eval --gt data/synthswarm/test --results runs/res --switches runs/res-switches.csv
     """
     from tqdm import tqdm
 
@@ -54,8 +67,13 @@ def eval_cmd(gt_root: Path, results_dir: Path, json_out: Path | None, split: str
             click.echo(f"warning: {w.message}", err=True)
         else:
             warnings.showwarning(w.message, w.category, w.filename, w.lineno)
+    switches: list | None = None if switches_out is None else []
     with tqdm(total=len(gts), desc="eval", unit="seq") as bar:
-        scores = evaluate_tables(gts, results, progress=lambda _: bar.update())
+        scores = evaluate_tables(gts, results, progress=lambda _: bar.update(), switches=switches)
     click.echo(format_scores(scores))
     if json_out is not None:
         click.echo(f"wrote {write_json(json_out, scores)}")
+    if switches is not None:
+        from sctmot.eval.switches import summarize_switches, write_switches
+
+        click.echo(f"{summarize_switches(switches)}; wrote {write_switches(switches_out, switches)}")

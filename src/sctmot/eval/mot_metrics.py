@@ -112,6 +112,7 @@ def evaluate_tables(
     gts: Mapping[str, tuple[MotTable, SeqInfo]],
     results: Mapping[str, MotTable],
     progress: Callable[[str], None] | None = None,
+    switches: list | None = None,
 ) -> dict[str, dict]:
     """Score in-memory tables (the core of :func:`evaluate_mot`; no file reading on our side).
 
@@ -119,6 +120,8 @@ def evaluate_tables(
         gts: ``{sequence name: (gt table, seqinfo)}``; every gt row counts as class 1.
         results: ``{sequence name: result table}``; a missing name is scored as an empty result.
         progress: called with each sequence name after it is scored (e.g. a tqdm update).
+        switches: a list to extend with every sequence's identity switches
+            (:class:`~sctmot.eval.switches.IdentitySwitch`, as many as its IDSW), from the data TrackEval scored.
 
     Returns:
         ``{"sequences": {name: scores}, "combined": scores}`` with the keys of :data:`METRIC_KEYS`.
@@ -173,6 +176,8 @@ def evaluate_tables(
                     per_seq[name] = {n: m.eval_sequence(data) for n, m in zip(names, metrics, strict=True)}
             except trackeval.utils.TrackEvalException as exc:  # e.g. duplicate ids in an in-memory table
                 raise SctmotError(f"{name}: TrackEval cannot score it: {exc}") from None
+            if switches is not None:
+                switches += _switches(name, data, gts[name][0], results.get(name, MotTable.empty()))
             if progress is not None:
                 progress(name)
         with quiet:
@@ -184,6 +189,15 @@ def evaluate_tables(
         "sequences": {name: _mota_defined(summarize_trackeval(r), r["CLEAR"]) for name, r in per_seq.items()},
         "combined": _mota_defined(summarize_trackeval(combined), combined["CLEAR"]),
     }
+
+
+def _switches(name: str, data: Mapping[str, Any], gt: MotTable, res: MotTable) -> list:
+    """:func:`~sctmot.eval.switches.clear_switches` of one scored sequence, with its original ids: TrackEval numbers
+    the ids of the kept rows (gt conf != 0; every result row) in sorted order, as :func:`_write_trackeval_rows`
+    wrote them."""
+    from sctmot.eval.switches import clear_switches
+
+    return clear_switches(data, np.unique(gt.ids[gt.score != 0]), np.unique(res.ids), name)
 
 
 def _mota_defined(scores: dict[str, float | int], clear: Mapping[str, Any]) -> dict[str, float | int]:
