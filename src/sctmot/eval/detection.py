@@ -23,7 +23,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import torch
-import torchvision
 from tqdm import tqdm
 
 from sctmot.boxes import iou_matrix
@@ -141,8 +140,9 @@ def nms_survivors(gt: np.ndarray, iou: float, rng: np.random.Generator) -> np.nd
     """
     if not len(gt):
         return np.zeros(0, dtype=bool)
-    scores = torch.from_numpy(rng.random(len(gt)))
-    kept = torchvision.ops.nms(torch.from_numpy(gt.astype(np.float64)), scores, iou).numpy()
+    from sctmot.models.detector.postprocess import nms
+
+    kept = nms(gt, 1.0 - rng.random(len(gt)), iou)  # scores in (0, 1]
     out = np.zeros(len(gt), dtype=bool)
     out[kept] = True
     return out

@@ -38,7 +38,6 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 from torch import nn
-from torchvision.models.resnet import BasicBlock
 
 from sctmot.config import from_dict
 from sctmot.io.weights import load_weights
@@ -98,6 +97,8 @@ class AppearanceBranch(nn.Module):
         self.config = c = config or AppearanceConfig()
         if c.crop < 8 or c.parts < 1 or c.dim < 1 or not c.widths:
             raise ValueError(f"appearance config: need crop >= 8, parts >= 1, dim >= 1, widths; got {c}")
+        from torchvision.models.resnet import BasicBlock  # here: the onnxruntime back-end runs without torchvision
+
         w0 = c.widths[0]
         stem = nn.Conv2d(3, w0, 3, c.stem_stride, 1, bias=False)
         layers: list[nn.Module] = [stem, nn.BatchNorm2d(w0), nn.ReLU(inplace=True)]
@@ -131,6 +132,7 @@ class AppearanceBranch(nn.Module):
         """Fold every batch norm into its convolution and store the trunk channels-last (eval only; the same
         embeddings to float precision, about a fifth less time on the CPU). Returns ``self``."""
         from torch.nn.utils.fusion import fuse_conv_bn_eval
+        from torchvision.models.resnet import BasicBlock
 
         self.eval()
         mods = list(self.trunk)

@@ -1,4 +1,4 @@
-"""Inference post-processing: score threshold, class-agnostic NMS (torchvision), letterbox mapping.
+"""Inference post-processing: score threshold, class-agnostic NMS (OpenCV), letterbox mapping.
 
 Defaults follow paper Sec. IV-B: confidence threshold 0.01, NMS IoU 0.1.
 
@@ -15,9 +15,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 import torch
-import torchvision
 
 from sctmot.io.frames import letterbox, letterbox_boxes, letterbox_params, unletterbox_boxes
 from sctmot.models.detector.boxes import cxcywh_to_xyxy
@@ -99,6 +99,26 @@ def select(
         if sc.numel() > pre_nms:
             top = sc.topk(pre_nms).indices
             bx, sc, cl = bx[top], sc[top], cl[top]
-        k = torchvision.ops.nms(bx, sc, nms_iou)[:max_det]
+        k = torch.from_numpy(nms(bx.cpu().numpy(), sc.cpu().numpy(), nms_iou)[:max_det]).to(bx.device)
         results.append(Detections(bx[k], sc[k], cl[k]))
     return results
+
+
+def nms(boxes: np.ndarray, scores: np.ndarray, iou: float) -> np.ndarray:
+    """Greedy NMS: the indices of the kept ``(N, 4)`` xyxy ``boxes`` (``scores`` > 0), best score first.
+
+    A box is dropped when its IoU with a better-scored kept box exceeds ``iou``: the rule of torchvision's
+    ``ops.nms``, with the same boxes kept in the same order (tests/test_detector_nms.py; also on the detector's
+    candidates of 280 SynthSwarm and replayed UAVSwarm frames, an ad-hoc check). OpenCV's ``dnn.NMSBoxes`` runs
+    it, so the onnxruntime back-end needs no torchvision, whose import takes about 2 s of every start.
+
+    Example:
+        >>> nms(np.array([[0, 0, 10, 10.0], [1, 0, 11, 10], [20, 20, 30, 30]]), np.array([0.9, 0.8, 0.7]), 0.5)
+        array([0, 2])
+    """
+    if not len(boxes):
+        return np.zeros(0, np.int64)
+    b = np.asarray(boxes, np.float64)
+    xywh = np.concatenate([b[:, :2], b[:, 2:] - b[:, :2]], 1)
+    kept = cv2.dnn.NMSBoxes(xywh, np.asarray(scores, np.float32), 0.0, float(iou))
+    return np.asarray(kept, np.int64).reshape(-1)
