@@ -65,6 +65,20 @@ def test_the_smtp_export_forecasts_what_pytorch_does_at_any_swarm_size(smtp_onnx
     assert np.all(b[~mask] == 0)
 
 
+def test_the_smtp_export_agrees_with_pytorch_on_a_symmetric_formation(smtp_onnx):
+    """A grid formation: each agent has several nearest neighbours at exactly the same distance, and SMTP keeps
+    two; both back-ends must break the tie alike (the lower index)."""
+    from sctmot.export.runtime import OnnxPredictor
+    from sctmot.motion.learned import LearnedPredictor
+
+    ref, onnx = LearnedPredictor.from_weights("smtp"), OnnxPredictor(smtp_onnx)
+    grid = np.stack(np.meshgrid(np.arange(6.0), np.arange(5.0)), -1).reshape(1, -1, 1, 2) * 24.0 + [700.0, 400.0]
+    steps = np.arange(ref.history, dtype=np.float64)[None, None, :, None] * [2.0, -1.0]
+    pos = np.repeat(grid, ref.history, 2) + steps  # (1, 30, T, 2): the formation flies as one
+    mask = np.ones((1, 30), bool)
+    np.testing.assert_allclose(onnx.predict(pos, mask, (1920, 1080)), ref.predict(pos, mask, (1920, 1080)), atol=1e-4)
+
+
 def test_a_motion_export_of_an_earlier_format_is_refused(smtp_onnx, tmp_path):
     import json
 

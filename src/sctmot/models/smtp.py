@@ -149,7 +149,8 @@ def nearest_neighbours(
         radius: L, same units as ``last``.
 
     Returns:
-        ``(idx, valid)``, both ``(B, N, k')`` with ``k' = min(k, N - 1)``.
+        ``(idx, valid)``, both ``(B, N, k')`` with ``k' = min(k, N - 1)``; of agents at exactly the same distance the
+        lower index is taken first (the same choice in an ONNX export).
     """
     b, n, _ = last.shape
     kk = min(k, n - 1)
@@ -157,7 +158,11 @@ def nearest_neighbours(
     d = torch.linalg.vector_norm(last[:, :, None] - last[:, None], dim=-1)  # (B, N, N)
     bad = ~mask[:, None, :] | torch.eye(n, dtype=torch.bool, device=last.device)[None] | (d > radius)
     d = d.masked_fill(bad, math.inf)
-    dist, idx = d.topk(kk, dim=-1, largest=False)  # (B, N, k')
+    # exact ties (a symmetric formation) go to the lower index, in PyTorch's topk and in an ONNX runtime's alike:
+    # float64 keys offset by 1e-13 per index, far below any real difference of two distances
+    key = d.double() + torch.arange(n, dtype=torch.float64, device=d.device) * 1e-13
+    idx = key.topk(kk, dim=-1, largest=False).indices  # (B, N, k')
+    dist = d.gather(-1, idx)
     return idx, torch.isfinite(dist)
 
 
