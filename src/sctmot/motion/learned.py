@@ -173,8 +173,8 @@ def model_inputs(positions, mask, image_size, relative: bool) -> tuple[np.ndarra
     pos = np.asarray(positions, np.float64)
     m = np.asarray(mask, bool)
     if relative:
-        w = m[:, :, None].astype(np.float64)  # (B, N, 1)
-        origin = (pos[:, :, -1] * w).sum(1, keepdims=True) / np.maximum(w.sum(1, keepdims=True), 1.0)  # (B, 1, 2)
+        last = np.where(m[:, :, None], pos[:, :, -1], 0.0)  # (B, N, 2), padded agents' values never read
+        origin = last.sum(1, keepdims=True) / np.maximum(m.sum(1)[:, None, None], 1)  # (B, 1, 2)
         pos = pos - origin[:, :, None]
     return (pos / np.asarray(image_size, np.float64)).astype(np.float32), m
 
