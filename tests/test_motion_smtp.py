@@ -89,6 +89,17 @@ def test_the_predictor_rounds_to_the_swarm_not_the_image():
     np.testing.assert_allclose(p.predict(pos, mask, (1920, 1080)), ref, atol=1e-4, rtol=0)
 
 
+def test_a_padded_agent_with_nan_changes_no_forecast():
+    from sctmot.motion.learned import LearnedPredictor
+
+    p = LearnedPredictor.from_weights("smtp")
+    pos = np.cumsum(np.random.default_rng(0).normal(0, 2, (1, 5, 8, 2)), 2) + 500.0
+    mask = np.array([[True, True, True, True, False]])
+    ref = p.predict(pos, mask, (1920, 1080))
+    pos[0, 4] = np.nan  # what a caller may leave in a padded row
+    np.testing.assert_array_equal(p.predict(pos, mask, (1920, 1080)), ref)
+
+
 @pytest.mark.parametrize("angle", [0.7, 2.5, -1.9])
 def test_swarm_velocity_frame_is_rotation_equivariant(model, angle):
     """Rotating the whole swarm (about any point) rotates the forecast: the model works in the

@@ -169,13 +169,13 @@ def model_inputs(positions, mask, image_size, relative: bool) -> tuple[np.ndarra
 
     With ``relative`` (a translation-equivariant model) the centres are first taken relative to the mean last
     position of each swarm's real agents, in float64: float32 then rounds to the swarm's extent, not the image's.
+    Padded agents (``mask`` false) are zeros, whatever ``positions`` holds there.
     """
-    pos = np.asarray(positions, np.float64)
     m = np.asarray(mask, bool)
+    pos = np.where(m[:, :, None, None], np.asarray(positions, np.float64), 0.0)  # a padded agent's NaN never enters
     if relative:
-        last = np.where(m[:, :, None], pos[:, :, -1], 0.0)  # (B, N, 2), padded agents' values never read
-        origin = last.sum(1, keepdims=True) / np.maximum(m.sum(1)[:, None, None], 1)  # (B, 1, 2)
-        pos = pos - origin[:, :, None]
+        origin = pos[:, :, -1].sum(1, keepdims=True) / np.maximum(m.sum(1)[:, None, None], 1)  # (B, 1, 2)
+        pos = np.where(m[:, :, None, None], pos - origin[:, :, None], 0.0)
     return (pos / np.asarray(image_size, np.float64)).astype(np.float32), m
 
 
