@@ -62,9 +62,9 @@ def anchor_forecast(pos: torch.Tensor, horizon: int, anchor: str) -> torch.Tenso
 def anchor_displacement(pos: torch.Tensor, horizon: int, anchor: str) -> torch.Tensor:
     """:func:`anchor_forecast` minus the last observed position, from differences of positions only.
 
-    Its float32 rounding is relative to the motion (pixels), not to the image: a normalised coordinate near 1
-    rounds to 1.1e-4 px at 1920 px, which is all PyTorch and an ONNX export of the same model disagreed by while
-    the anchor was summed over absolute positions. ``kalman`` uses that its weights sum to 1 over the history:
+    Its float32 rounding is relative to the motion (pixels), not to the image: summed over absolute positions, a
+    normalised coordinate near 1 rounds to 1.1e-4 px at 1920 px, and two runtimes summing in different orders
+    disagree by that much. ``kalman`` uses that its weights sum to 1 over the history:
     ``Σ_t w_pt c_t = c_{t-1} + Σ_t w_pt (c_t - c_{t-1})``.
     """
     if anchor == "last":
