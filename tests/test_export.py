@@ -79,6 +79,19 @@ def test_the_smtp_export_agrees_with_pytorch_on_a_symmetric_formation(smtp_onnx)
     np.testing.assert_allclose(onnx.predict(pos, mask, (1920, 1080)), ref.predict(pos, mask, (1920, 1080)), atol=1e-4)
 
 
+def test_the_eqmotion_export_forecasts_what_pytorch_does_for_hovering_uavs(cache):
+    """Hovering UAVs (0.1 px jitter): EqMotion's norms ``sqrt(|v|^2 + 1e-12)`` are then set by the constant,
+    which the exporter's optimiser used to drop (8.6e-4 px apart on this swarm)."""
+    from sctmot.export.runtime import OnnxPredictor, cached_export
+    from sctmot.motion.learned import LearnedPredictor
+
+    ref, onnx = LearnedPredictor.from_weights("eqmotion"), OnnxPredictor(cached_export("eqmotion"))
+    rng = np.random.default_rng(0)
+    pos, mask = _swarm(rng, 12, ref.history, 400)
+    pos[:, :6] = pos[:, :6, :1] + rng.normal(0, 0.1, (2, 6, ref.history, 2))  # half the swarm hovers
+    np.testing.assert_allclose(onnx.predict(pos, mask, (1920, 1080)), ref.predict(pos, mask, (1920, 1080)), atol=1e-4)
+
+
 def test_a_motion_export_of_an_earlier_format_is_refused(smtp_onnx, tmp_path):
     import json
 

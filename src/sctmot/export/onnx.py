@@ -49,8 +49,9 @@ from sctmot.errors import SctmotError
 
 __all__ = ["export_detector", "export_motion", "export_appearance", "export_onnx"]
 
-#: Version of the graphs' inputs and outputs, part of the export cache's key (2: motion models' displacement output).
-EXPORT_FORMAT = 2
+#: Version of the graphs, part of the export cache's key (2: motion models' displacement output; 3: motion graphs
+#: written without the exporter's optimiser, which drops small additive constants).
+EXPORT_FORMAT = 3
 
 #: Largest batch / swarm / crop count the dynamic axes admit (torch.export needs a bound; far above any swarm).
 MAX_DYNAMIC = 1 << 16
@@ -105,8 +106,10 @@ def _write(
     path: str | Path,
     meta: dict[str, Any],
     fp16: bool,
+    optimize: bool = True,
 ) -> Path:
-    """Export ``wrapper(model)`` called on ``inputs`` (in order) to ``path`` with ``meta`` under ``sctmot``."""
+    """Export ``wrapper(model)`` called on ``inputs`` (in order) to ``path`` with ``meta`` under ``sctmot``;
+    ``optimize``: run the exporter's graph optimiser (onnxruntime optimises the graph again when it loads it)."""
     try:
         import onnx
     except ImportError:
@@ -129,6 +132,7 @@ def _write(
             torch.onnx.export(
                 module.eval(), tuple(inputs.values()), str(path), input_names=list(inputs), output_names=[output],
                 dynamic_shapes=tuple(shapes.get(n) for n in inputs) if shapes else None, dynamo=True, verbose=False,
+                optimize=optimize,
             )  # fmt: skip
     finally:
         quiet.setLevel(level)
@@ -171,6 +175,10 @@ def export_motion(weights: str | Path, path: str | Path, fp16: bool = False) -> 
     The example swarm for tracing has more agents than the model's neighbour count, so the graph's top-k keeps
     its constant ``k``; :class:`~sctmot.motion.onnx.OnnxPredictor` pads smaller swarms with masked agents, which
     change no real agent's forecast.
+
+    The graph is written without the exporter's optimiser: it rewrites ``x + 1e-12`` as ``x``, and EqMotion's
+    norms ``sqrt(|v|^2 + 1e-12)`` of near-zero velocities (a hovering UAV) then differ from PyTorch's, which made
+    its forecasts differ by up to 6e-4 px. onnxruntime still optimises the graph when it loads it.
     """
     from sctmot.motion.learned import LearnedPredictor
 
@@ -189,7 +197,15 @@ def export_motion(weights: str | Path, path: str | Path, fp16: bool = False) -> 
             "embeddings": pred.uses_embeddings, "min_agents": min_agents(model), "output": "displacement",
             "relative": model.translation_equivariant}  # fmt: skip
     return _write(
-        _ForecastE if pred.uses_embeddings else _Forecast, model, inputs, dynamic, "forecast", path, meta, fp16
+        _ForecastE if pred.uses_embeddings else _Forecast,
+        model,
+        inputs,
+        dynamic,
+        "forecast",
+        path,
+        meta,
+        fp16,
+        optimize=False,
     )
 
 
