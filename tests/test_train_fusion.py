@@ -12,8 +12,9 @@ from sctmot.models.detector import Detector, DetectorConfig, load_detector
 from sctmot.models.detector.assign import SimOTAAssigner
 from sctmot.models.detector.loss import DetectionLoss
 from sctmot.models.fusion import TrackPriors
+from sctmot.motion import MotionPredictor, build_predictor
 from sctmot.sim import simulate_dataset
-from sctmot.train.fusion import cache_sequence, cached_sequence, clip_priors, clip_starts
+from sctmot.train.fusion import TrainFusionConfig, cache_sequence, cached_sequence, clip_priors, clip_starts
 
 
 @pytest.mark.parametrize("fusion", ["tgstff", "ima"])
@@ -57,7 +58,8 @@ def test_clip_priors_hold_the_t_frames_before_of_the_identities_present_througho
     starts = clip_starts([clip], 3)
     assert starts and all(t > 3 for _, t in starts)
     _, t = starts[0]
-    pri, gt = clip_priors(clip, t, 3, 0.0, 0.0, np.random.default_rng(0), (8, 16, 32))
+    cfg = TrainFusionConfig(history=3, noise=0.0, drop=0.0)
+    pri, gt = clip_priors(clip, t, cfg, np.random.default_rng(0), (8, 16, 32))
     n = int(pri.mask.sum())
     assert n >= 1 and [tuple(h.shape) for h in pri.history] == [(1, n, 3, c) for c in (64, 128, 256)]
     assert len(gt) == len(clip.ids[t])
@@ -70,3 +72,72 @@ def test_clip_priors_hold_the_t_frames_before_of_the_identities_present_througho
         torch.equal(x, y) for f in clip.rois for x, y in zip(first_run.rois[f], again.rois[f], strict=True)
     )
     assert all(np.array_equal(first_run.boxes[f], again.boxes[f]) for f in clip.boxes)  # bit-exact boxes
+
+
+def _mini_clip(tmp_path, history: int):
+    simulate_dataset(tmp_path, "mini", seed=4, sequences=1, frames=12)
+    seq = discover_sequences(tmp_path)[0]
+    clip = cache_sequence(Detector(DetectorConfig.preset("nano", input_size=(128, 96))).eval(), seq)
+    return clip, clip_starts([clip], history)[-1][1]
+
+
+def _centres(clip, frame: int, ids: list[int]) -> np.ndarray:
+    pos = {int(i): k for k, i in enumerate(clip.ids[frame].tolist())}
+    b = clip.boxes[frame][[pos[i] for i in ids]]
+    return (b[:, :2] + b[:, 2:]) / 2
+
+
+def test_forecast_priors_are_the_predictors_forecast_from_the_gt_history(tmp_path):
+    """With no noise, cv-last's forecast is the extrapolation 2 c_{t-1} - c_{t-2} of the right frames and
+    identities; the sizes are those of t-1. (cv-last commutes with the letterbox: the mapping is checked below.)"""
+    clip, t = _mini_clip(tmp_path, 3)
+    cfg = TrainFusionConfig(history=3, noise=0.0, drop=0.0, forecast_share=1.0, predictor="cv-last")
+    pri, _ = clip_priors(clip, t, cfg, np.random.default_rng(0), (8, 16, 32), build_predictor("cv-last"))
+    ids = sorted(set.intersection(*(set(clip.ids[f].tolist()) for f in range(t - 3, t + 1))))
+    expect = 2 * _centres(clip, t - 1, ids) - _centres(clip, t - 2, ids)
+    np.testing.assert_allclose(pri.positions[0].numpy(), expect, atol=1e-3)
+    pos = {int(i): k for k, i in enumerate(clip.ids[t - 1].tolist())}
+    last = clip.boxes[t - 1][[pos[i] for i in ids]]
+    np.testing.assert_allclose(pri.sizes[0].numpy(), last[:, 2:] - last[:, :2], atol=1e-4)
+    gt_only, _ = clip_priors(clip, t, TrainFusionConfig(history=3, noise=0.0, drop=0.0), np.random.default_rng(0),
+                             (8, 16, 32), build_predictor("cv-last"))  # fmt: skip
+    np.testing.assert_allclose(gt_only.positions[0].numpy(), _centres(clip, t, ids), atol=1e-4)  # share 0: the gt
+
+
+def test_ghost_priors_point_away_from_every_uav_and_carry_a_real_history(tmp_path):
+    clip, t = _mini_clip(tmp_path, 2)
+    cfg = TrainFusionConfig(history=2, noise=0.0, drop=0.0, ghosts=1.0)
+    pri, gt = clip_priors(clip, t, cfg, np.random.default_rng(1), (8, 16, 32))
+    n = len(sorted(set.intersection(*(set(clip.ids[f].tolist()) for f in range(t - 2, t + 1)))))
+    m = int(pri.mask.sum())
+    assert n < m <= 2 * n  # every tracklet drew a ghost; a few may find no free place
+    ghosts, sizes = pri.positions[0, n:].numpy(), pri.sizes[0, n:].numpy()
+    reach = 2 * np.sqrt(sizes.prod(-1))
+    gap = np.linalg.norm(ghosts[:, None] - gt[None, :, :2].numpy(), axis=-1).min(1)
+    assert (gap >= reach - 1e-4).all()
+    lo, hi = (
+        np.asarray(clip.letterbox.pad),
+        np.asarray(clip.letterbox.pad)
+        + clip.letterbox.scale * np.array([clip.seq.info.im_width, clip.seq.info.im_height]),
+    )
+    assert ((ghosts >= lo) & (ghosts <= hi)).all()
+    own = pri.history[0][0, :n]
+    assert all(any(torch.equal(h, o) for o in own) for h in pri.history[0][0, n:])  # a tracklet's real history
+
+
+def test_forecast_priors_run_the_predictor_in_image_pixels(tmp_path):
+    """A predictor that answers the image centre: the prior lands on the image centre in the detector's input."""
+
+    class Centre(MotionPredictor):
+        def predict(self, positions, mask, image_size, embeddings=None, sizes=None):
+            assert positions.max() <= max(image_size)  # image pixels in
+            out = np.zeros((*positions.shape[:2], 1, 2))
+            out[...] = np.asarray(image_size) / 2
+            return out
+
+    clip, t = _mini_clip(tmp_path, 2)
+    cfg = TrainFusionConfig(history=2, noise=0.0, drop=0.0, forecast_share=1.0)
+    pri, _ = clip_priors(clip, t, cfg, np.random.default_rng(0), (8, 16, 32), Centre())
+    lb, info = clip.letterbox, clip.seq.info
+    expect = np.array([info.im_width, info.im_height]) / 2 * lb.scale + np.asarray(lb.pad)
+    np.testing.assert_allclose(pri.positions[0].numpy(), np.broadcast_to(expect, pri.positions[0].shape), atol=1e-4)

@@ -22,6 +22,16 @@ from sctmot.cli.options import recipe_field, train_data_options, train_info, tra
 @recipe_field("--cache-dir", "Keep the frozen neck's RoI features here between runs.", str)
 @recipe_field("--history", "T, frames of RoI features per tracklet.", click.IntRange(min=1))
 @recipe_field("--train-head/--freeze-head", "Also train the detection head (backbone and neck stay frozen).", bool)
+@recipe_field(
+    "--forecast-share",
+    "Share of clips whose priors are the predictor's forecasts from the noisy gt "
+    "history (the rest: noisy gt centres at t).",
+    click.FloatRange(0.0, 1.0),
+)
+@recipe_field("--predictor", "Motion predictor of those forecasts (e.g. smtp, kalman).", str)
+@recipe_field(
+    "--ghosts", "Per kept tracklet, the probability of one more prior where no UAV is.", click.FloatRange(0.0, 1.0)
+)
 @recipe_field("--epochs", "Epochs.", click.IntRange(min=1))
 @recipe_field("--steps-per-epoch", "Optimiser steps per epoch.", click.IntRange(min=1))
 @recipe_field("--lr", "AdamW learning rate (warm-up + cosine).", click.FloatRange(min=0.0, min_open=True))
@@ -35,8 +45,9 @@ def train_fusion(
 
     The backbone and neck stay frozen: every annotated frame's neck maps are computed once and the RoI features of
     its gt boxes cached (Eq. 12). Each clip is a frame t whose identities also have boxes in the T frames before;
-    their priors are the gt centres at t with detector-like noise (some dropped), their histories the cached
-    features; L_det of frame t through the fused maps trains the fusion (--train-head: the head too). OUT.ckpt
+    their priors are the gt centres at t with detector-like noise, or (--forecast-share) the predictor's forecast
+    from their noisy gt history, some dropped, some ghosts added where no UAV is (--ghosts); their histories the
+    cached features; L_det of frame t through the fused maps trains the fusion (--train-head: the head too). OUT.ckpt
     after every epoch (--resume continues); the best epoch by validation L_det is written to OUT as a detector
     whose config names the fusion, which `sctmot track --detector OUT` feeds online.
 

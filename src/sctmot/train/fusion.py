@@ -5,10 +5,19 @@ trained detector and trains the fusion module, by default with the backbone, nec
 (``train_head`` also trains the head): the frozen neck maps of every annotated frame are computed once, and the
 RoI features of every gt box on them (Eq. 12) are cached, so a step costs one backbone pass (no gradient) plus the
 fusion and the head. Priors of frame t come from the gt: every identity with gt boxes in all of frames t-T .. t-1
-and in t is a tracklet, its history the cached RoI features of those T frames, its predicted centre the gt centre
-at t moved by detector-like noise (``noise`` of the box size, a log-normal size change), and each tracklet is
-dropped with ``drop`` (the fusion must not rely on every UAV having a prior). Images are letterboxed to the
-detector's input (no crop or flip: the history features come from the unaugmented frames).
+and in t is a tracklet, its history the cached RoI features of those T frames, and each tracklet is dropped with
+``drop`` (the fusion must not rely on every UAV having a prior). Its predicted centre is, per clip, one of:
+
+- the gt centre at t moved by detector-like noise (``noise`` of the box size, a log-normal size change);
+- with probability ``forecast_share``, the tracker's own forecast: ``predictor`` (SMTP by default) run on the
+  swarm's T gt centres before t, each jittered by the same detector-like noise, with the box size of t-1 (what the
+  online pipeline hands the fusion: the tracker's forecast for the frame about to be detected).
+
+``ghosts`` adds priors that point at no UAV (what the online tracker hands over for a tracklet coasting after its
+UAV has gone, or for a false track): for each kept tracklet with that probability, a copy of its history and size
+at a random place of the image at least two box sizes from every gt centre. Without them every training prior
+marks a UAV, and the fusion learns to fire wherever one points. Images are letterboxed to the detector's input (no
+crop or flip: the history features come from the unaugmented frames).
 
 The loss is L_det (:class:`~sctmot.models.detector.loss.DetectionLoss`) of frame t through the fused maps. The
 validation figure is that loss on a fixed draw of validation clips, with the unfused loss on the same clips as
@@ -53,6 +62,7 @@ from sctmot.models.detector.loss import DetectionLoss
 from sctmot.models.detector.weights import load_detector, save_detector
 from sctmot.models.fusion import TrackPriors
 from sctmot.models.fusion.tgstff import roi_features
+from sctmot.motion import MotionPredictor, build_predictor
 from sctmot.train.engine import (
     apply_epoch_checkpoint,
     checkpoint_path,
@@ -76,6 +86,9 @@ class TrainFusionConfig:
         lr, weight_decay, warmup_steps, grad_clip: AdamW settings (warm-up then cosine decay).
         noise: std of the prior's centre noise as a fraction of ``sqrt(w h)`` (and of the log-size noise).
         drop: probability that a tracklet gets no prior.
+        forecast_share: share of clips whose priors are ``predictor``'s forecasts from the noisy gt history.
+        predictor: the motion predictor of those forecasts (``PREDICTORS`` name; its T must equal ``history``).
+        ghosts: probability per kept tracklet of one more prior at a place with no UAV.
         reg_weight: lambda of L_det (the detector's).
         val_clips: validation clips (a fixed draw).
         cache_dir: where the frozen neck's RoI features of the gt boxes are kept between runs (``""``: not kept);
@@ -99,6 +112,9 @@ class TrainFusionConfig:
     grad_clip: float = 10.0
     noise: float = 0.1
     drop: float = 0.2
+    forecast_share: float = 0.0
+    predictor: str = "smtp"
+    ghosts: float = 0.0
     reg_weight: float = 5.0
     val_clips: int = 60
     cache_dir: str = ""
@@ -195,33 +211,106 @@ def clip_starts(clips: list[ClipFrames], history: int) -> list[tuple[int, int]]:
 
 
 def clip_priors(
-    c: ClipFrames, t: int, history: int, noise: float, drop: float, rng: np.random.Generator, strides: tuple[int, ...]
+    c: ClipFrames,
+    t: int,
+    cfg: TrainFusionConfig,
+    rng: np.random.Generator,
+    strides: tuple[int, ...],
+    forecaster: MotionPredictor | None = None,
 ) -> tuple[TrackPriors, torch.Tensor]:
-    """Frame t's priors (tracklets = ids seen in all of t-T .. t, noisy gt centres, a random share dropped) and its
-    gt boxes ``(G, 4)`` cx, cy, w, h in input pixels."""
+    """Frame t's priors (tracklets = ids seen in all of t-T .. t, a random share dropped; centres and sizes as the
+    module docstring says, ghosts added) and its gt boxes ``(G, 4)`` cx, cy, w, h in input pixels.
+
+    ``forecaster`` is used for a clip with probability ``cfg.forecast_share`` (no draw is made when that is 0, so
+    the gt-only draws do not depend on it)."""
+    history, noise = cfg.history, cfg.noise
     common = set(c.ids[t].tolist())
     for f in range(t - history, t):
         common &= set(c.ids[f].tolist())
-    keep = [i for i in sorted(common) if rng.random() >= drop]
+    swarm = sorted(common)
+    kept = np.array([rng.random() >= cfg.drop for _ in swarm], bool)
+    keep = [i for i, k in zip(swarm, kept, strict=True) if k]
     n = len(keep)
-    now = {int(i): k for k, i in enumerate(c.ids[t].tolist())}
-    xyxy = c.boxes[t][[now[i] for i in keep]].reshape(n, 4)
-    wh = xyxy[:, 2:] - xyxy[:, :2]
-    scale = np.sqrt(np.prod(np.maximum(wh, 1e-6), 1))[:, None]
-    centre = (xyxy[:, :2] + xyxy[:, 2:]) / 2 + rng.normal(0, noise, (n, 2)) * scale
-    wh = wh * np.exp(rng.normal(0, noise, (n, 2)))
+    if forecaster is not None and cfg.forecast_share > 0 and rng.random() < cfg.forecast_share:
+        centre, wh = _forecast(c, t, swarm, history, noise, rng, forecaster)
+        centre, wh = centre[kept], wh[kept]
+    else:
+        now = {int(i): k for k, i in enumerate(c.ids[t].tolist())}
+        xyxy = c.boxes[t][[now[i] for i in keep]].reshape(n, 4)
+        wh = xyxy[:, 2:] - xyxy[:, :2]
+        centre = (xyxy[:, :2] + xyxy[:, 2:]) / 2 + rng.normal(0, noise, (n, 2)) * _scale(wh)
+        wh = wh * np.exp(rng.normal(0, noise, (n, 2)))
+    rows = list(range(n))  # the history each prior carries: its own, or a ghost's source
+    if cfg.ghosts > 0 and n:
+        g = c.boxes[t]
+        spots = _ghost_spots(rng.binomial(1, cfg.ghosts, n).astype(bool), wh, (g[:, :2] + g[:, 2:]) / 2, c, rng)
+        rows += [k for k, _ in spots]
+        centre = np.concatenate([centre, np.array([p for _, p in spots]).reshape(-1, 2)])
+        wh = np.concatenate([wh, wh[[k for k, _ in spots]].reshape(-1, 2)])
     hist = []
     for level in range(len(c.rois[t])):
-        rows = []
+        frames = []
         for f in range(t - history, t):
             pos = {int(i): k for k, i in enumerate(c.ids[f].tolist())}
-            rows.append(torch.stack([c.rois[f][level][pos[i]] for i in keep]) if n else c.rois[f][level][:0])
-        hist.append(torch.stack(rows, 1)[None])  # (1, N, T, C_l)
-    pri = TrackPriors(torch.tensor(centre, dtype=torch.float32)[None], torch.tensor(wh, dtype=torch.float32)[None],
-                      torch.ones(1, n, dtype=torch.bool), hist, strides)  # fmt: skip
+            own = c.rois[f][level][[pos[i] for i in keep]]  # (n, C_l)
+            frames.append(own[rows])
+        hist.append(torch.stack(frames, 1)[None])  # (1, N, T, C_l)
+    m = len(rows)
+    pri = TrackPriors(torch.tensor(centre, dtype=torch.float32).reshape(1, m, 2),
+                      torch.tensor(wh, dtype=torch.float32).reshape(1, m, 2),
+                      torch.ones(1, m, dtype=torch.bool), hist, strides)  # fmt: skip
     g = c.boxes[t]
     gt = torch.tensor(np.concatenate([(g[:, :2] + g[:, 2:]) / 2, g[:, 2:] - g[:, :2]], 1), dtype=torch.float32)
     return pri, gt
+
+
+def _scale(wh: np.ndarray) -> np.ndarray:
+    """``sqrt(w h)`` per box ``(N, 1)``: the unit of the detector-like noise."""
+    return np.sqrt(np.prod(np.maximum(wh, 1e-6), 1))[:, None]
+
+
+def _forecast(
+    c: ClipFrames, t: int, swarm: list[int], history: int, noise: float, rng: np.random.Generator,
+    forecaster: MotionPredictor,
+) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """Centres ``(N, 2)`` forecast for frame t by ``forecaster`` from the swarm's jittered gt centres of t-T .. t-1,
+    and the sizes of t-1 (log-normal noise), input pixels. The forecast runs in image pixels, as in the tracker."""
+    lb, n = c.letterbox, len(swarm)
+    boxes = []  # per frame t-T .. t-1: (N, 4) xyxy
+    for f in range(t - history, t):
+        pos = {int(i): k for k, i in enumerate(c.ids[f].tolist())}
+        boxes.append(c.boxes[f][[pos[i] for i in swarm]].reshape(n, 4))
+    xyxy = np.stack(boxes, 1)  # (N, T, 4)
+    wh = xyxy[..., 2:] - xyxy[..., :2]
+    past = (xyxy[..., :2] + xyxy[..., 2:]) / 2 + rng.normal(0, noise, (n, history, 2)) * np.sqrt(
+        np.prod(np.maximum(wh, 1e-6), -1, keepdims=True)
+    )
+    wh = wh[:, -1]  # frame t-1's sizes
+    pad = np.asarray(lb.pad, np.float64)
+    image = ((past - pad) / lb.scale)[None]  # (1, N, T, 2) image pixels
+    size = (c.seq.info.im_width, c.seq.info.im_height)
+    ahead = forecaster.predict(image, np.ones((1, n), bool), size)[0, :, 0]  # (N, 2): frame t
+    return ahead * lb.scale + pad, wh * np.exp(rng.normal(0, noise, (n, 2)))
+
+
+def _ghost_spots(
+    chosen: np.ndarray, wh: np.ndarray, gt_centres: np.ndarray, c: ClipFrames, rng: np.random.Generator
+) -> list[tuple[int, np.ndarray]]:
+    """For each ``chosen`` prior ``k``, a place ``(x, y)`` (input pixels, inside the letterboxed image) at least two
+    of its box sizes from every gt centre: ``(k, place)`` pairs (a prior whose 20 draws all land near a UAV gets
+    none)."""
+    lb = c.letterbox
+    lo = np.asarray(lb.pad, np.float64)
+    hi = lo + np.array([c.seq.info.im_width, c.seq.info.im_height]) * lb.scale
+    out = []
+    for k in np.flatnonzero(chosen).tolist():
+        reach = 2 * float(_scale(wh[k : k + 1])[0, 0])
+        for _ in range(20):
+            p = rng.uniform(lo, hi)
+            if not len(gt_centres) or np.min(np.hypot(*(gt_centres - p).T)) >= reach:
+                out.append((k, p))
+                break
+    return out
 
 
 def train_fusion(
@@ -250,6 +339,12 @@ def train_fusion(
     torch.manual_seed(cfg.seed)
     kwargs = {**cfg.fusion_kwargs, "history": cfg.history}
     det = load_detector(cfg.detector, fusion=cfg.fusion, fusion_kwargs=kwargs)
+    forecaster = None
+    if cfg.forecast_share > 0:
+        forecaster = build_predictor(cfg.predictor)
+        if forecaster.fixed_history and forecaster.history != cfg.history:
+            raise SctmotError(f"train fusion: predictor {cfg.predictor!r} reads T = {forecaster.history} frames, "
+                              f"history is {cfg.history}")  # fmt: skip
     out = Path(out)
     ckpt = checkpoint_path(out)
     found = read_epoch_checkpoint(ckpt, {"detector": det}, "fusion") if resume else None  # before caching
@@ -281,7 +376,7 @@ def train_fusion(
         say(f"resumed from {ckpt} at epoch {state['epoch']}")
 
     def clip_loss(c: ClipFrames, t: int, rng: np.random.Generator, fused: bool = True) -> torch.Tensor:
-        pri, gt = clip_priors(c, t, cfg.history, cfg.noise, cfg.drop, rng, strides)
+        pri, gt = clip_priors(c, t, cfg, rng, strides, forecaster)
         with torch.no_grad():
             feats = det.features(_image(c.seq, t, c.letterbox))
         maps = det.fusion(feats, pri) if fused else feats
