@@ -49,8 +49,8 @@ from sctmot.errors import SctmotError
 
 __all__ = ["export_detector", "export_motion", "export_appearance", "export_onnx"]
 
-#: Version of the graphs, part of the export cache's key (2: motion models' displacement output; 3: motion graphs
-#: written without the exporter's optimiser, which drops small additive constants).
+#: Version of the graphs, part of the export cache's key (2: motion models' displacement output; 3: EqMotion written
+#: without the exporter's optimiser, which drops small additive constants).
 EXPORT_FORMAT = 3
 
 #: Largest batch / swarm / crop count the dynamic axes admit (torch.export needs a bound; far above any swarm).
@@ -176,9 +176,10 @@ def export_motion(weights: str | Path, path: str | Path, fp16: bool = False) -> 
     its constant ``k``; :class:`~sctmot.motion.onnx.OnnxPredictor` pads smaller swarms with masked agents, which
     change no real agent's forecast.
 
-    The graph is written without the exporter's optimiser: it rewrites ``x + 1e-12`` as ``x``, and EqMotion's
-    norms ``sqrt(|v|^2 + 1e-12)`` of near-zero velocities (a hovering UAV) then differ from PyTorch's, which made
-    its forecasts differ by up to 6e-4 px. onnxruntime still optimises the graph when it loads it.
+    A model whose :attr:`~sctmot.motion.geometry.Forecaster.export_optimised` is False (EqMotion) is written
+    without the exporter's optimiser, which rewrites ``x + 1e-12`` as ``x``: EqMotion's norms
+    ``sqrt(|v|^2 + 1e-12)`` of a hovering UAV's velocities then differ from PyTorch's. onnxruntime still optimises
+    the graph when it loads it.
     """
     from sctmot.motion.learned import LearnedPredictor
 
@@ -205,7 +206,7 @@ def export_motion(weights: str | Path, path: str | Path, fp16: bool = False) -> 
         path,
         meta,
         fp16,
-        optimize=False,
+        optimize=model.export_optimised,
     )
 
 

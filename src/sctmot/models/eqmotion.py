@@ -110,6 +110,10 @@ class EqMotion(Forecaster):
     """EqMotion on normalised coordinates: ``forward(positions (B, N, T, 2), mask (B, N), embeddings=None)
     -> (B, N, P, 2)``. Appearance embeddings are accepted for interface parity and ignored."""
 
+    #: :func:`safe_norm`'s ``1e-12`` sets the norms of a hovering UAV's velocities, and the exporter's optimiser
+    #: drops it (forecasts up to 8.6e-4 px from PyTorch's).
+    export_optimised = False
+
     def __init__(self, config: EqMotionConfig | None = None) -> None:
         super().__init__()
         c = self.config = config or EqMotionConfig()

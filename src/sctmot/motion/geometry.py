@@ -90,6 +90,10 @@ class Forecaster(nn.Module):
     """
 
     translation_equivariant: bool = True
+    #: Whether the ONNX export may run the exporter's graph optimiser. It rewrites ``x + 1e-12`` as ``x``; a model
+    #: whose results depend on such a constant exports without it (a larger, slower graph: SMTP's is 1.2-1.6x
+    #: slower unoptimised, and SMTP has no such constant).
+    export_optimised: bool = True
 
     def displacement(
         self, positions: torch.Tensor, mask: torch.Tensor, embeddings: torch.Tensor | None = None
