@@ -141,3 +141,26 @@ def test_forecast_priors_run_the_predictor_in_image_pixels(tmp_path):
     lb, info = clip.letterbox, clip.seq.info
     expect = np.array([info.im_width, info.im_height]) / 2 * lb.scale + np.asarray(lb.pad)
     np.testing.assert_allclose(pri.positions[0].numpy(), np.broadcast_to(expect, pri.positions[0].shape), atol=1e-4)
+
+
+def test_the_head_trains_at_its_own_learning_rate(tmp_path):
+    """``train_head`` with ``head_lr`` far below ``lr``: the head barely moves while the fusion trains."""
+    from sctmot.models.detector import save_detector
+    from sctmot.train.fusion import train_fusion
+
+    simulate_dataset(tmp_path, "mini", seed=3, sequences=1, frames=12)
+    seqs = discover_sequences(tmp_path)
+    torch.manual_seed(0)
+    start = Detector(DetectorConfig.preset("nano", input_size=(128, 96)))
+    save_detector(start, tmp_path / "d.safetensors")
+    moved = {}
+    for head_lr in (None, 1e-9):
+        cfg = TrainFusionConfig(detector=str(tmp_path / "d.safetensors"), history=2, epochs=1, steps_per_epoch=3,
+                                val_clips=2, train_head=True, head_lr=head_lr, lr=1e-2, warmup_steps=0)  # fmt: skip
+        out = tmp_path / f"f-{head_lr}.safetensors"
+        train_fusion(seqs, out, cfg, progress=False, log=None)
+        trained = load_detector(out)
+        before = start.state_dict()
+        moved[head_lr] = max(float((a - before[n]).abs().max()) for n, a in trained.state_dict().items()
+                             if n.startswith("head.") and a.is_floating_point())  # fmt: skip
+    assert moved[None] > 1e-4 and moved[1e-9] < 1e-6

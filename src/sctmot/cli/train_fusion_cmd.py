@@ -32,6 +32,9 @@ from sctmot.cli.options import recipe_field, train_data_options, train_info, tra
 @recipe_field(
     "--ghosts", "Per kept tracklet, the probability of one more prior where no UAV is.", click.FloatRange(0.0, 1.0)
 )
+@recipe_field(
+    "--head-lr", "The head's learning rate with --train-head (default: --lr).", click.FloatRange(min=0.0, min_open=True)
+)
 @recipe_field("--epochs", "Epochs.", click.IntRange(min=1))
 @recipe_field("--steps-per-epoch", "Optimiser steps per epoch.", click.IntRange(min=1))
 @recipe_field("--lr", "AdamW learning rate (warm-up + cosine).", click.FloatRange(min=0.0, min_open=True))

@@ -7,6 +7,7 @@ fusion: tgstff
 fusion_kwargs: {}
 history: 8
 train_head: false
+head_lr: null            # the head's learning rate with train_head (null: lr)
 epochs: 4
 steps_per_epoch: 300
 batch_size: 2

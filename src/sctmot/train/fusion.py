@@ -82,6 +82,8 @@ class TrainFusionConfig:
         fusion_kwargs: its settings (``history`` is set from ``history``).
         history: T, frames of RoI features per tracklet.
         train_head: also train the detection head (the backbone and neck stay frozen).
+        head_lr: the head's learning rate with ``train_head`` (``None``: ``lr``); a trained head drifts at the
+            fusion's rate.
         epochs, steps_per_epoch, batch_size: optimiser steps of ``batch_size`` clips.
         lr, weight_decay, warmup_steps, grad_clip: AdamW settings (warm-up then cosine decay).
         noise: std of the prior's centre noise as a fraction of ``sqrt(w h)`` (and of the log-size noise).
@@ -103,6 +105,7 @@ class TrainFusionConfig:
     fusion_kwargs: dict[str, Any] = field(default_factory=dict)
     history: int = 8
     train_head: bool = False
+    head_lr: float | None = None
     epochs: int = 4
     steps_per_epoch: int = 300
     batch_size: int = 2
@@ -367,7 +370,11 @@ def train_fusion(
     say(f"train: {len(clips)} sequences, {len(starts)} clips; val: {len(val)} sequences, {len(val_draw)} clips")
     loss_fn = DetectionLoss(cfg.reg_weight, SimOTAAssigner())
     params = [p for p in det.parameters() if p.requires_grad]
-    opt = torch.optim.AdamW(params, lr=cfg.lr, weight_decay=cfg.weight_decay)
+    head = [p for n, p in det.named_parameters() if p.requires_grad and n.startswith("head.")]
+    groups = [{"params": [p for n, p in det.named_parameters() if p.requires_grad and not n.startswith("head.")]}]
+    if head:
+        groups.append({"params": head, "lr": cfg.lr if cfg.head_lr is None else cfg.head_lr})
+    opt = torch.optim.AdamW(groups, lr=cfg.lr, weight_decay=cfg.weight_decay)
     total = cfg.epochs * cfg.steps_per_epoch
     sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda it: warmup_cosine(it, total, cfg.warmup_steps))
     state: dict[str, Any] = {"epoch": 0, "best": math.inf, "best_epoch": 0, "history": []}
