@@ -6,7 +6,7 @@ A detector whose weights name a fusion is fed the tracker's priors and the track
 with the pipeline's defaults (appearance branch, CMC) and ``overrides`` (e.g. ``tracker.association=iou``: the
 general IoU base). The detections each frame gave the tracker are scored against the gt: recall at the tracker's
 low (``R``) and high (``H``) thresholds per ``sqrt(w h)`` bin and for low-contrast UAVs
-(:func:`~sctmot.eval.detection.gt_contrast` < 0.08), AP50; the tracks with HOTA / IDF1 / MOTA / IDSW.
+(:func:`~sctmot.eval.detection.gt_contrast` < 0.08), AP50; the tracks with HOTA (DetA, AssA) / IDF1 / MOTA / IDSW.
 """
 
 from __future__ import annotations
@@ -34,7 +34,7 @@ FUSION_COLUMNS = [
     *(Column(f"R{b}", f"R{b}", 8) for b in SIZE_KEYS),
     *(Column(f"H{b}", f"high R{b}", 10) for b in ("<8", "all")),
     *(Column(f"{t}{b}", f"{'high ' if t == 'H' else ''}R {b}", 23) for t in "RH" for b in LOW_CONTRAST),
-    *(Column(k, k, 6, "d" if k == "IDSW" else ".2f") for k in ("HOTA", "IDF1", "MOTA", "IDSW")),
+    *(Column(k, k, 6, "d" if k == "IDSW" else ".2f") for k in ("HOTA", "DetA", "AssA", "IDF1", "MOTA", "IDSW")),
 ]  # fmt: skip
 
 
@@ -65,4 +65,4 @@ def fusion_row(detector: str, seqs: list[Sequence], overrides: dict[str, Any] | 
     return {"detector": Path(detector).stem, "AP50": 100 * rep.ap50,
             **{f"R{b}": 100 * low[b] for b in SIZE_KEYS}, **{f"H{b}": 100 * high[b] for b in ("<8", "all")},
             **{f"R{b}": 100 * low[b] for b in LOW_CONTRAST}, **{f"H{b}": 100 * high[b] for b in LOW_CONTRAST},
-            **{k: sc[k] for k in ("HOTA", "IDF1", "MOTA", "IDSW")}}  # fmt: skip
+            **{k: sc[k] for k in ("HOTA", "DetA", "AssA", "IDF1", "MOTA", "IDSW")}}  # fmt: skip
