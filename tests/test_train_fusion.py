@@ -164,3 +164,20 @@ def test_the_head_trains_at_its_own_learning_rate(tmp_path):
         moved[head_lr] = max(float((a - before[n]).abs().max()) for n, a in trained.state_dict().items()
                              if n.startswith("head.") and a.is_floating_point())  # fmt: skip
     assert moved[None] > 1e-4 and moved[1e-9] < 1e-6
+
+
+def test_the_identity_fusion_trains_the_head_alone_and_refuses_to_train_nothing(tmp_path):
+    from sctmot.errors import SctmotError
+    from sctmot.models.detector import save_detector
+    from sctmot.train.fusion import train_fusion
+
+    simulate_dataset(tmp_path, "mini", seed=3, sequences=1, frames=12)
+    seqs = discover_sequences(tmp_path)
+    save_detector(Detector(DetectorConfig.preset("nano", input_size=(128, 96))), tmp_path / "d.safetensors")
+    cfg = TrainFusionConfig(detector=str(tmp_path / "d.safetensors"), fusion="identity", history=2, epochs=1,
+                            steps_per_epoch=2, val_clips=2)  # fmt: skip
+    with pytest.raises(SctmotError, match="no weights; train the head"):
+        train_fusion(seqs, tmp_path / "f.safetensors", cfg, progress=False, log=None)
+    cfg.train_head = True
+    train_fusion(seqs, tmp_path / "f.safetensors", cfg, progress=False, log=None)
+    assert load_detector(tmp_path / "f.safetensors").cfg.fusion == "identity"

@@ -18,7 +18,12 @@ from sctmot.cli.options import recipe_field, train_data_options, train_info, tra
     "Output detector weights (.safetensors).",
 )
 @recipe_field("--detector", "The trained detector to start from (bundled name or path).", str)
-@recipe_field("--fusion", "The fusion module trained: tgstff, or the IMA baseline.", click.Choice(["tgstff", "ima"]))
+@recipe_field(
+    "--fusion",
+    "The fusion module trained: tgstff, the IMA baseline, or identity (with --train-head: the "
+    "head alone on the same clips, an ablation's control).",
+    click.Choice(["tgstff", "ima", "identity"]),
+)
 @recipe_field("--cache-dir", "Keep the frozen neck's RoI features here between runs.", str)
 @recipe_field("--history", "T, frames of RoI features per tracklet.", click.IntRange(min=1))
 @recipe_field("--train-head/--freeze-head", "Also train the detection head (backbone and neck stay frozen).", bool)

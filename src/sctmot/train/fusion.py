@@ -41,6 +41,7 @@ Example (a few steps on a tiny rendered clip, untrained nano detector):
 
 from __future__ import annotations
 
+import inspect
 import math
 import time
 from collections.abc import Callable
@@ -60,7 +61,7 @@ from sctmot.models.detector import Letterbox
 from sctmot.models.detector.assign import SimOTAAssigner
 from sctmot.models.detector.loss import DetectionLoss
 from sctmot.models.detector.weights import load_detector, save_detector
-from sctmot.models.fusion import TrackPriors
+from sctmot.models.fusion import FUSIONS, TrackPriors
 from sctmot.models.fusion.tgstff import roi_features
 from sctmot.motion import MotionPredictor, build_predictor
 from sctmot.train.engine import (
@@ -78,7 +79,8 @@ class TrainFusionConfig:
 
     Attributes:
         detector: the trained detector to start from (bundled name or path).
-        fusion: the fusion module trained (``FUSIONS`` name).
+        fusion: the fusion module trained (``FUSIONS`` name; ``identity`` with ``train_head`` fine-tunes the head
+            alone on the same clips: the control of a fusion ablation).
         fusion_kwargs: its settings (``history`` is set from ``history``).
         history: T, frames of RoI features per tracklet.
         train_head: also train the detection head (the backbone and neck stay frozen).
@@ -340,7 +342,8 @@ def train_fusion(
     if cfg.threads:
         torch.set_num_threads(cfg.threads)
     torch.manual_seed(cfg.seed)
-    kwargs = {**cfg.fusion_kwargs, "history": cfg.history}
+    takes_history = "history" in inspect.signature(FUSIONS.get(cfg.fusion)).parameters
+    kwargs = {**cfg.fusion_kwargs, **({"history": cfg.history} if takes_history else {})}
     det = load_detector(cfg.detector, fusion=cfg.fusion, fusion_kwargs=kwargs)
     forecaster = None
     if cfg.forecast_share > 0:
@@ -355,6 +358,8 @@ def train_fusion(
     for name, p in det.named_parameters():
         p.requires_grad_(name.startswith("fusion.") or (cfg.train_head and name.startswith("head.")))
     det.eval()  # frozen batch norms; the fusion has none
+    if not any(p.requires_grad for p in det.parameters()):
+        raise SctmotError(f"train fusion: the {cfg.fusion!r} fusion has no weights; train the head (train_head)")
     key = f"v2|{cfg.detector}|{tuple(det.cfg.input_size)}"  # v2: boxes stored in float64
 
     def cache(seqs: SequenceABC[Sequence], desc: str) -> list[ClipFrames]:
