@@ -58,7 +58,7 @@ def test_clip_priors_hold_the_t_frames_before_of_the_identities_present_througho
     starts = clip_starts([clip], 3)
     assert starts and all(t > 3 for _, t in starts)
     _, t = starts[0]
-    cfg = TrainFusionConfig(history=3, noise=0.0, drop=0.0)
+    cfg = TrainFusionConfig(history=3, noise=0.0, drop=0.0, forecast_share=0.0, ghosts=0.0)
     pri, gt = clip_priors(clip, t, cfg, np.random.default_rng(0), (8, 16, 32))
     n = int(pri.mask.sum())
     assert n >= 1 and [tuple(h.shape) for h in pri.history] == [(1, n, 3, c) for c in (64, 128, 256)]
@@ -91,7 +91,7 @@ def test_forecast_priors_are_the_predictors_forecast_from_the_gt_history(tmp_pat
     """With no noise, cv-last's forecast is the extrapolation 2 c_{t-1} - c_{t-2} of the right frames and
     identities; the sizes are those of t-1. (cv-last commutes with the letterbox: the mapping is checked below.)"""
     clip, t = _mini_clip(tmp_path, 3)
-    cfg = TrainFusionConfig(history=3, noise=0.0, drop=0.0, forecast_share=1.0, predictor="cv-last")
+    cfg = TrainFusionConfig(history=3, noise=0.0, drop=0.0, forecast_share=1.0, predictor="cv-last", ghosts=0.0)
     pri, _ = clip_priors(clip, t, cfg, np.random.default_rng(0), (8, 16, 32), build_predictor("cv-last"))
     ids = sorted(set.intersection(*(set(clip.ids[f].tolist()) for f in range(t - 3, t + 1))))
     expect = 2 * _centres(clip, t - 1, ids) - _centres(clip, t - 2, ids)
@@ -99,14 +99,14 @@ def test_forecast_priors_are_the_predictors_forecast_from_the_gt_history(tmp_pat
     pos = {int(i): k for k, i in enumerate(clip.ids[t - 1].tolist())}
     last = clip.boxes[t - 1][[pos[i] for i in ids]]
     np.testing.assert_allclose(pri.sizes[0].numpy(), last[:, 2:] - last[:, :2], atol=1e-4)
-    gt_only, _ = clip_priors(clip, t, TrainFusionConfig(history=3, noise=0.0, drop=0.0), np.random.default_rng(0),
-                             (8, 16, 32), build_predictor("cv-last"))  # fmt: skip
+    plain = TrainFusionConfig(history=3, noise=0.0, drop=0.0, forecast_share=0.0, ghosts=0.0)
+    gt_only, _ = clip_priors(clip, t, plain, np.random.default_rng(0), (8, 16, 32), build_predictor("cv-last"))
     np.testing.assert_allclose(gt_only.positions[0].numpy(), _centres(clip, t, ids), atol=1e-4)  # share 0: the gt
 
 
 def test_ghost_priors_point_away_from_every_uav_and_carry_a_real_history(tmp_path):
     clip, t = _mini_clip(tmp_path, 2)
-    cfg = TrainFusionConfig(history=2, noise=0.0, drop=0.0, ghosts=1.0)
+    cfg = TrainFusionConfig(history=2, noise=0.0, drop=0.0, forecast_share=0.0, ghosts=1.0)
     pri, gt = clip_priors(clip, t, cfg, np.random.default_rng(1), (8, 16, 32))
     n = len(sorted(set.intersection(*(set(clip.ids[f].tolist()) for f in range(t - 2, t + 1)))))
     m = int(pri.mask.sum())
@@ -136,7 +136,7 @@ def test_forecast_priors_run_the_predictor_in_image_pixels(tmp_path):
             return out
 
     clip, t = _mini_clip(tmp_path, 2)
-    cfg = TrainFusionConfig(history=2, noise=0.0, drop=0.0, forecast_share=1.0)
+    cfg = TrainFusionConfig(history=2, noise=0.0, drop=0.0, forecast_share=1.0, ghosts=0.0)
     pri, _ = clip_priors(clip, t, cfg, np.random.default_rng(0), (8, 16, 32), Centre())
     lb, info = clip.letterbox, clip.seq.info
     expect = np.array([info.im_width, info.im_height]) / 2 * lb.scale + np.asarray(lb.pad)
@@ -156,7 +156,8 @@ def test_the_head_trains_at_its_own_learning_rate(tmp_path):
     moved = {}
     for head_lr in (None, 1e-9):
         cfg = TrainFusionConfig(detector=str(tmp_path / "d.safetensors"), history=2, epochs=1, steps_per_epoch=3,
-                                val_clips=2, train_head=True, head_lr=head_lr, lr=1e-2, warmup_steps=0)  # fmt: skip
+                                val_clips=2, train_head=True, head_lr=head_lr, lr=1e-2, warmup_steps=0,
+                                forecast_share=0.0)  # fmt: skip
         out = tmp_path / f"f-{head_lr}.safetensors"
         train_fusion(seqs, out, cfg, progress=False, log=None)
         trained = load_detector(out)
@@ -175,7 +176,7 @@ def test_the_identity_fusion_trains_the_head_alone_and_refuses_to_train_nothing(
     seqs = discover_sequences(tmp_path)
     save_detector(Detector(DetectorConfig.preset("nano", input_size=(128, 96))), tmp_path / "d.safetensors")
     cfg = TrainFusionConfig(detector=str(tmp_path / "d.safetensors"), fusion="identity", history=2, epochs=1,
-                            steps_per_epoch=2, val_clips=2)  # fmt: skip
+                            steps_per_epoch=2, val_clips=2, forecast_share=0.0)  # fmt: skip
     with pytest.raises(SctmotError, match="no weights; train the head"):
         train_fusion(seqs, tmp_path / "f.safetensors", cfg, progress=False, log=None)
     cfg.train_head = True

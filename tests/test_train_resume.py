@@ -197,7 +197,7 @@ def test_fusion_resume_after_a_kill_mid_epoch_gives_the_uninterrupted_weights(im
     save_detector(Detector(DetectorConfig.preset("nano", input_size=(128, 96))), det)
     seqs = discover_sequences(image_root)
     cfg = mod.TrainFusionConfig(detector=str(det), history=2, epochs=3, steps_per_epoch=2, batch_size=1,
-                                warmup_steps=1, val_clips=2, fusion_kwargs={}, threads=1)  # fmt: skip
+                                warmup_steps=1, val_clips=2, fusion_kwargs={}, threads=1, predictor="cv")  # fmt: skip
 
     def run(out, resume):
         mod.train_fusion(seqs[:1], out, cfg, val_seqs=seqs[1:], resume=resume, progress=False, log=None)

@@ -76,7 +76,9 @@ class SctmotDetector:
         weights: a weights file or bundled name (ignored when ``model`` is given).
         input_size: the network input ``(W, H)`` (default: the weights' own).
         model: an already built detector.
-        fusion: swap the weights' fusion hook (``none``, ``tgstff``, ``ima``; ``None``: keep it).
+        fusion: swap the weights' fusion hook (``none``, ``tgstff``, ``ima``; ``None``: keep it). For a bundled
+            detector with a bundled trained variant (``detector-nano-synthswarm-tgstff``, ``-ima``) that variant
+            is loaded (:func:`~sctmot.models.detector.weights.trained_fusion`).
     """
 
     def __init__(
@@ -87,10 +89,12 @@ class SctmotDetector:
         fusion: str | None = None,
     ) -> None:
         from sctmot.models.detector import load_detector
+        from sctmot.models.detector.weights import trained_fusion
 
         hook = "identity" if fusion == "none" else fusion
         if model is None:
-            model = load_detector(weights, input_size=input_size, fusion=hook).fuse_for_inference()
+            model = load_detector(trained_fusion(weights, fusion), input_size=input_size, fusion=hook)
+            model = model.fuse_for_inference()
         self.model = model
 
     @property

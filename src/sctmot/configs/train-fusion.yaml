@@ -8,7 +8,7 @@ fusion_kwargs: {}
 history: 8
 train_head: false
 head_lr: null            # the head's learning rate with train_head (null: lr)
-epochs: 4
+epochs: 8
 steps_per_epoch: 300
 batch_size: 2
 lr: 0.001
@@ -17,9 +17,9 @@ warmup_steps: 50
 grad_clip: 10.0
 noise: 0.1               # prior centre noise, fraction of sqrt(w h) (and log-size noise)
 drop: 0.2                # share of tracklets without a prior
-forecast_share: 0.0      # share of clips whose priors are the predictor's forecasts from the noisy gt history
+forecast_share: 0.5      # share of clips whose priors are the predictor's forecasts from the noisy gt history
 predictor: smtp          # the tracker's motion model for those forecasts (its T = history)
-ghosts: 0.0              # per kept tracklet, probability of one more prior where no UAV is
+ghosts: 0.1              # per kept tracklet, probability of one more prior where no UAV is
 reg_weight: 5.0
 val_clips: 60
 cache_dir: ""            # e.g. runs/fusion/cache: keep the frozen features between runs

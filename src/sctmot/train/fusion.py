@@ -33,7 +33,7 @@ Example (a few steps on a tiny rendered clip, untrained nano detector):
     >>> _ = simulate_dataset(root, "mini", seed=3, sequences=1, frames=12)
     >>> save_detector(Detector(DetectorConfig.preset("nano", input_size=(128, 96))), root / "d.safetensors")
     >>> cfg = TrainFusionConfig(detector=str(root / "d.safetensors"), history=2, epochs=1, steps_per_epoch=2,
-    ...                         val_clips=2, fusion_kwargs={})
+    ...                         val_clips=2, forecast_share=0.0)  # SMTP forecasts need T = 8
     >>> summary = train_fusion(discover_sequences(root), root / "f.safetensors", cfg, progress=False, log=None)
     >>> summary["epochs"], summary["best_val_loss"] > 0
     (1, True)
@@ -108,7 +108,7 @@ class TrainFusionConfig:
     history: int = 8
     train_head: bool = False
     head_lr: float | None = None
-    epochs: int = 4
+    epochs: int = 8
     steps_per_epoch: int = 300
     batch_size: int = 2
     lr: float = 1e-3
@@ -117,9 +117,9 @@ class TrainFusionConfig:
     grad_clip: float = 10.0
     noise: float = 0.1
     drop: float = 0.2
-    forecast_share: float = 0.0
+    forecast_share: float = 0.5
     predictor: str = "smtp"
-    ghosts: float = 0.0
+    ghosts: float = 0.1
     reg_weight: float = 5.0
     val_clips: int = 60
     cache_dir: str = ""

@@ -20,7 +20,7 @@ from typing import Any
 
 from sctmot.config import from_dict, to_dict
 from sctmot.errors import SctmotError
-from sctmot.io.weights import load_weights, save_weights
+from sctmot.io.weights import bundled_weights, load_weights, save_weights
 from sctmot.models.detector.model import Detector, DetectorConfig
 
 KIND = "detector"
@@ -56,3 +56,21 @@ def load_detector(name_or_path: str | Path, **overrides: Any) -> Detector:
             f"{w.path}: weights do not match the config (missing {missing[:3]}, unexpected {unexpected[:3]})"
         )
     return model.eval()
+
+
+def trained_fusion(weights: str | Path, fusion: str | None) -> str | Path:
+    """The weights to load for ``weights`` with the ``fusion`` hook: the bundled ``<weights>-<fusion>`` file when
+    ``weights`` is a bundled name and that file exists (the fusion trained in that detector by stage 3), else
+    ``weights`` itself (the module then starts as initialised: the identity for TG-STFF and IMA).
+
+    Example:
+        >>> trained_fusion("detector-nano-synthswarm", "tgstff")
+        'detector-nano-synthswarm-tgstff'
+        >>> trained_fusion("detector-nano-synthswarm", "none")
+        'detector-nano-synthswarm'
+    """
+    name = str(weights)
+    if fusion in (None, "none", "identity") or Path(name).parent != Path(".") or Path(name).is_file():
+        return weights
+    stem = name.removesuffix(".safetensors")
+    return f"{stem}-{fusion}" if bundled_weights(f"{stem}-{fusion}").is_file() else weights
