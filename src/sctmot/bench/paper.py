@@ -30,6 +30,7 @@ from sctmot.bench.fusion import fusion_row
 from sctmot.bench.pipeline import run_pipeline_bench
 from sctmot.io.mot import discover_sequences
 from sctmot.io.splits import with_images
+from sctmot.models.detector.weights import trained_fusion
 from sctmot.pipeline import PipelineConfig, load_branch, tracker_config
 
 __all__ = ["PaperReport", "run_paper_bench"]
@@ -102,13 +103,17 @@ def run_paper_bench(
         data: root of the scored sequences with images and gt (ignored with ``quick``).
         out: output folder (detections, the report files).
         fusion: fused detectors ``{name: weights}`` for Tables 5-6 (the bundled unfused detector is the ``none``
-            row).
+            row); default: the bundled trained variants of the default detector (``detector-nano-synthswarm-ima``,
+            ``-tgstff``, those that exist).
         quick: the CI-sized smoke run.
         progress: tqdm bars.
     """
     out = Path(out)
     t7, t4 = T7_TRACKERS, T4_TRACKERS
     fusion_rows: dict[str, tuple[str, dict[str, Any]]] = {name: (w, {}) for name, w in (fusion or {}).items()}
+    if not fusion_rows:  # the bundled trained variants of the default detector
+        base = PipelineConfig().detector
+        fusion_rows = {n: (str(w), {}) for n in ("ima", "tgstff") if (w := trained_fusion(base, n)) != base}
     if quick:
         from sctmot.sim import simulate_dataset
 
@@ -116,7 +121,6 @@ def run_paper_bench(
         if not data.is_dir():
             simulate_dataset(data, "mini", seed=0, sequences=2, frames=30)
         t7, t4 = "sctmot,bytetrack", "sctmot+smtp,sctmot+kalman"
-        fusion_rows = {"tgstff (untrained)": (PipelineConfig().detector, {"fusion": "tgstff"})}
     assert data is not None
     seqs = with_images(discover_sequences(data), "the detector runs on frames")
     report = PaperReport()
@@ -146,7 +150,7 @@ def run_paper_bench(
         name = f"Tables 5-6: fusion ablation, {base}"
         if not fusion_rows:
             report.tables[name] = []
-            report.notes[name] = "skipped: no fused detector given (--fusion NAME=WEIGHTS; none is bundled yet)"
+            report.notes[name] = "skipped: no fused detector given (--fusion NAME=WEIGHTS) or bundled"
             continue
         rows = [{**fusion_row(cfg.detector, seqs, overrides), "tracker": "none"}]
         for label, (weights, extra) in fusion_rows.items():

@@ -13,14 +13,16 @@ import click
 @click.option("--out", required=True, type=click.Path(path_type=Path),
               help="Folder for the detections and the report: paper.json, paper.md, paper.png.")  # fmt: skip
 @click.option("--fusion", "fusion", multiple=True, metavar="NAME=WEIGHTS",
-              help="A fused detector for Tables 5-6 (repeatable), e.g. tgstff=runs/tgstff.safetensors.")  # fmt: skip
+              help="A fused detector for Tables 5-6 (repeatable), e.g. tgstff=runs/tgstff.safetensors; default: "
+              "the bundled trained TG-STFF (and IMA) variants of the bundled detector.")  # fmt: skip
 @click.option(
     "--quick", is_flag=True, help="CI-sized smoke run on two simulated 30-frame clips (numbers mean nothing)."
 )
 def bench_paper(data: Path | None, out: Path, fusion: tuple[str, ...], quick: bool) -> None:
     """Reproduce the paper's tables on one detector pass: Table 7 (trackers on one detector, with the pipeline's
     fps ratio), Table 4 (motion model in the tracker), Table 3 (window T), Tables 5-6 (fusion ablation on two
-    bases, when --fusion weights are given). Prints the markdown tables and writes OUT/paper.{json,md,png}.
+    bases: the bundled fused detectors, or the --fusion weights given). Prints the markdown tables and writes
+    OUT/paper.{json,md,png}.
 
     Example: sctmot bench paper --data data/synthswarm/test --out runs/paper --fusion tgstff=runs/tgstff.safetensors
     """
