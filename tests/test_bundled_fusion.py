@@ -22,6 +22,7 @@ def test_fusion_tgstff_on_the_bundled_detector_loads_the_trained_variant():
     assert trained_fusion("detector-nano-synthswarm", "tgstff") == "detector-nano-synthswarm-tgstff"
     assert trained_fusion("detector-nano-synthswarm", "none") == "detector-nano-synthswarm"
     assert trained_fusion("runs/mine.safetensors", "tgstff") == "runs/mine.safetensors"  # a path: as given
+    assert build_detector("detector-nano-synthswarm", SIZE, "ima").model.cfg.fusion == "ima"
     det = build_detector("detector-nano-synthswarm", SIZE, "tgstff")
     assert det.uses_priors and det.model.cfg.fusion == "tgstff"
     out2 = [float(level.out2.weight.abs().max()) for level in det.model.fusion.levels]
