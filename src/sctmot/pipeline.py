@@ -77,9 +77,11 @@ class PipelineConfig:
         threads: CPU threads for the detector (0: the process's setting, one per core; onnxruntime: its own
             pool of as many). The tracker's learned predictor and the appearance branch run on one thread whatever
             this is (:mod:`sctmot.threads`).
-        fusion: the detector's fusion hook (``none``, ``tgstff``, ``ima``; ``None``: the weights' own). A module the
-            weights do not hold starts as initialised (TG-STFF and IMA: the identity until trained); ``none`` runs a
-            fused detector unfused.
+        fusion: the detector's fusion hook (``none``, ``tgstff``, ``ima``; ``None``: the weights' own). On the
+            bundled detector ``tgstff`` / ``ima`` load its bundled trained variants
+            (:func:`~sctmot.models.detector.weights.trained_fusion`); otherwise a module the weights do not hold
+            starts as initialised (TG-STFF and IMA: the identity until trained); ``none`` runs a fused detector
+            unfused.
         cmc: camera-motion compensation (:mod:`sctmot.tracking.cmc`; ``method: none`` turns it off). It runs
             wherever frames are available (a ground-truth-only sequence tracked on its detection file has none).
         appearance: the appearance branch's weights (a path or a bundled name) giving the tracker M_A;

@@ -62,8 +62,9 @@ from sctmot.cli.options import (
     "--fusion",
     type=click.Choice(["none", "tgstff", "ima"]),
     default=None,
-    help="The detector's fusion hook: TG-STFF, the IMA baseline or none (default: the weights' own; a module the "
-    "weights do not hold starts untrained, i.e. as the identity).",
+    help="The detector's fusion hook: TG-STFF, the IMA baseline or none (default: the weights' own). On the bundled "
+    "detector, tgstff and ima load the bundled trained variants; on other weights a module they do not hold starts "
+    "untrained, i.e. as the identity.",
 )
 @click.option(
     "--cmc",
