@@ -359,7 +359,7 @@ def train_fusion(
         p.requires_grad_(name.startswith("fusion.") or (cfg.train_head and name.startswith("head.")))
     det.eval()  # frozen batch norms; the fusion has none
     if not any(p.requires_grad for p in det.parameters()):
-        raise SctmotError(f"train fusion: the {cfg.fusion!r} fusion has no weights; train the head (train_head)")
+        raise SctmotError(f"train fusion: the {cfg.fusion!r} fusion has no weights; add --train-head")
     key = f"v2|{cfg.detector}|{tuple(det.cfg.input_size)}"  # v2: boxes stored in float64
 
     def cache(seqs: SequenceABC[Sequence], desc: str) -> list[ClipFrames]:
