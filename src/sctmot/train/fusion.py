@@ -270,8 +270,8 @@ def clip_priors(
 
 
 def _scale(wh: np.ndarray) -> np.ndarray:
-    """``sqrt(w h)`` per box ``(N, 1)``: the unit of the detector-like noise."""
-    return np.sqrt(np.prod(np.maximum(wh, 1e-6), 1))[:, None]
+    """``sqrt(w h)`` per box, ``(..., 2)`` -> ``(..., 1)``: the unit of the detector-like noise."""
+    return np.sqrt(np.prod(np.maximum(wh, 1e-6), -1, keepdims=True))
 
 
 def _forecast(
@@ -287,9 +287,7 @@ def _forecast(
         boxes.append(c.boxes[f][[pos[i] for i in swarm]].reshape(n, 4))
     xyxy = np.stack(boxes, 1)  # (N, T, 4)
     wh = xyxy[..., 2:] - xyxy[..., :2]
-    past = (xyxy[..., :2] + xyxy[..., 2:]) / 2 + rng.normal(0, noise, (n, history, 2)) * np.sqrt(
-        np.prod(np.maximum(wh, 1e-6), -1, keepdims=True)
-    )
+    past = (xyxy[..., :2] + xyxy[..., 2:]) / 2 + rng.normal(0, noise, (n, history, 2)) * _scale(wh)
     wh = wh[:, -1]  # frame t-1's sizes
     pad = np.asarray(lb.pad, np.float64)
     image = ((past - pad) / lb.scale)[None]  # (1, N, T, 2) image pixels
@@ -309,7 +307,7 @@ def _ghost_spots(
     hi = lo + np.array([c.seq.info.im_width, c.seq.info.im_height]) * lb.scale
     out = []
     for k in np.flatnonzero(chosen).tolist():
-        reach = 2 * float(_scale(wh[k : k + 1])[0, 0])
+        reach = 2 * float(_scale(wh[k])[0])
         for _ in range(20):
             p = rng.uniform(lo, hi)
             if not len(gt_centres) or np.min(np.hypot(*(gt_centres - p).T)) >= reach:
@@ -374,12 +372,11 @@ def train_fusion(
     val_draw = [val_starts[int(i)] for i in vrng.integers(len(val_starts), size=cfg.val_clips)]
     say(f"train: {len(clips)} sequences, {len(starts)} clips; val: {len(val)} sequences, {len(val_draw)} clips")
     loss_fn = DetectionLoss(cfg.reg_weight, SimOTAAssigner())
-    params = [p for p in det.parameters() if p.requires_grad]
+    fusion = [p for n, p in det.named_parameters() if p.requires_grad and not n.startswith("head.")]
     head = [p for n, p in det.named_parameters() if p.requires_grad and n.startswith("head.")]
-    groups = [{"params": [p for n, p in det.named_parameters() if p.requires_grad and not n.startswith("head.")]}]
-    if head:
-        groups.append({"params": head, "lr": cfg.lr if cfg.head_lr is None else cfg.head_lr})
-    opt = torch.optim.AdamW(groups, lr=cfg.lr, weight_decay=cfg.weight_decay)
+    params = [p for p in det.parameters() if p.requires_grad]  # clipped together, in the model's order
+    groups = [{"params": fusion}, {"params": head, "lr": cfg.lr if cfg.head_lr is None else cfg.head_lr}]
+    opt = torch.optim.AdamW([g for g in groups if g["params"]], lr=cfg.lr, weight_decay=cfg.weight_decay)
     total = cfg.epochs * cfg.steps_per_epoch
     sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda it: warmup_cosine(it, total, cfg.warmup_steps))
     state: dict[str, Any] = {"epoch": 0, "best": math.inf, "best_epoch": 0, "history": []}
