@@ -109,3 +109,60 @@ def test_save_weights_is_atomic_a_failed_write_keeps_the_old_file(tmp_path, monk
         save_weights(out, {"a": torch.zeros(2)}, "smtp", {"x": 2})
     assert out.read_bytes() == before and [p.name for p in tmp_path.iterdir()] == ["w.safetensors"]
     assert load_weights(out).config == {"x": 1}
+
+
+def test_a_file_saved_on_a_base_keeps_only_its_own_tensors_and_loads_whole(tmp_path):
+    import torch
+    from safetensors import safe_open
+
+    from sctmot.io.weights import load_weights, save_weights
+
+    base = {"a": torch.ones(3), "b": torch.arange(4.0), "c": torch.zeros(2)}
+    save_weights(tmp_path / "base.safetensors", base, "toy", {"n": 1})
+    changed = {**base, "b": torch.arange(4.0) + 1, "d": torch.full((2,), 5.0)}  # one changed, one new
+    save_weights(tmp_path / "slim.safetensors", changed, "toy", {"n": 2}, {"note": "x"}, base="base")
+    with safe_open(str(tmp_path / "slim.safetensors"), "pt") as fh:
+        assert sorted(fh.keys()) == ["b", "d"]
+    w = load_weights(tmp_path / "slim.safetensors", kinds=("toy",))
+    assert w.config == {"n": 2} and w.info == {"note": "x"}
+    assert sorted(w.tensors) == ["a", "b", "c", "d"]
+    assert all(torch.equal(w.tensors[k], v) for k, v in changed.items())
+    # a dtype change is a change, not an equal tensor
+    save_weights(tmp_path / "half.safetensors", {**base, "a": torch.ones(3, dtype=torch.float16)}, "toy", {},
+                 base="base.safetensors")  # fmt: skip
+    assert load_weights(tmp_path / "half.safetensors").tensors["a"].dtype == torch.float16
+
+
+def test_a_file_on_a_base_refuses_a_changed_missing_or_self_base(tmp_path):
+    import torch
+
+    from sctmot.io.weights import load_weights, save_weights
+
+    save_weights(tmp_path / "base.safetensors", {"a": torch.ones(3)}, "toy", {})
+    save_weights(tmp_path / "slim.safetensors", {"a": torch.ones(3), "b": torch.ones(1)}, "toy", {}, base="base")
+    save_weights(tmp_path / "base.safetensors", {"a": torch.zeros(3)}, "toy", {})  # the base retrained
+    with pytest.raises(SctmotError, match="slim.safetensors: made on top of 'base', but .* SHA-256 differs"):
+        load_weights(tmp_path / "slim.safetensors")
+    (tmp_path / "base.safetensors").unlink()
+    with pytest.raises(SctmotError, match="made on top of 'base': no such weights file beside it nor bundled"):
+        load_weights(tmp_path / "slim.safetensors")
+    with pytest.raises(SctmotError, match="base 'nope' of .*: no such weights file"):
+        save_weights(tmp_path / "x.safetensors", {"a": torch.ones(3)}, "toy", {}, base="nope")
+    save_weights(tmp_path / "y.safetensors", {"a": torch.ones(3)}, "toy", {})
+    with pytest.raises(SctmotError, match="cannot be its own base"):
+        save_weights(tmp_path / "y.safetensors", {"a": torch.ones(3)}, "toy", {}, base="y")
+    save_weights(tmp_path / "other.safetensors", {"a": torch.ones(3)}, "other", {})
+    with pytest.raises(SctmotError, match="holds 'other' weights, expected toy"):
+        save_weights(tmp_path / "z.safetensors", {"a": torch.ones(3)}, "toy", {}, base="other")
+
+
+def test_bundled_fused_detectors_store_the_fusion_alone_on_the_bundled_detector():
+    from safetensors import safe_open
+
+    from sctmot.io.weights import read_metadata
+
+    for fusion in ("tgstff", "ima"):
+        path, meta = read_metadata(f"detector-nano-synthswarm-{fusion}")
+        assert meta["base"] == "detector-nano-synthswarm"
+        with safe_open(str(path), "pt") as fh:
+            assert all(k.startswith("fusion.") for k in fh.keys())  # noqa: SIM118 (safe_open has no iterator)

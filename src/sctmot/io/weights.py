@@ -32,6 +32,7 @@ Example:
 
 from __future__ import annotations
 
+import hashlib
 import json
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
@@ -99,14 +100,28 @@ def save_weights(
     kind: str,
     config: Mapping[str, Any],
     info: Mapping[str, Any] | None = None,
+    base: str | None = None,
 ) -> Path:
-    """Write ``tensors`` (e.g. a ``state_dict``) with the metadata schema of this module; returns the path."""
+    """Write ``tensors`` (e.g. a ``state_dict``) with the metadata schema of this module; returns the path.
+
+    With ``base`` (a weights file of the same kind: a bundled name, or a file name in ``path``'s folder), the
+    tensors equal to the base's are left out and the header records the base and the SHA-256 of its bytes;
+    :func:`load_weights` puts them back from the base, and refuses a base that has changed since. A model that
+    changes only part of another (a fusion module trained inside a frozen bundled detector) then costs only that
+    part on disk.
+    """
     from safetensors.torch import save_file
 
     path = Path(path)
+    own = {k: v.detach().cpu().contiguous() for k, v in tensors.items()}
     meta = {"format": FORMAT, "kind": kind, "config": json.dumps(dict(config)), "info": json.dumps(dict(info or {}))}
+    if base is not None:
+        base_path = _base_path(path, base, f"base {base!r} of {path}")
+        shared = load_weights(base_path, kinds=(kind,)).tensors
+        own = {k: v for k, v in own.items() if not (k in shared and _same(v, shared[k]))}
+        meta |= {"base": base, "base_sha256": _sha256(base_path)}
     with atomic_path(path) as tmp:  # a kill never leaves half a file
-        save_file({k: v.detach().cpu().contiguous() for k, v in tensors.items()}, str(tmp), metadata=meta)
+        save_file(own, str(tmp), metadata=meta)
     return path
 
 
@@ -126,25 +141,60 @@ def read_header(name_or_path: str | Path, kinds: Iterable[str] | None = None) ->
     """``(path, kind, config, info)`` of a weights file's header (tensors are not read), checking that it holds
     one of ``kinds`` (any when ``None``)."""
     path, meta = read_metadata(name_or_path)
+    return (path, *_checked(path, meta, kinds))
+
+
+def _checked(path: Path, meta: dict[str, str], kinds: Iterable[str] | None) -> tuple[str, dict, dict]:
+    """``(kind, config, info)`` of ``path``'s header ``meta``, which must hold one of ``kinds``."""
     kind, config, info = _parse(path, meta)
     if not kind:
         raise SctmotError(f"{path}: not an sctmot weights file (no kind/config metadata)")
     allowed = None if kinds is None else tuple(kinds)
     if allowed is not None and kind not in allowed:
         raise SctmotError(f"{path}: holds {kind!r} weights, expected {' or '.join(allowed)}")
-    return path, kind, config, info
+    return kind, config, info
 
 
 def load_weights(name_or_path: str | Path, kinds: Iterable[str] | None = None) -> WeightsFile:
-    """Read a weights file (path or bundled name), checking that it holds one of ``kinds`` (any when ``None``)."""
+    """Read a weights file (path or bundled name), checking that it holds one of ``kinds`` (any when ``None``);
+    a file written with a ``base`` (:func:`save_weights`) gets the base's tensors it left out."""
     from safetensors.torch import load_file
 
-    path, kind, config, info = read_header(name_or_path, kinds)
+    path, meta = read_metadata(name_or_path)
+    kind, config, info = _checked(path, meta, kinds)
     try:
         tensors = load_file(str(path))
     except Exception as exc:
         raise SctmotError(f"{path}: not a readable safetensors file ({_first_line(exc)})") from None
+    if "base" in meta:
+        base_path = _base_path(path, meta["base"], f"{path}: made on top of {meta['base']!r}")
+        if _sha256(base_path) != meta.get("base_sha256"):
+            raise SctmotError(
+                f"{path}: made on top of {meta['base']!r}, but {base_path} is not the file it was made with "
+                "(its SHA-256 differs); use the sctmot release the file came with, or retrain it"
+            )
+        tensors = {**load_weights(base_path, kinds=(kind,)).tensors, **tensors}
     return WeightsFile(path, kind, config, info, tensors)
+
+
+def _base_path(path: Path, base: str, what: str) -> Path:
+    """A ``base`` weights name: a file beside ``path``, else a bundled file; else one error starting ``what``."""
+    for candidate in (path.parent / base, path.parent / f"{base}.safetensors", bundled_weights(base)):
+        if candidate.is_file():
+            if candidate.resolve() == path.resolve():
+                raise SctmotError(f"{what}: a weights file cannot be its own base")
+            return candidate
+    raise SctmotError(f"{what}: no such weights file beside it nor bundled in sctmot/weights")
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _same(a: torch.Tensor, b: torch.Tensor) -> bool:
+    import torch
+
+    return a.dtype == b.dtype and a.shape == b.shape and bool(torch.equal(a, b))
 
 
 def _parse(path: Path, meta: dict[str, str]) -> tuple[str, dict[str, Any], dict[str, Any]]:

@@ -26,9 +26,14 @@ from sctmot.models.detector.model import Detector, DetectorConfig
 KIND = "detector"
 
 
-def save_detector(model: Detector, path: str | Path, info: dict[str, Any] | None = None) -> None:
-    """Write ``model``'s state dict, config and ``info`` (provenance) as one safetensors file."""
-    save_weights(path, model.state_dict(), KIND, to_dict(model.cfg), info)
+def save_detector(
+    model: Detector, path: str | Path, info: dict[str, Any] | None = None, base: str | None = None
+) -> None:
+    """Write ``model``'s state dict, config and ``info`` (provenance) as one safetensors file; with ``base`` (a
+    detector weights name: bundled, or a file beside ``path``) only the tensors that differ from the base's
+    (:func:`sctmot.io.weights.save_weights`): a fusion trained inside a frozen detector is then the fusion's
+    tensors alone, and loading it needs that base unchanged."""
+    save_weights(path, model.state_dict(), KIND, to_dict(model.cfg), info, base=base)
 
 
 def load_detector(name_or_path: str | Path, **overrides: Any) -> Detector:
