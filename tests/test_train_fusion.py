@@ -182,3 +182,34 @@ def test_the_identity_fusion_trains_the_head_alone_and_refuses_to_train_nothing(
     cfg.train_head = True
     train_fusion(seqs, tmp_path / "f.safetensors", cfg, progress=False, log=None)
     assert load_detector(tmp_path / "f.safetensors").cfg.fusion == "identity"
+
+
+def test_a_step_with_a_non_finite_gradient_is_skipped_and_a_run_of_them_stops_the_training(tmp_path, monkeypatch):
+    """A NaN gradient (PyTorch's CPU attention backward gave one on finite inputs) must not reach the weights."""
+    from sctmot.errors import SctmotError
+    from sctmot.models.detector import save_detector
+    from sctmot.train import fusion as stage3
+
+    simulate_dataset(tmp_path, "mini", seed=3, sequences=1, frames=12)
+    seqs = discover_sequences(tmp_path)
+    save_detector(Detector(DetectorConfig.preset("nano", input_size=(128, 96))), tmp_path / "d.safetensors")
+    cfg = TrainFusionConfig(detector=str(tmp_path / "d.safetensors"), history=2, epochs=1, steps_per_epoch=4,
+                            val_clips=2, forecast_share=0.0, lr=1e-2, warmup_steps=0, batch_size=1)  # fmt: skip
+    calls, poisoned = [0], {2}  # the second training step's loss carries a NaN into its gradient
+    real = stage3.DetectionLoss.__call__
+
+    def loss(self, out, *args):
+        result = real(self, out, *args)
+        calls[0] += 1
+        if calls[0] - cfg.val_clips in poisoned:  # the unfused validation comes first
+            result["total"] = result["total"] * torch.tensor(float("nan"))
+        return result
+
+    monkeypatch.setattr(stage3.DetectionLoss, "__call__", loss)
+    summary = stage3.train_fusion(seqs, tmp_path / "f.safetensors", cfg, progress=False, log=None)
+    assert summary["history"][0]["skipped"] == 1
+    assert all(torch.isfinite(v).all() for v in load_detector(tmp_path / "f.safetensors").state_dict().values())
+    calls[0], poisoned = 0, set(range(1, 1000))
+    cfg.steps_per_epoch = stage3.MAX_SKIPPED_STEPS + 5
+    with pytest.raises(SctmotError, match=r"20 steps in a row had a non-finite loss or gradient .* --resume"):
+        stage3.train_fusion(seqs, tmp_path / "g.safetensors", cfg, progress=False, log=None)

@@ -23,6 +23,10 @@ The loss is L_det (:class:`~sctmot.models.detector.loss.DetectionLoss`) of frame
 validation figure is that loss on a fixed draw of validation clips, with the unfused loss on the same clips as
 the reference (logged at epoch 0); the best epoch is written as a detector weights file whose config names the
 fusion (``load_detector`` then rebuilds it and the pipeline feeds it online), a checkpoint after every epoch.
+A step whose loss or gradient is not finite is skipped (the weights stay as they were) and counted in the epoch's
+log line: with the head training too, PyTorch's CPU attention backward once returned a NaN gradient for Eq. 15 on
+finite inputs, and one such step turned every weight to NaN. :data:`MAX_SKIPPED_STEPS` of them in a row stop the
+run with an error (it diverged; the checkpoint holds the last epoch).
 
 Example (a few steps on a tiny rendered clip, untrained nano detector):
     >>> import tempfile, pathlib
@@ -126,6 +130,10 @@ class TrainFusionConfig:
     max_minutes: float = 0.0
     threads: int = 0
     seed: int = 0
+
+
+#: Non-finite steps in a row after which :func:`train_fusion` stops with an error (fewer are skipped).
+MAX_SKIPPED_STEPS = 20
 
 
 def recipe_config(recipe: str | Path | None, fields: dict[str, Any] | None = None) -> TrainFusionConfig:
@@ -404,27 +412,39 @@ def train_fusion(
         rng = np.random.default_rng(cfg.seed + 7919 * (state["epoch"] + 1))
         run = math.nan
         bar = tqdm(range(cfg.steps_per_epoch), desc=f"epoch {state['epoch'] + 1}", disable=not progress)
-        for _ in bar:
+        skipped = streak = 0
+        for step in bar:
             picks = [starts[int(i)] for i in rng.integers(len(starts), size=cfg.batch_size)]
             loss = sum(clip_loss(clips[i], t, rng) for i, t in picks) / cfg.batch_size
             opt.zero_grad(set_to_none=True)
             loss.backward()
-            torch.nn.utils.clip_grad_norm_(params, cfg.grad_clip)
-            opt.step()
+            norm = torch.nn.utils.clip_grad_norm_(params, cfg.grad_clip)
+            if torch.isfinite(loss) and torch.isfinite(norm):
+                opt.step()
+                streak = 0
+                run = loss.item() if math.isnan(run) else 0.95 * run + 0.05 * loss.item()
+            else:  # a non-finite gradient would turn every weight to NaN: leave them as they are
+                skipped, streak = skipped + 1, streak + 1
+                if streak >= MAX_SKIPPED_STEPS:
+                    raise SctmotError(
+                        f"train fusion: {streak} steps in a row had a non-finite loss or gradient (epoch "
+                        f"{state['epoch'] + 1}, step {step + 1}): the run diverged; {ckpt} holds the last epoch "
+                        "(lower --lr or --head-lr, then --resume)"
+                    )
             sched.step()
-            run = loss.item() if math.isnan(run) else 0.95 * run + 0.05 * loss.item()
             bar.set_postfix(l_det=f"{run:.4f}")
         v = validate(True)
         state["epoch"] += 1
-        state["history"].append({"epoch": state["epoch"], "train_loss": run, "val_loss": v})
+        state["history"].append({"epoch": state["epoch"], "train_loss": run, "val_loss": v, "skipped": skipped})
         improved = v < state["best"]
         if improved:
             state.update(best=v, best_epoch=state["epoch"])
             info = {**(extra or {}), "epoch": state["epoch"], "val_loss": v, "unfused_val_loss": state["unfused"],
                     "train_config": to_dict(cfg)}  # fmt: skip
             save_detector(det, out, info)
+        note = f"  ({skipped} step(s) skipped: non-finite gradient)" if skipped else ""
         say(f"epoch {state['epoch']}: train L_det {run:.4f}  val L_det {v:.4f} (unfused {state['unfused']:.4f})"
-            f"{'  *' if improved else ''}")  # fmt: skip
+            f"{'  *' if improved else ''}{note}")  # fmt: skip
         save_epoch_checkpoint(ckpt, {"detector": det}, opt, sched, state, "fusion")
         if cfg.max_minutes and (time.monotonic() - start) / 60 > cfg.max_minutes:
             say(f"stopping: time budget of {cfg.max_minutes} min reached")
