@@ -7,11 +7,6 @@ import json
 import pytest
 
 from sctmot.cli import main
-from sctmot.models.detector.weights import trained_fusion
-
-
-def bundled_fusions() -> list[str]:
-    return [n for n in ("ima", "tgstff") if trained_fusion("detector-nano-synthswarm", n) != "detector-nano-synthswarm"]
 
 
 def test_quick_run_writes_every_table(tmp_path, capsys):
@@ -24,8 +19,8 @@ def test_quick_run_writes_every_table(tmp_path, capsys):
     assert [r["row"] for r in tables["Table 7: trackers on one detector"]] == ["sctmot", "bytetrack"]
     assert [r["row"] for r in tables["Table 3: window T in the tracker"]] == ["T = 8 (smtp)", "T = 16 (smtp-T16)"]
     fusion = [n for n in tables if n.startswith("Tables 5-6")]
-    assert len(fusion) == 2  # both bases, each with the unfused row and the bundled fused detectors
-    assert all([r["row"] for r in tables[n]] == ["none", *bundled_fusions()] for n in fusion)
+    assert len(fusion) == 2  # both bases: the bundled detector, then its bundled stage-3 control and fusions
+    assert all([r["row"] for r in tables[n]] == ["none", "identity", "ima", "tgstff"] for n in fusion)
     assert all(0 <= r["HOTA"] <= 100 for rows in tables.values() for r in rows)
     md = (out / "paper.md").read_text()
     assert md.count("## Table") == 5 and "| row | HOTA |" in md

@@ -156,13 +156,13 @@ def test_a_file_on_a_base_refuses_a_changed_missing_or_self_base(tmp_path):
         save_weights(tmp_path / "z.safetensors", {"a": torch.ones(3)}, "toy", {}, base="other")
 
 
-def test_bundled_fused_detectors_store_the_fusion_alone_on_the_bundled_detector():
+def test_bundled_stage3_detectors_store_only_what_stage3_trained_on_the_bundled_detector():
     from safetensors import safe_open
 
     from sctmot.io.weights import read_metadata
 
-    for fusion in ("tgstff", "ima"):
+    for fusion in ("identity", "tgstff", "ima"):
         path, meta = read_metadata(f"detector-nano-synthswarm-{fusion}")
         assert meta["base"] == "detector-nano-synthswarm"
-        with safe_open(str(path), "pt") as fh:
-            assert all(k.startswith("fusion.") for k in fh.keys())  # noqa: SIM118 (safe_open has no iterator)
+        with safe_open(str(path), "pt") as fh:  # the fusion and the fine-tuned head
+            assert all(k.startswith(("fusion.", "head.")) for k in fh.keys())  # noqa: SIM118 (no iterator)

@@ -176,7 +176,7 @@ def test_the_identity_fusion_trains_the_head_alone_and_refuses_to_train_nothing(
     seqs = discover_sequences(tmp_path)
     save_detector(Detector(DetectorConfig.preset("nano", input_size=(128, 96))), tmp_path / "d.safetensors")
     cfg = TrainFusionConfig(detector=str(tmp_path / "d.safetensors"), fusion="identity", history=2, epochs=1,
-                            steps_per_epoch=2, val_clips=2, forecast_share=0.0)  # fmt: skip
+                            steps_per_epoch=2, val_clips=2, forecast_share=0.0, train_head=False)  # fmt: skip
     with pytest.raises(SctmotError, match="no weights; add --train-head"):
         train_fusion(seqs, tmp_path / "f.safetensors", cfg, progress=False, log=None)
     cfg.train_head = True

@@ -202,7 +202,8 @@ def test_fusion_resume_after_a_kill_mid_epoch_gives_the_uninterrupted_weights(im
     def run(out, resume):
         mod.train_fusion(seqs[:1], out, cfg, val_seqs=seqs[1:], resume=resume, progress=False, log=None)
 
-    assert_resume_is_exact(run, mod, 1 + 2 + 1, tmp_path, monkeypatch, ("detector", "opt"), ("state.epoch", 1))
+    # the schedule is called once per parameter group (fusion, head) at start and per step: kill in epoch 2
+    assert_resume_is_exact(run, mod, 2 * (1 + 2) + 1, tmp_path, monkeypatch, ("detector", "opt"), ("state.epoch", 1))
 
 
 # ---- bad checkpoints and outputs through the CLI: one error line, exit 2 -----------------------------------------

@@ -9,8 +9,9 @@ On the scored sequences (``data``, with images and gt), one detector pass (the b
 - **Table 3**, the window T inside the tracker: SMTP trained at T = 8 (bundled ``smtp``) and T = 16
   (``smtp-T16``);
 - **Tables 5-6**, the fusion ablation (:mod:`sctmot.bench.fusion`): each ``fusion`` detector (``NAME=WEIGHTS``) in
-  the whole pipeline on two bases, SCT-MOT's association and the general IoU base (``association=iou``). No fused
-  weights are bundled, so without ``fusion`` these tables are skipped (said in the report).
+  the whole pipeline on two bases, SCT-MOT's association and the general IoU base (``association=iou``). Without
+  ``fusion``, the bundled stage-3 files of the default detector: the control ``identity`` (its head fine-tuned by
+  stage 3 on the same clips, no fusion: the fair ``none``), IMA and TG-STFF, after the bundled detector itself.
 
 Everything runs as measured in BENCHMARKS.md (torch back-end, the trackers' CPU time per frame in one process).
 Writes ``OUT/paper.json`` (every row), ``OUT/paper.md`` (one markdown table per paper table) and ``OUT/paper.png``
@@ -30,7 +31,7 @@ from sctmot.bench.fusion import fusion_row
 from sctmot.bench.pipeline import run_pipeline_bench
 from sctmot.io.mot import discover_sequences
 from sctmot.io.splits import with_images
-from sctmot.models.detector.weights import trained_fusion
+from sctmot.models.detector.weights import stage3_variants
 from sctmot.pipeline import PipelineConfig, load_branch, tracker_config
 
 __all__ = ["PaperReport", "run_paper_bench"]
@@ -103,17 +104,16 @@ def run_paper_bench(
         data: root of the scored sequences with images and gt (ignored with ``quick``).
         out: output folder (detections, the report files).
         fusion: fused detectors ``{name: weights}`` for Tables 5-6 (the bundled unfused detector is the ``none``
-            row); default: the bundled trained variants of the default detector (``detector-nano-synthswarm-ima``,
-            ``-tgstff``, those that exist).
+            row); default: the bundled stage-3 variants of the default detector
+            (:func:`~sctmot.models.detector.weights.stage3_variants`).
         quick: the CI-sized smoke run.
         progress: tqdm bars.
     """
     out = Path(out)
     t7, t4 = T7_TRACKERS, T4_TRACKERS
     fusion_rows: dict[str, tuple[str, dict[str, Any]]] = {name: (w, {}) for name, w in (fusion or {}).items()}
-    if not fusion_rows:  # the bundled trained variants of the default detector
-        base = PipelineConfig().detector
-        fusion_rows = {n: (str(w), {}) for n in ("ima", "tgstff") if (w := trained_fusion(base, n)) != base}
+    if not fusion_rows:  # the bundled stage-3 variants of the default detector
+        fusion_rows = {n: (w, {}) for n, w in stage3_variants(PipelineConfig().detector).items()}
     if quick:
         from sctmot.sim import simulate_dataset
 

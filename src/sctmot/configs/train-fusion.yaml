@@ -1,13 +1,15 @@
 # sctmot train fusion --config train-fusion (sctmot.train.fusion.TrainFusionConfig): stage 3, TG-STFF trained
-# inside the bundled detector (backbone, neck and head frozen) on SynthSwarm clips of T + 1 frames:
-#   sctmot train fusion --config train-fusion --data data/synthswarm/train --val data/synthswarm/val \
-#     --out runs/fusion/detector-tgstff.safetensors
+# inside the bundled detector (backbone and neck frozen, the head fine-tuned at its own rate) on SynthSwarm clips
+# and replayed real trajectories, T + 1 frames each: the recipe of the bundled -tgstff, -ima (--fusion ima) and
+# -identity (--fusion identity: the head alone, the ablation's control) files:
+#   sctmot train fusion --config train-fusion --data data/synthswarm/train,data/replay-train \
+#     --val data/synthswarm/val --out runs/fusion/detector-tgstff.safetensors
 detector: detector-nano-synthswarm
 fusion: tgstff
 fusion_kwargs: {}
 history: 8
-train_head: false
-head_lr: null            # the head's learning rate with train_head (null: lr)
+train_head: true         # fine-tune the head too (backbone and neck stay frozen)
+head_lr: 0.00005         # the head's learning rate (null: lr)
 epochs: 8
 steps_per_epoch: 300
 batch_size: 2

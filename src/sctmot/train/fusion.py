@@ -110,8 +110,8 @@ class TrainFusionConfig:
     fusion: str = "tgstff"
     fusion_kwargs: dict[str, Any] = field(default_factory=dict)
     history: int = 8
-    train_head: bool = False
-    head_lr: float | None = None
+    train_head: bool = True
+    head_lr: float | None = 5e-5
     epochs: int = 8
     steps_per_epoch: int = 300
     batch_size: int = 2

@@ -66,7 +66,9 @@ def load_detector(name_or_path: str | Path, **overrides: Any) -> Detector:
 def trained_fusion(weights: str | Path, fusion: str | None) -> str | Path:
     """The weights to load for ``weights`` with the ``fusion`` hook: the bundled ``<weights>-<fusion>`` file when
     ``weights`` is a bundled name and that file exists (the fusion trained in that detector by stage 3), else
-    ``weights`` itself (the module then starts as initialised: the identity for TG-STFF and IMA).
+    ``weights`` itself (the module then starts as initialised: the identity for TG-STFF and IMA). No fusion
+    (``none``, ``identity``) is ``weights`` itself: the stage-3 control ``<weights>-identity`` is an ablation row,
+    not the default detector.
 
     Example:
         >>> trained_fusion("detector-nano-synthswarm", "tgstff")
@@ -74,8 +76,25 @@ def trained_fusion(weights: str | Path, fusion: str | None) -> str | Path:
         >>> trained_fusion("detector-nano-synthswarm", "none")
         'detector-nano-synthswarm'
     """
-    name = str(weights)
-    if fusion in (None, "none", "identity") or Path(name).parent != Path(".") or Path(name).is_file():
+    if fusion in (None, "none", "identity"):
         return weights
+    return stage3_variants(weights).get(fusion, weights)
+
+
+#: The stage-3 variants a bundled detector may have, in ablation order: the control (the head fine-tuned on the
+#: stage-3 clips with no fusion), then the fusions.
+STAGE3 = ("identity", "ima", "tgstff")
+
+
+def stage3_variants(weights: str | Path) -> dict[str, str]:
+    """The bundled ``<weights>-<name>`` files of :data:`STAGE3` that exist, ``{name: file name}`` (none for a path).
+
+    Example:
+        >>> list(stage3_variants("detector-nano-synthswarm"))
+        ['identity', 'ima', 'tgstff']
+    """
+    name = str(weights)
+    if Path(name).parent != Path(".") or Path(name).is_file():
+        return {}
     stem = name.removesuffix(".safetensors")
-    return f"{stem}-{fusion}" if bundled_weights(f"{stem}-{fusion}").is_file() else weights
+    return {n: f"{stem}-{n}" for n in STAGE3 if bundled_weights(f"{stem}-{n}").is_file()}
