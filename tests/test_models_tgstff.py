@@ -132,3 +132,26 @@ def test_ima_is_the_identity_untrained_and_for_images_without_tracklets():
     assert torch.equal(out[0][1], feats[0][1]) and not torch.equal(out[0][0], feats[0][0])
     mm = motion_map(half, 0, (12, 16), 8, 2.0)
     assert mm.shape == (3, 12, 16) and float(mm[0].max()) == pytest.approx(1.0, abs=0.35)
+
+
+def test_attention_trains_on_the_math_kernel_and_infers_on_the_default(monkeypatch):
+    """The default CPU kernel's backward gave exploding and NaN gradient norms in stage 3 (BENCHMARKS.md)."""
+    from sctmot.models.fusion import tgstff
+
+    seen = []
+    real = tgstff.F.scaled_dot_product_attention
+
+    def spy(*args, **kwargs):
+        seen.append(torch.backends.cuda.flash_sdp_enabled())  # False inside sdpa_kernel(SDPBackend.MATH)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(tgstff.F, "scaled_dot_product_attention", spy)
+    q = torch.randn(5, 8, requires_grad=True)
+    k, v = torch.randn(7, 8), torch.randn(7, 8)
+    trained = tgstff._attend(q, k, v, 4)
+    trained.sum().backward()
+    with torch.no_grad():
+        inferred = tgstff._attend(q, k, v, 4)
+    assert seen == [False, True]
+    torch.testing.assert_close(trained.detach(), inferred, atol=1e-6, rtol=1e-5)
+    assert torch.isfinite(q.grad).all()

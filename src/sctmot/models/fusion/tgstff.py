@@ -49,6 +49,7 @@ import math
 import torch
 from torch import nn
 from torch.nn import functional as F
+from torch.nn.attention import SDPBackend, sdpa_kernel
 
 from sctmot.models.fusion import FUSIONS, FusionModule, TrackPriors
 
@@ -103,7 +104,14 @@ def _attend(q: torch.Tensor, k: torch.Tensor, v: torch.Tensor, heads: int, mask:
     def split(x: torch.Tensor) -> torch.Tensor:
         return x.unflatten(-1, (heads, c // heads)).transpose(-3, -2)  # (..., h, L, C/h)
 
-    out = F.scaled_dot_product_attention(split(q), split(k), split(v), attn_mask=mask)
+    if torch.is_grad_enabled() and any(x.requires_grad for x in (q, k, v)):
+        # training: PyTorch's math kernel. From the same stage-3 checkpoint the default CPU kernel's backward gave
+        # gradient norms of 1e4-7e7 and a NaN late in an epoch where the math kernel's stayed below 17
+        # (BENCHMARKS.md, "Stage 3 on synthetic and replayed clips"); inference keeps the default, faster kernel
+        with sdpa_kernel(SDPBackend.MATH):
+            out = F.scaled_dot_product_attention(split(q), split(k), split(v), attn_mask=mask)
+    else:
+        out = F.scaled_dot_product_attention(split(q), split(k), split(v), attn_mask=mask)
     return out.transpose(-3, -2).flatten(-2)
 
 
