@@ -26,7 +26,9 @@ from sctmot.cli.options import recipe_field, train_data_options, train_info, tra
 )
 @recipe_field("--cache-dir", "Keep the frozen neck's RoI features here between runs.", str)
 @recipe_field("--history", "T, frames of RoI features per tracklet.", click.IntRange(min=1))
-@recipe_field("--train-head/--freeze-head", "Also train the detection head (backbone and neck stay frozen).", bool)
+@recipe_field(
+    "--train-head/--freeze-head", "Train the detection head too (the recipe does); backbone and neck stay frozen.", bool
+)
 @recipe_field(
     "--forecast-share",
     "Share of clips whose priors are the predictor's forecasts from the noisy gt "
@@ -38,7 +40,7 @@ from sctmot.cli.options import recipe_field, train_data_options, train_info, tra
     "--ghosts", "Per kept tracklet, the probability of one more prior where no UAV is.", click.FloatRange(0.0, 1.0)
 )
 @recipe_field(
-    "--head-lr", "The head's learning rate with --train-head (default: --lr).", click.FloatRange(min=0.0, min_open=True)
+    "--head-lr", "The head's learning rate with --train-head (recipe: 5e-5).", click.FloatRange(min=0.0, min_open=True)
 )
 @recipe_field("--epochs", "Epochs.", click.IntRange(min=1))
 @recipe_field("--steps-per-epoch", "Optimiser steps per epoch.", click.IntRange(min=1))
@@ -55,12 +57,13 @@ def train_fusion(
     its gt boxes cached (Eq. 12). Each clip is a frame t whose identities also have boxes in the T frames before;
     their priors are the gt centres at t with detector-like noise, or (--forecast-share) the predictor's forecast
     from their noisy gt history, some dropped, some ghosts added where no UAV is (--ghosts); their histories the
-    cached features; L_det of frame t through the fused maps trains the fusion (--train-head: the head too). OUT.ckpt
+    cached features; L_det of frame t through the fused maps trains the fusion and the head (--freeze-head: the
+    fusion alone; a step with a non-finite gradient is skipped). OUT.ckpt
     after every epoch (--resume continues); the best epoch by validation L_det is written to OUT as a detector
     whose config names the fusion, which `sctmot track --detector OUT` feeds online.
 
-    Example: sctmot train fusion --config train-fusion --data data/synthswarm/train --val data/synthswarm/val
-    --out runs/fusion/detector-tgstff.safetensors
+    Example: sctmot train fusion --config train-fusion --data data/synthswarm/train,data/replay-train
+    --val data/synthswarm/val --out runs/fusion/detector-tgstff.safetensors
     """
     from sctmot.train.fusion import recipe_config
     from sctmot.train.fusion import train_fusion as run
