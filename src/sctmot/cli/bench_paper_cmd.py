@@ -14,14 +14,14 @@ import click
               help="Folder for the detections and the report: paper.json, paper.md, paper.png.")  # fmt: skip
 @click.option("--fusion", "fusion", multiple=True, metavar="NAME=WEIGHTS",
               help="A fused detector for Tables 5-6 (repeatable), e.g. tgstff=runs/tgstff.safetensors; default: "
-              "the bundled trained TG-STFF (and IMA) variants of the bundled detector.")  # fmt: skip
+              "the bundled detector's stage-3 files: the control (head alone), IMA and TG-STFF.")  # fmt: skip
 @click.option(
     "--quick", is_flag=True, help="CI-sized smoke run on two simulated 30-frame clips (numbers mean nothing)."
 )
 def bench_paper(data: Path | None, out: Path, fusion: tuple[str, ...], quick: bool) -> None:
     """Reproduce the paper's tables on one detector pass: Table 7 (trackers on one detector, with the pipeline's
     fps ratio), Table 4 (motion model in the tracker), Table 3 (window T), Tables 5-6 (fusion ablation on two
-    bases: the bundled fused detectors, or the --fusion weights given). Prints the markdown tables and writes
+    bases: the bundled stage-3 detectors, or the --fusion weights given). Prints the markdown tables and writes
     OUT/paper.{json,md,png}.
 
     Example: sctmot bench paper --data data/synthswarm/test --out runs/paper --fusion tgstff=runs/tgstff.safetensors

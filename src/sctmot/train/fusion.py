@@ -24,9 +24,9 @@ validation figure is that loss on a fixed draw of validation clips, with the unf
 the reference (logged at epoch 0); the best epoch is written as a detector weights file whose config names the
 fusion (``load_detector`` then rebuilds it and the pipeline feeds it online), a checkpoint after every epoch.
 A step whose loss or gradient is not finite is skipped (the weights stay as they were) and counted in the epoch's
-log line: with the head training too, PyTorch's CPU attention backward once returned a NaN gradient for Eq. 15 on
-finite inputs, and one such step turned every weight to NaN. :data:`MAX_SKIPPED_STEPS` of them in a row stop the
-run with an error (it diverged; the checkpoint holds the last epoch).
+log line: PyTorch's default CPU attention kernel (TG-STFF now trains on the math kernel) once returned a NaN
+gradient for Eq. 15 on finite inputs, and one such step turned every weight to NaN. :data:`MAX_SKIPPED_STEPS` of
+them in a row stop the run with an error (it diverged; the checkpoint holds the last epoch).
 
 Example (a few steps on a tiny rendered clip, untrained nano detector):
     >>> import tempfile, pathlib
@@ -442,7 +442,7 @@ def train_fusion(
             info = {**(extra or {}), "epoch": state["epoch"], "val_loss": v, "unfused_val_loss": state["unfused"],
                     "train_config": to_dict(cfg)}  # fmt: skip
             save_detector(det, out, info)
-        note = f"  ({skipped} step(s) skipped: non-finite gradient)" if skipped else ""
+        note = f"  ({skipped} step(s) skipped: non-finite loss or gradient)" if skipped else ""
         say(f"epoch {state['epoch']}: train L_det {run:.4f}  val L_det {v:.4f} (unfused {state['unfused']:.4f})"
             f"{'  *' if improved else ''}{note}")  # fmt: skip
         save_epoch_checkpoint(ckpt, {"detector": det}, opt, sched, state, "fusion")

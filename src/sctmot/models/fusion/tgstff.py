@@ -44,6 +44,7 @@ Example:
 
 from __future__ import annotations
 
+import contextlib
 import math
 
 import torch
@@ -104,13 +105,11 @@ def _attend(q: torch.Tensor, k: torch.Tensor, v: torch.Tensor, heads: int, mask:
     def split(x: torch.Tensor) -> torch.Tensor:
         return x.unflatten(-1, (heads, c // heads)).transpose(-3, -2)  # (..., h, L, C/h)
 
-    if torch.is_grad_enabled() and any(x.requires_grad for x in (q, k, v)):
-        # training: PyTorch's math kernel. From the same stage-3 checkpoint the default CPU kernel's backward gave
-        # gradient norms of 1e4-7e7 and a NaN late in an epoch where the math kernel's stayed below 17
-        # (BENCHMARKS.md, "Stage 3 on synthetic and replayed clips"); inference keeps the default, faster kernel
-        with sdpa_kernel(SDPBackend.MATH):
-            out = F.scaled_dot_product_attention(split(q), split(k), split(v), attn_mask=mask)
-    else:
+    # training runs on PyTorch's math kernel: from the same stage-3 checkpoint the default CPU kernel's backward gave
+    # gradient norms of 1e4-7e7 and a NaN late in an epoch where the math kernel's stayed below 17 (BENCHMARKS.md,
+    # "Stage 3 on synthetic and replayed clips"); inference keeps the default, faster kernel
+    training = torch.is_grad_enabled() and any(x.requires_grad for x in (q, k, v))
+    with sdpa_kernel(SDPBackend.MATH) if training else contextlib.nullcontext():
         out = F.scaled_dot_product_attention(split(q), split(k), split(v), attn_mask=mask)
     return out.transpose(-3, -2).flatten(-2)
 
