@@ -166,3 +166,24 @@ def test_bundled_stage3_detectors_store_only_what_stage3_trained_on_the_bundled_
         assert meta["base"] == "detector-nano-synthswarm"
         with safe_open(str(path), "pt") as fh:  # the fusion and the fine-tuned head
             assert all(k.startswith(("fusion.", "head.")) for k in fh.keys())  # noqa: SIM118 (no iterator)
+
+
+@pytest.mark.parametrize("umask", [0o022, 0o027])
+def test_written_files_get_the_umask_permissions_not_safetensors_owner_only(tmp_path, umask):
+    import os
+    import stat
+
+    import torch
+
+    from sctmot.io.atomic import atomic_path
+    from sctmot.io.weights import save_weights
+
+    old = os.umask(umask)
+    try:
+        path = save_weights(tmp_path / "w.safetensors", {"a": torch.zeros(2)}, "smtp", {})
+        with atomic_path(tmp_path / "r.txt") as tmp:
+            tmp.write_text("x")
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE(path.stat().st_mode) == 0o666 & ~umask
+    assert stat.S_IMODE((tmp_path / "r.txt").stat().st_mode) == 0o666 & ~umask

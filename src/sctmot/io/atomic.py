@@ -1,7 +1,9 @@
 """Files written whole or not at all: write beside the final name, then rename into place.
 
 A run killed mid-write (Ctrl-C, out of memory, a lost machine) leaves the previous file, or none, never half of
-one; ``os.replace`` is atomic on one filesystem.
+one; ``os.replace`` is atomic on one filesystem. The file gets the permissions a plain ``open()`` would give it
+(``0o666`` less the process's umask), whatever the writer chose: safetensors creates its files owner-only
+(``0o600``), which would lock other users out of shared weights and results.
 
 Example:
     >>> import tempfile
@@ -32,6 +34,19 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
         yield tmp
+        os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)
+
+
+def _umask() -> int:
+    """The process's umask: from ``/proc/self/status`` on Linux, else read by setting the strictest mask and
+    putting the old one back (Python has no getter; meanwhile another thread's new file is at most stricter)."""
+    with contextlib.suppress(OSError, ValueError):
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("Umask:"):
+                return int(line.split()[1], 8)
+    mask = os.umask(0o077)
+    os.umask(mask)
+    return mask
