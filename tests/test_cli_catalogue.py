@@ -118,6 +118,8 @@ def inputs(tmp_path_factory) -> dict[str, str]:
         "y_sim": "sequences: many\n",
         "y_int_keys": "1: 2\n",
         "y_bom": "\ufeffsmoothing: 0.0\n",
+        "y_dupkey": "tracker:\n  window: 16\n  window: 20\n",
+        "y_exponent": "spatial:\n  sigma: 6e-1\n",
     }
     for key, text in yamls.items():
         (d / f"{key}.yaml").write_text(text)
@@ -198,6 +200,13 @@ CASES: dict[str, tuple[str, str]] = {
     "track config smoothing": (TRACK_DET + " --config {y_smoothing}", "smoothing"),
     "track config not UTF-8": (TRACK_DET + " --config {y_latin}", "y_latin.yaml"),
     "track config not a mapping": (TRACK_DET + " --config {y_list}", "y_list.yaml"),
+    "track config key twice": (TRACK_DET + " --config {y_dupkey}", "y_dupkey.yaml:3"),
+    "track set sigma inf": (TRACK_DET + " --set spatial.sigma=.inf", "spatial.sigma"),
+    "track set window huge": (TRACK_DET + " --set window=100000000", "window"),
+    "track set cmc quality 0": (TRACK_DET + " --set cmc.quality=0", "quality"),
+    "track set cmc downscale inf": (TRACK_DET + " --set cmc.downscale=.inf", "downscale"),
+    "track set cmc corners -1": (TRACK_DET + " --set cmc.max_corners=-1", "max_corners"),
+    "track set cmc ransac nan": (TRACK_DET + " --set cmc.ransac_px=.nan", "ransac_px"),
     "track config bad YAML": (TRACK_DET + " --config {y_broken}", "y_broken.yaml"),
     "track config unknown field": (TRACK_DET + " --config {y_unknown}", "high_threshold"),
     "track config min_score nan": (TRACK_DET + " --config {y_pipe_score}", "min_score"),
@@ -439,3 +448,41 @@ def test_a_truncated_jpeg_is_skipped_with_one_warning(inputs, outputs, tmp_path,
                                                 "fill the rest grey); frame 2 skipped"]  # fmt: skip
     assert "1 corrupt frame(s) skipped" in out
     assert 2 not in read_results(Path(outputs["out"]) / "jpeg" / f"{frame.parents[1].name}.txt").frames()
+
+
+def test_a_float_in_exponent_notation_is_read_as_a_number(inputs, outputs, capsys):
+    """YAML 1.1 (PyYAML) reads ``6e-1`` as text; a float field takes it as the number it spells."""
+    _ok(TRACK_DET + " --config {y_exponent}", inputs | outputs, capsys)
+    _ok(TRACK_DET + " --set spatial.sigma=6e-1", inputs | outputs, capsys)
+
+
+@pytest.mark.parametrize(
+    ("args", "folder", "flag"),
+    [
+        (
+            "track {mini} --out {out} --save-video --predictor cv --no-appearance",
+            "SynthSwarm-mini-001.mp4",
+            "--save-video",
+        ),
+        ("track {mini} --out {out} --predictor cv --no-appearance", "SynthSwarm-mini-001.txt", "--out"),
+        ("simulate --out {out}/sim --frames 2 --sequences 1 --preview", "sim/preview.png", "--preview"),
+        ("demo --out {out} --frames 2", "sheet.png", "--out"),
+    ],
+)
+def test_an_output_file_that_is_a_folder_is_an_error_before_the_frames(args, folder, flag, inputs, outputs, capsys):
+    (Path(outputs["out"]) / folder).mkdir(parents=True)
+    _check_one_error(args, f"{flag} {{out}}/{folder}: is a folder", inputs | outputs, capsys)
+
+
+def test_frames_of_a_few_pixels_and_a_folder_named_like_an_image_are_accepted(tmp_path, outputs, capsys):
+    import cv2
+    import numpy as np
+
+    for size in [(1, 1), (2, 2), (1, 300), (300, 1)]:
+        folder = tmp_path / f"im_{size[0]}x{size[1]}"
+        folder.mkdir()
+        for i in range(3):
+            cv2.imwrite(str(folder / f"{i:03d}.png"), np.full((*size, 3), 90 + i, np.uint8))
+        (folder / "004.jpg").mkdir()  # a folder, not an image: not a frame
+        _ok(f"track {folder} --out {{out}} --predictor cv --no-appearance --backend torch", outputs, capsys)
+        assert len(read_results(Path(outputs["out"]) / f"{folder.name}.txt")) == 0

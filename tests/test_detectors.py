@@ -65,6 +65,49 @@ def test_a_missing_or_broken_onnx_file_is_one_error(tmp_path):
         build_detector(bad)
 
 
+def _graph(path: Path, inputs: list[tuple[str, int, list[int]]], out_shape: list[int]) -> Path:
+    """An ONNX file with these inputs (name, element type, shape) whose one output is a constant of ``out_shape``."""
+    import onnx
+    from onnx import TensorProto, helper
+
+    value = helper.make_tensor("v", TensorProto.FLOAT, out_shape, np.zeros(int(np.prod(out_shape))).tolist())
+    node = helper.make_node("Constant", [], ["output"], value=value)
+    graph = helper.make_graph(
+        [node], "g", [helper.make_tensor_value_info(n, t, s) for n, t, s in inputs],
+        [helper.make_tensor_value_info("output", TensorProto.FLOAT, out_shape)],
+    )  # fmt: skip
+    onnx.save(helper.make_model(graph, opset_imports=[helper.make_opsetid("", 17)], ir_version=8), str(path))
+    return path
+
+
+@pytest.mark.parametrize(
+    ("inputs", "out_shape", "message"),
+    [
+        ([("images", 1, [1, 3, 64, 64])], [1, 100, 4], "expected a \\(1, A, 5 \\+ C\\)"),  # boxes, no score
+        ([("images", 1, [1, 3, 64, 64])], [1, 4, 100], "expected a \\(1, A, 5 \\+ C\\)"),
+        ([("images", 1, [1, 3, 64, 64]), ("aux", 1, [1, 2])], [1, 100, 6], "expected one float32 image input"),
+        ([("images", 1, [3, 64])], [1, 100, 6], "expected one float32 image input"),
+        ([("images", 2, [1, 3, 64, 64])], [1, 100, 6], "expected one float32 image input"),  # uint8
+        ([("images", 1, [1, 64, 64, 3])], [1, 100, 6], "expected one float32 image input"),  # NHWC
+        ([("images", 1, [2, 3, 64, 64])], [1, 100, 6], "expected one float32 image input"),  # batch 2
+    ],
+)
+def test_an_onnx_graph_of_another_shape_is_one_error_when_loaded(tmp_path, inputs, out_shape, message):
+    pytest.importorskip("onnxruntime")
+    pytest.importorskip("onnx")
+    with pytest.raises(SctmotError, match=message):
+        build_detector(_graph(tmp_path / "g.onnx", inputs, out_shape))
+
+
+def test_an_input_size_for_an_onnx_graph_is_an_error(tmp_path):
+    pytest.importorskip("onnxruntime")
+    pytest.importorskip("onnx")
+    path = _graph(tmp_path / "g.onnx", [("images", 1, [1, 3, 64, 64])], [1, 100, 6])
+    assert build_detector(path).detect(np.zeros((48, 80, 3), np.uint8))[0].shape == (0, 4)  # zero scores: none kept
+    with pytest.raises(SctmotError, match="--input 640x640: only our detector"):
+        build_detector(path, input_size=(640, 640))
+
+
 def test_a_pipeline_takes_a_python_function_as_detector():
     from sctmot.pipeline import Pipeline, PipelineConfig
     from sctmot.tracking import TrackerConfig

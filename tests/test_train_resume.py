@@ -340,3 +340,42 @@ def test_an_output_folder_without_write_permission_is_an_error_before_any_work(s
         assert "not writable" in one_error_line(capsys)
     finally:
         locked.chmod(0o755)
+
+
+@pytest.mark.parametrize("verb", sorted(TRAIN_VERBS))
+@pytest.mark.parametrize("lr", ["nan", "-1", "inf", "0"])
+def test_a_learning_rate_that_is_no_rate_is_an_error_before_any_work(
+    verb, lr, swarm_root, image_root, tmp_path, capsys
+):
+    out = tmp_path / "w.safetensors"
+    root = swarm_root if verb == "motion" else image_root
+    args = ["train", verb, "--data", str(root), "--out", str(out), "--threads", "1", "--lr", lr, *TRAIN_VERBS[verb]]
+    assert run_cli(args) == 2
+    assert "lr" in one_error_line(capsys)  # the option or the config field
+    assert not out.exists() and not ckpt_of(out).exists()
+
+
+@pytest.mark.parametrize(
+    ("verb", "flag", "value", "field"),
+    [
+        ("motion", "--val-fraction", "1.5", "val_fraction"),
+        ("motion", "--max-minutes", "nan", "max_minutes"),
+        ("motion", "--max-minutes", "-5", "max_minutes"),
+        ("motion", "--duplicate", "nan", "duplicate"),
+        ("detector", "--ckpt-every", "-1", "ckpt_every_s"),
+        ("appearance", "--max-minutes", "nan", "max_minutes"),
+    ],
+)
+def test_nonsense_training_numbers_are_errors(verb, flag, value, field, swarm_root, image_root, tmp_path, capsys):
+    root = swarm_root if verb == "motion" else image_root
+    out = tmp_path / "w.safetensors"
+    args = ["train", verb, "--data", str(root), "--out", str(out), "--threads", "1", flag, value, *TRAIN_VERBS[verb]]
+    assert run_cli(args) == 2
+    assert f"{field} =" in one_error_line(capsys)
+
+
+@pytest.mark.parametrize("device", ["tpu", "cuda:1"])
+def test_train_detector_refuses_a_device_it_cannot_use(device, image_root, tmp_path, capsys):
+    out = tmp_path / "w.safetensors"
+    assert run_cli(["train", "detector", "--data", str(image_root), "--out", str(out), "--device", device]) == 2
+    assert "--device" in one_error_line(capsys)

@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import math
+import re
 import types
 import typing
 from pathlib import Path
@@ -61,6 +63,49 @@ def from_dict(cls: type[C], data: dict[str, Any] | None, source: str = "config")
             value = _like(default, value, f"{source}: {name}")
             kwargs[name] = tuple(value) if isinstance(default, tuple) and isinstance(value, list) else value
     return cls(**kwargs)
+
+
+_INTERVAL = re.compile(r"([\[(])\s*(\S+?)\s*,\s*(\S*?)\s*([\])])")
+
+
+def check_ranges(cfg: Any, source: str, ranges: typing.Mapping[str, str]) -> None:
+    """One error naming the first numeric field of dataclass ``cfg`` out of range: the fields of ``ranges`` in their
+    interval (``"(0, inf)"``, ``"[0, 1)"``, ``"[1, )"``: an empty bound is open-ended), every other float finite and
+    every other int >= 0; a tuple of numbers field by field. NaN is out of every range.
+
+    Example:
+        >>> from dataclasses import dataclass
+        >>> @dataclass
+        ... class Opt:
+        ...     lr: float = 1e-3
+        ...     epochs: int = 2
+        >>> check_ranges(Opt(lr=-1.0), "train config", {"lr": "(0, inf)"})
+        Traceback (most recent call last):
+        ...
+        sctmot.errors.SctmotError: train config: lr = -1.0 is out of range (0, inf)
+    """
+    for f in dataclasses.fields(cfg):
+        value = getattr(cfg, f.name)
+        values = value if isinstance(value, tuple) else (value,)
+        if not values or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
+            continue
+        spec = ranges.get(f.name)
+        for v in values:
+            ok = _in_interval(v, spec) if spec else (v >= 0 if isinstance(v, int) else math.isfinite(v))
+            if not ok:
+                shown = spec or ("[0, )" if isinstance(v, int) else "finite")
+                raise SctmotError(f"{source}: {f.name} = {value} is out of range {shown}")
+
+
+def _in_interval(v: float, spec: str) -> bool:
+    m = _INTERVAL.fullmatch(spec.strip())
+    if m is None:
+        raise ValueError(f"bad interval {spec!r}")
+    left, lo, hi, right = m.groups()
+    lo_v, hi_v = float(lo or "-inf"), float(hi or "inf")
+    above = v >= lo_v if left == "[" else v > lo_v
+    below = v <= hi_v if right == "]" else v < hi_v
+    return above and below and not math.isnan(v)
 
 
 @functools.cache
@@ -108,12 +153,24 @@ def _like_hint(hint: Any, value: Any, where: str) -> Any:
 _NO = object()
 
 
+#: A decimal number in exponent notation without a dot (``1e-3``), which YAML 1.1 (PyYAML) reads as text.
+_EXPONENT = re.compile(r"[-+]?[0-9]+[eE][-+]?[0-9]+")
+
+
+def _number(value: Any) -> Any:
+    """``value`` as a float when it is a number (ints promote, bools are not numbers, ``1e-3`` from YAML is), else
+    ``_NO``."""
+    if isinstance(value, str) and _EXPONENT.fullmatch(value.strip()):
+        return float(value)
+    return float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else _NO
+
+
 def _simple(kind: Any, value: Any) -> Any:
     """``value`` as ``kind`` when it is one (ints promote to floats, bools are not numbers), else ``_NO``."""
     if not isinstance(kind, type):
         return value
     if kind is float:
-        return float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else _NO
+        return _number(value)
     if kind is int:
         return value if isinstance(value, int) and not isinstance(value, bool) else _NO
     return value if isinstance(value, kind) else _NO
@@ -158,7 +215,7 @@ def load_yaml(path: str | Path) -> dict[str, Any]:
         raise SctmotError(f"{path}: no such config file")
     text = read_text_file(path)
     try:
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=_UniqueKeyLoader)
     except RecursionError:
         raise InputFileError(path, None, "invalid YAML: nested too deeply") from None
     except (yaml.YAMLError, ValueError) as exc:  # ValueError: a value YAML cannot build, e.g. the date 2001-13-45
@@ -173,6 +230,24 @@ def load_yaml(path: str | Path) -> dict[str, Any]:
     if not isinstance(data, dict) or not all(isinstance(k, str) for k in data):
         raise InputFileError(path, 1, "expected a mapping of config fields (name: value)")
     return data
+
+
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """PyYAML's safe loader, but a key given twice in one mapping is an error (PyYAML keeps the last silently: a
+    config edited by hand would lose the first value unnoticed)."""
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
+        seen: set[Any] = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            if not isinstance(key, typing.Hashable):
+                continue  # PyYAML's own error follows
+            if key in seen:
+                raise yaml.constructor.ConstructorError(
+                    None, None, f"key {key!r} given twice in one mapping", key_node.start_mark
+                )
+            seen.add(key)
+        return super().construct_mapping(node, deep=deep)
 
 
 def with_overrides(cfg: C, params: dict[str, Any], source: str = "overrides") -> C:
@@ -204,8 +279,9 @@ def _like(old: Any, new: Any, where: str) -> Any:
     if isinstance(old, bool) or isinstance(new, bool):
         ok = isinstance(old, bool) and isinstance(new, bool)
     elif isinstance(old, float):
-        ok = isinstance(new, (int, float))
-        new = float(new) if ok else new
+        number = _number(new)
+        ok = number is not _NO
+        new = number if ok else new
     elif isinstance(old, int):
         ok = isinstance(new, int)
     elif isinstance(old, (list, tuple)):

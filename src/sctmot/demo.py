@@ -60,11 +60,13 @@ def run_demo(
     from sctmot.eval.mot_metrics import evaluate_tables
     from sctmot.io.frames import MotSequenceSource
     from sctmot.io.mot import discover_sequences, read_results
-    from sctmot.io.report import check_output_dir, write_json
+    from sctmot.io.report import check_output_dir, check_output_file, write_json
     from sctmot.pipeline import Pipeline, track_source
     from sctmot.viz.preview import write_sheet
 
     out = check_output_dir(out)
+    for name in ("metrics.json", "sheet.png"):  # the clip's .txt and .mp4 are checked once it is named
+        check_output_file(out / name, "--out")
     data = out / "data"
     if replay is not None:
         from sctmot.sim.replay import replay_dataset

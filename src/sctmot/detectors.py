@@ -156,9 +156,14 @@ class OnnxDetector:
             )
         except Exception as exc:  # onnxruntime raises its own types for corrupt or unsupported graphs
             raise SctmotError(f"{self.path}: not a usable ONNX model ({str(exc).splitlines()[0]})") from None
-        inp = self.session.get_inputs()[0]
-        meta = json.loads(self.session.get_modelmeta().custom_metadata_map.get("sctmot", "{}"))
+        inputs = self.session.get_inputs()
+        inp = inputs[0]
         shape = inp.shape  # (1, 3, H, W); symbolic sides need an explicit size
+        fixed = [d for d, want in zip(shape, (1, 3), strict=False) if isinstance(d, int) and d != want]
+        if len(inputs) != 1 or inp.type != "tensor(float)" or len(shape) != 4 or fixed:  # symbolic sides pass
+            got = ", ".join(f"{i.name} {i.type} {i.shape}" for i in inputs)
+            raise SctmotError(f"{self.path}: expected one float32 image input (1, 3, H, W), got {got}")
+        meta = json.loads(self.session.get_modelmeta().custom_metadata_map.get("sctmot", "{}"))
         if "input_size" in meta:
             size = tuple(meta["input_size"])
         elif isinstance(shape[2], int) and isinstance(shape[3], int):
@@ -171,6 +176,7 @@ class OnnxDetector:
         self.conf_thresh = float(meta.get("conf_thresh", conf_thresh))
         self.nms_iou = float(meta.get("nms_iou", nms_iou))
         self.pre_nms, self.max_det = int(meta.get("pre_nms", 1000)), int(meta.get("max_det", 300))
+        self.detect(np.full((self.input_size[1], self.input_size[0], 3), self.pad_value, np.uint8))  # checks the output
 
     def detect(self, image: np.ndarray, priors: Any = None) -> tuple[np.ndarray, np.ndarray]:
         import torch
@@ -181,8 +187,11 @@ class OnnxDetector:
         lb = Letterbox.fit((image.shape[1], image.shape[0]), self.input_size)
         x = lb.apply(image)[..., ::-1] if self.rgb else lb.apply(image)
         x = np.ascontiguousarray(x.transpose(2, 0, 1)[None], np.float32) * np.float32(self.scale)
-        out = np.asarray(self.session.run(None, {self.input_name: x})[0], np.float32)  # (1, A, 5 + C) | (1, 4 + C, A)
-        if out.ndim != 3:
+        try:
+            out = np.asarray(self.session.run(None, {self.input_name: x})[0], np.float32)  # (1, A, 5+C) | (1, 4+C, A)
+        except Exception as exc:  # onnxruntime's own error types: a graph that does not run on this input
+            raise SctmotError(f"{self.path}: the model failed on a frame ({str(exc).splitlines()[0]})") from None
+        if out.ndim != 3 or out.shape[0] != 1 or min(out.shape[1:]) < 5:
             raise SctmotError(f"{self.path}: expected a (1, A, 5 + C) or (1, 4 + C, A) output, got {out.shape}")
         if out.shape[1] < out.shape[2]:  # YOLOv8 layout: (1, 4 + C, A), no objectness
             out = out.transpose(0, 2, 1)
@@ -250,4 +259,9 @@ def build_detector(
     kind = detector_kind(spec)
     if kind == "sctmot":
         return DETECTORS.build(kind, weights=spec, input_size=input_size, fusion=fusion)
+    if input_size is not None:
+        raise SctmotError(
+            f"--input {input_size[0]}x{input_size[1]}: only our detector's weights take another input size; "
+            f"{spec} ({kind}) runs at its own"
+        )
     return DETECTORS.build(kind, path=spec)

@@ -574,8 +574,7 @@ def track_source(
     from sctmot.io.mot import ResultsWriter
 
     out_dir = Path(out_dir)
-    results = out_dir / f"{name}.txt"
-    video_path = out_dir / f"{name}.mp4" if save_video else None
+    results, video_path = _source_outputs(out_dir, name, save_video)
     video = None
     ids: set[int] = set()
     frames, start = 0, time.perf_counter()
@@ -699,6 +698,10 @@ def run_track(
     dets = read_sequence_detections(public, det_dir)
     sources = resolve_sources([*(s.path for s in live_seqs), *other]) if live_seqs or other else []
     out_dir = check_output_dir(out_dir)
+    for seq in public:
+        _source_outputs(out_dir, seq.name, False)
+    for name, _ in sources:
+        _source_outputs(out_dir, name, save_video)
     onnx = runtime.uses_onnx(cfg.backend)  # after the inputs: a first use exports the branch (seconds)
     branch = runtime.onnx_appearance(cfg.appearance) if onnx else load_branch(cfg.appearance)
     report = TrackReport(out_dir, predictor=cfg.tracker.predictor)
@@ -719,6 +722,15 @@ def run_track(
         for name, src in sources:
             report.live.append(track_source(pipe, src, name, out_dir, save_video, progress))
     return report
+
+
+def _source_outputs(out_dir: Path, name: str, save_video: bool) -> tuple[Path, Path | None]:
+    """``out_dir/<name>.txt`` and, with ``save_video``, ``<name>.mp4``, each checked writable (not a folder, the
+    folder writable) before the first frame."""
+    from sctmot.io.report import check_output_file
+
+    results = check_output_file(out_dir / f"{name}.txt", "--out")
+    return results, check_output_file(out_dir / f"{name}.mp4", "--save-video") if save_video else None
 
 
 def _check_workers(workers: int, engine: str, threads: int) -> None:

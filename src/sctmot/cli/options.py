@@ -155,6 +155,14 @@ def check_device(ctx: click.Context, param: click.Parameter, value: str) -> str:
     return value
 
 
+def check_train_device(ctx: click.Context, param: click.Parameter, value: str) -> str:
+    """click callback of a trainer's ``--device``: ``auto`` (CUDA when torch sees a device, else the CPU), ``cpu``
+    or ``cuda`` (each torchrun process takes the GPU of its local rank, so no ``cuda:N``)."""
+    if value not in ("auto", "cpu", "cuda"):
+        raise click.BadParameter(f"expected auto, cpu or cuda, got {value!r}", ctx, param)
+    return value if value != "cuda" else check_device(ctx, param, value)
+
+
 def recipe_field(name: str, text: str, kind: Any = float) -> Callable:
     """An option of a ``train`` verb that overrides its recipe's field only when given (default: the recipe's)."""
     return click.option(name, type=kind, default=None, help=f"{text} Default: the recipe's.")

@@ -63,13 +63,15 @@ def simulate(
     """
     from sctmot.io.frames import parse_size
     from sctmot.io.mot import discover_sequences
-    from sctmot.io.report import check_output_dir
+    from sctmot.io.report import check_output_dir, check_output_file
     from sctmot.io.splits import select_split
     from sctmot.sim.presets import load_preset
     from sctmot.sim.writer import simulate_dataset
     from sctmot.viz.preview import write_preview
 
     frame_size = parse_size(size) if size else None
+    if preview:
+        check_output_file(out / "preview.png", "--preview")
     if replay is not None:
         from sctmot.sim.replay import replay_dataset
 

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import click
 
-from sctmot.cli.options import check_train_output, split_option
+from sctmot.cli.options import check_train_device, check_train_output, split_option
 
 
 @click.command("detector")
@@ -42,7 +42,14 @@ from sctmot.cli.options import check_train_output, split_option
 )
 @click.option("--ckpt-every", type=float, default=None, help="Seconds between checkpoints (OUT.ckpt).")
 @click.option("--seed", type=int, default=None)
-@click.option("--device", default="auto", show_default=True, help="auto | cpu | cuda.")
+@click.option(
+    "--device",
+    default="auto",
+    show_default=True,
+    callback=check_train_device,
+    help="auto (CUDA when torch sees a device, else the CPU), cpu or cuda (each torchrun process takes the "
+    "GPU of its local rank).",
+)
 @click.option("--resume", is_flag=True, help="Continue from OUT.ckpt when it exists.")
 @click.option(
     "--init",

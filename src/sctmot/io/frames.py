@@ -194,7 +194,7 @@ class ImageFolderSource(FrameSource):
         self.path = Path(path)
         if not self.path.is_dir():
             raise SctmotError(f"{self.path}: no such image folder")
-        self.files = sorted(p for p in self.path.iterdir() if p.suffix.lower() in IMAGE_EXTENSIONS)
+        self.files = sorted(p for p in self.path.iterdir() if p.suffix.lower() in IMAGE_EXTENSIONS and p.is_file())
         if not self.files:
             raise SctmotError(f"{self.path}: no image files ({', '.join(IMAGE_EXTENSIONS)})")
 

@@ -42,6 +42,7 @@ Example:
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import cv2
@@ -86,8 +87,20 @@ class CMCConfig:
     def __post_init__(self) -> None:
         if self.method not in CMC_METHODS:
             raise SctmotError(f"cmc method must be one of {', '.join(CMC_METHODS)}, got {self.method!r}")
-        if not self.downscale >= 1:
-            raise SctmotError(f"cmc downscale must be >= 1, got {self.downscale}")
+        checks = [
+            ("downscale", self.downscale, 1 <= self.downscale < math.inf),
+            ("max_corners", self.max_corners, self.max_corners >= 1),
+            ("quality", self.quality, 0 < self.quality < 1),
+            ("min_distance", self.min_distance, self.min_distance >= 0),
+            ("box_margin", self.box_margin, 0 <= self.box_margin < math.inf),
+            ("ransac_px", self.ransac_px, 0 < self.ransac_px < math.inf),
+            ("min_inliers", self.min_inliers, self.min_inliers >= 2),  # a similarity transform needs two points
+            ("ecc_iterations", self.ecc_iterations, self.ecc_iterations >= 1),
+            ("ecc_eps", self.ecc_eps, 0 < self.ecc_eps < math.inf),
+        ]
+        for name, value, ok in checks:
+            if not ok:  # NaN fails every comparison
+                raise SctmotError(f"cmc {name} = {value} is out of range")
 
 
 _BLURS = (1.0, float(np.sqrt(3.0)))  # sigma 1, then 1 more by sqrt(3): sigma 2 in all
@@ -161,7 +174,8 @@ class CameraMotion:
             return IDENTITY.copy()
         grey = image if image.ndim == 2 else cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
         s = c.downscale
-        small = cv2.resize(grey, (round(grey.shape[1] / s), round(grey.shape[0] / s)), interpolation=cv2.INTER_AREA)
+        size = (max(1, round(grey.shape[1] / s)), max(1, round(grey.shape[0] / s)))  # a frame of a few pixels too
+        small = cv2.resize(grey, size, interpolation=cv2.INTER_AREA)
         mask = self._mask(small.shape, boxes, s)
         prev, prev_mask, prev_blur = self._prev, self._prev_mask, self._prev_blur
         self._prev, self._prev_mask = small, mask

@@ -42,6 +42,7 @@ Example (reported boxes are the detections: no smoothing towards the prediction)
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -67,6 +68,9 @@ from sctmot.tracking.tracklet import TrackletBank
 
 #: The spatial similarities M_S can be (:attr:`TrackerConfig.association`).
 ASSOCIATIONS = ("spatial", "iou")
+#: The longest sliding window T' (frames; the paper's is 16): every tracklet keeps this many frames of centres, sizes
+#: and part vectors, allocated up front.
+MAX_WINDOW = 1000
 
 
 @dataclass
@@ -143,9 +147,9 @@ class TrackerConfig:
             raise SctmotError(
                 f"tracker config: need 0 <= low_thresh <= high_thresh <= 1: {self.low_thresh}, {self.high_thresh}"
             )
-        if self.window < 2 or self.min_hits < 1 or self.max_lost < 1:
+        if not 2 <= self.window <= MAX_WINDOW or self.min_hits < 1 or self.max_lost < 1:
             raise SctmotError(
-                "tracker config: need window >= 2, min_hits >= 1, max_lost >= 1; got "
+                f"tracker config: need 2 <= window <= {MAX_WINDOW}, min_hits >= 1, max_lost >= 1; got "
                 f"window={self.window}, min_hits={self.min_hits}, max_lost={self.max_lost}"
             )
         if self.association not in ASSOCIATIONS:
@@ -529,7 +533,7 @@ def _check_ranges(c: TrackerConfig) -> None:
          c.refind_radius > 0),
     ]  # fmt: skip
     for name, value, ok in checks:
-        if not ok:  # NaN fails every comparison
+        if not ok or not math.isfinite(value):  # NaN fails every comparison; infinity is no setting either
             raise SctmotError(f"tracker config: {name} = {value} is out of range")
 
 

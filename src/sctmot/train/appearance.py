@@ -29,12 +29,12 @@ from collections.abc import Callable
 from collections.abc import Sequence as SequenceABC
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import torch
 
-from sctmot.config import from_dict, load_config, to_dict, with_overrides
+from sctmot.config import check_ranges, from_dict, load_config, to_dict, with_overrides
 from sctmot.errors import SctmotError
 from sctmot.eval.association import clip_parts, crop_sequences, evaluate_top1, validation_clips
 from sctmot.io.mot import Sequence, discover_sequences  # noqa: F401  (doctest)
@@ -89,6 +89,25 @@ class TrainAppearanceConfig:
     max_minutes: float = 0.0
     threads: int = 0
     seed: int = 0
+
+    #: Intervals of the numeric fields (:func:`sctmot.config.check_ranges`; other floats finite, ints >= 0).
+    RANGES: ClassVar[dict[str, str]] = {
+        "clip": "[2, )",
+        "max_ids": "[2, )",
+        "clips_per_step": "[1, )",
+        "steps_per_epoch": "[1, )",
+        "epochs": "[1, )",
+        "lr": "(0, inf)",
+        "weight_decay": "[0, inf)",
+        "jitter": "[0, inf)",
+        "min_visibility": "[0, 1]",
+        "photometric": "[0, 1)",
+        "val_clips": "[1, )",
+        "max_minutes": "[0, inf)",
+    }
+
+    def __post_init__(self) -> None:
+        check_ranges(self, "train appearance config", self.RANGES)
 
 
 def recipe_config(recipe: str | Path | None, fields: dict[str, Any] | None = None) -> TrainAppearanceConfig:

@@ -43,12 +43,12 @@ from collections.abc import Callable
 from collections.abc import Sequence as SequenceABC
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import torch
 
-from sctmot.config import from_dict, load_config, to_dict, with_overrides
+from sctmot.config import check_ranges, from_dict, load_config, to_dict, with_overrides
 from sctmot.errors import SctmotError
 from sctmot.eval.association import SequenceCrops, clip_parts, crop_sequence
 from sctmot.io.mot import Sequence
@@ -133,6 +133,29 @@ class TrainAssocConfig:
     max_minutes: float = 0.0
     threads: int = 0
     seed: int = 0
+
+    #: Intervals of the numeric fields (:func:`sctmot.config.check_ranges`; other floats finite, ints >= 0).
+    RANGES: ClassVar[dict[str, str]] = {
+        "asso_weight": "[0, inf)",
+        "epochs": "[1, )",
+        "steps_per_epoch": "[1, )",
+        "batch_size": "[1, )",
+        "clip": "[2, )",
+        "max_ids": "[2, )",
+        "clips_per_step": "[1, )",
+        "lr": "(0, inf)",
+        "appearance_lr": "(0, inf)",
+        "weight_decay": "[0, inf)",
+        "grad_clip": "(0, inf)",
+        "balance": "[0, inf)",
+        "jitter": "[0, inf)",
+        "photometric": "[0, 1)",
+        "zoom": "(0, inf)",
+        "max_minutes": "[0, inf)",
+    }
+
+    def __post_init__(self) -> None:
+        check_ranges(self, "train assoc config", self.RANGES)
 
 
 def recipe_config(recipe: str | Path | None, fields: dict[str, Any] | None = None) -> TrainAssocConfig:

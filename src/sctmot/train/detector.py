@@ -20,14 +20,14 @@ import time
 import warnings
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import torch
 from torch import nn
 from tqdm import tqdm
 
-from sctmot.config import to_dict, with_overrides
+from sctmot.config import check_ranges, to_dict, with_overrides
 from sctmot.errors import SctmotError
 from sctmot.io.mot import Sequence
 from sctmot.models.detector.assign import SimOTAAssigner
@@ -91,6 +91,26 @@ class TrainConfig:
     ckpt_every_s: float = 180.0
     threads: int = 0
     seed: int = 0
+
+    #: Intervals of the numeric fields (:func:`sctmot.config.check_ranges`; other floats finite, ints >= 0).
+    RANGES: ClassVar[dict[str, str]] = {
+        "iters": "[1, )",
+        "batch_size": "[1, )",
+        "lr": "(0, inf)",
+        "momentum": "[0, 1)",
+        "weight_decay": "[0, inf)",
+        "min_lr_ratio": "[0, 1]",
+        "ema_decay": "[0, 1)",
+        "ema_tau": "(0, inf)",
+        "reg_weight": "[0, inf)",
+        "l1_weight": "[0, inf)",
+        "center_radius": "(0, inf)",
+        "min_box": "[0, inf)",
+        "ckpt_every_s": "(0, inf)",
+    }
+
+    def __post_init__(self) -> None:
+        check_ranges(self, "train detector config", self.RANGES)
 
 
 @dataclass

@@ -52,13 +52,13 @@ from collections.abc import Callable
 from collections.abc import Sequence as SequenceABC
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import cv2
 import numpy as np
 import torch
 
-from sctmot.config import load_config, to_dict, with_overrides
+from sctmot.config import check_ranges, load_config, to_dict, with_overrides
 from sctmot.errors import SctmotError
 from sctmot.io.mot import Sequence
 from sctmot.models.detector import Letterbox
@@ -130,6 +130,28 @@ class TrainFusionConfig:
     max_minutes: float = 0.0
     threads: int = 0
     seed: int = 0
+
+    #: Intervals of the numeric fields (:func:`sctmot.config.check_ranges`; other floats finite, ints >= 0).
+    RANGES: ClassVar[dict[str, str]] = {
+        "history": "[1, )",
+        "head_lr": "(0, inf)",
+        "epochs": "[1, )",
+        "steps_per_epoch": "[1, )",
+        "batch_size": "[1, )",
+        "lr": "(0, inf)",
+        "weight_decay": "[0, inf)",
+        "grad_clip": "(0, inf)",
+        "noise": "[0, inf)",
+        "drop": "[0, 1]",
+        "forecast_share": "[0, 1]",
+        "ghosts": "[0, 1]",
+        "reg_weight": "[0, inf)",
+        "val_clips": "[1, )",
+        "max_minutes": "[0, inf)",
+    }
+
+    def __post_init__(self) -> None:
+        check_ranges(self, "train fusion config", self.RANGES)
 
 
 #: Non-finite steps in a row after which :func:`train_fusion` stops with an error (fewer are skipped).

@@ -42,12 +42,12 @@ from collections.abc import Callable, Iterable
 from collections.abc import Sequence as SequenceABC
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import torch
 
-from sctmot.config import from_dict, load_config, parse_overrides, with_overrides
+from sctmot.config import check_ranges, from_dict, load_config, parse_overrides, with_overrides
 from sctmot.errors import SctmotError
 from sctmot.io import MotTable, Sequence
 from sctmot.models.smtp import motion_loss
@@ -96,6 +96,30 @@ class TrainMotionConfig:
     keep_epochs: bool = False
     seed: int = 0
     model: dict[str, Any] = field(default_factory=dict)
+
+    #: Intervals of the numeric fields (:func:`sctmot.config.check_ranges`; other floats finite, ints >= 0).
+    RANGES: ClassVar[dict[str, str]] = {
+        "history": "[1, )",
+        "horizon": "[1, )",
+        "epochs": "[1, )",
+        "batch_size": "[1, )",
+        "lr": "(0, inf)",
+        "weight_decay": "[0, inf)",
+        "grad_clip": "(0, inf)",
+        "patience": "[1, )",
+        "ema_decay": "[0, 1)",
+        "ema_tau": "(0, inf)",
+        "max_minutes": "[0, inf)",
+        "val_fraction": "[0, 1)",
+        "duplicate": "[0, 1]",
+        "jitter": "[0, inf)",
+        "pan": "[0, inf)",
+        "zoom": "(0, inf)",
+        "balance": "[0, inf)",
+    }
+
+    def __post_init__(self) -> None:
+        check_ranges(self, "train motion config", self.RANGES)
 
 
 def recipe_config(
