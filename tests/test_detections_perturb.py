@@ -167,8 +167,13 @@ def test_bad_presets_and_seeds_are_user_errors(tmp_path: Path) -> None:
         perturb_detections(_gt(), INFO, "brutal", seed=0)
     with pytest.raises(SctmotError, match="seed must be >= 0"):
         perturb_detections(_gt(), INFO, "easy", seed=-1)
-    with pytest.raises(SctmotError, match="miss_rate must be in"):
+    with pytest.raises(SctmotError, match=r"miss_rate = 1.5 is out of range \[0, 1\]"):
         PerturbConfig(miss_rate=1.5)
+    for bad in ({"center_jitter": float("nan")}, {"fp_far_per_frame": float("inf")}, {"high_score_range": (0.6, 2.0)}):
+        with pytest.raises(SctmotError, match=f"{next(iter(bad))} = .* is out of range"):
+            PerturbConfig(**bad)
+    with pytest.raises(SctmotError, match=r"burst_len = \[3\] must be \[low, high\]"):
+        PerturbConfig(burst_len=(3,))
     (tmp_path / "p.yaml").write_text("miss_rate: 0.5\nburst_len: [1, 2]\n")
     det = perturb_detections(_gt(), INFO, tmp_path / "p.yaml", seed=0)
     assert len(det) < 0.6 * len(_gt())

@@ -137,3 +137,33 @@ def test_a_corrupt_or_truncated_frame_is_skipped_with_a_warning(tmp_path: Path) 
         frames = [f for f, _ in src]
     assert frames == [1] and src.skipped == 2
     assert "000002.jpg: truncated JPEG" in str(caught[0].message) and "frame 3 skipped" in str(caught[1].message)
+
+
+def test_image_folder_frames_in_natural_order_without_hidden_files(tmp_path: Path) -> None:
+    folder = tmp_path / "imgs"
+    folder.mkdir()
+    for k in (1, 2, 10, 11):  # not zero-padded: 10 after 2
+        cv2.imwrite(str(folder / f"{k}.png"), _frame(k))
+    (folder / "._1.png").write_bytes(b"\x00\x05\x16\x07")  # a macOS resource fork copied beside the image
+    assert [int(img[0, 0, 0]) for _, img in open_frames(folder)] == [20, 40, 200, 220]
+
+
+def test_a_video_that_stops_decoding_before_its_declared_length_warns(tmp_path: Path) -> None:
+    from sctmot.errors import CorruptFrameWarning
+
+    path = tmp_path / "clip.avi"
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 10.0, (W, H))
+    rng = np.random.default_rng(0)
+    for _ in range(12):
+        writer.write((rng.random((H, W, 3)) * 255).astype(np.uint8))  # noise: every frame of many bytes
+    writer.release()
+    data = bytearray(path.read_bytes())
+    start = len(data) * 3 // 10
+    data[start : start + 2000] = bytes(2000)  # corrupt data a third of the way in; the header declares 12 frames
+    path.write_bytes(bytes(data))
+    src = open_frames(path)
+    if len(src) != 12:
+        pytest.skip(f"this OpenCV build reads {len(src)} frames from the cut header")
+    with pytest.warns(CorruptFrameWarning, match="decoding stopped after frame [0-9]+ of the 12"):
+        frames = list(src)
+    assert 0 < len(frames) < 12

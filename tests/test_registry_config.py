@@ -161,3 +161,25 @@ def test_the_shipped_appearance_weights_were_trained_with_their_recipe_file():
     assert stored["recipe"] == "train-appearance"
     trained = {**to_dict(TrainAppearanceConfig()), **stored["train_config"]}
     assert {**recipe, "threads": None} == {**trained, "threads": None}  # --threads is the machine's, not the recipe's
+
+
+def test_a_nested_override_sets_the_given_fields_and_keeps_the_others():
+    from sctmot.config import with_overrides
+    from sctmot.pipeline import PipelineConfig
+    from sctmot.tracking import TrackerConfig
+
+    cfg = PipelineConfig(tracker=TrackerConfig(window=20))
+    out = with_overrides(cfg, {"tracker": {}, "cmc": {"method": "none"}})
+    assert out.tracker == cfg.tracker and out.cmc.method == "none" and out.cmc.downscale == cfg.cmc.downscale
+
+
+def test_tuples_are_checked_value_by_value_and_by_length_unless_variable():
+    from sctmot.config import from_dict
+    from sctmot.detections.perturb import PerturbConfig
+    from sctmot.sim.camera import CameraConfig
+
+    with pytest.raises(SctmotError, match=r"burst_len\[0\]: expected a value like 3, got 3.5"):
+        from_dict(PerturbConfig, {"burst_len": [3.5, 10]})
+    with pytest.raises(SctmotError, match="burst_len: expected 2 values"):
+        from_dict(PerturbConfig, {"burst_len": [3]})
+    assert from_dict(CameraConfig, {"modes": ["pan"]}).modes == ("pan",)  # tuple[str, ...]: any length

@@ -363,6 +363,7 @@ def test_a_learning_rate_that_is_no_rate_is_an_error_before_any_work(
         ("motion", "--max-minutes", "-5", "max_minutes"),
         ("motion", "--duplicate", "nan", "duplicate"),
         ("detector", "--ckpt-every", "-1", "ckpt_every_s"),
+        ("detector", "--ckpt-every", "nan", "ckpt_every_s"),
         ("appearance", "--max-minutes", "nan", "max_minutes"),
     ],
 )

@@ -60,7 +60,9 @@ def from_dict(cls: type[C], data: dict[str, Any] | None, source: str = "config")
                 raise SctmotError(f"{source}: {name}: expected a value like {default!r}, got None")
             kwargs[name] = None
         else:
-            value = _like(default, value, f"{source}: {name}")
+            hint = _hints(cls).get(name)
+            variable = typing.get_origin(hint) is tuple and typing.get_args(hint)[-1:] == (Ellipsis,)
+            value = _like(list(default) if variable else default, value, f"{source}: {name}")  # tuple[T, ...]: any
             kwargs[name] = tuple(value) if isinstance(default, tuple) and isinstance(value, list) else value
     return cls(**kwargs)
 
@@ -95,6 +97,15 @@ def check_ranges(cfg: Any, source: str, ranges: typing.Mapping[str, str]) -> Non
             if not ok:
                 shown = spec or ("[0, )" if isinstance(v, int) else "finite")
                 raise SctmotError(f"{source}: {f.name} = {value} is out of range {shown}")
+
+
+def check_pairs(cfg: Any, source: str, names: typing.Iterable[str]) -> None:
+    """One error for the first field of ``names`` (``(low, high)`` ranges of dataclass ``cfg``) whose low end is
+    above its high end (or NaN)."""
+    for name in names:
+        low, high = getattr(cfg, name)
+        if not low <= high:
+            raise SctmotError(f"{source}: {name} = {[low, high]} must be [low, high] with low <= high")
 
 
 def _in_interval(v: float, spec: str) -> bool:
@@ -268,6 +279,8 @@ def with_overrides(cfg: C, params: dict[str, Any], source: str = "overrides") ->
             node = node[name]
         if leaf in node:
             value = _like(node[leaf], value, f"{source}: {key}")
+            if isinstance(node[leaf], dict):  # a nested config: the given fields over the current ones
+                value = {**node[leaf], **value}
         node[leaf] = value
     return from_dict(type(cfg), data, source)
 
@@ -284,7 +297,13 @@ def _like(old: Any, new: Any, where: str) -> Any:
         new = number if ok else new
     elif isinstance(old, int):
         ok = isinstance(new, int)
-    elif isinstance(old, (list, tuple)):
+    elif isinstance(old, tuple):  # a fixed-size tuple: as many values, each like the default's
+        ok = isinstance(new, (list, tuple)) and len(new) == len(old)
+        if ok:
+            new = [_like(o, n, f"{where}[{i}]") for i, (o, n) in enumerate(zip(old, new, strict=True))]
+        elif isinstance(new, (list, tuple)):
+            raise SctmotError(f"{where}: expected {len(old)} values like {list(old)!r}, got {list(new)!r}")
+    elif isinstance(old, list):
         ok = isinstance(new, (list, tuple))
     else:
         ok = isinstance(new, type(old))

@@ -124,8 +124,8 @@ class PipelineConfig:
 
         if not 0 <= self.min_score <= 1:  # NaN fails too
             raise SctmotError(f"pipeline config: min_score = {self.min_score} is out of range [0, 1]")
-        if self.threads < 0:
-            raise SctmotError(f"pipeline config: threads = {self.threads} must be >= 0 (0: one per core)")
+        if not 0 <= self.threads <= 1024:
+            raise SctmotError(f"pipeline config: threads = {self.threads} must be in [0, 1024] (0: one per core)")
         if self.backend not in BACKENDS:
             choices = f"{', '.join(BACKENDS[:-1])} or {BACKENDS[-1]}"
             raise SctmotError(f"pipeline config: backend = {self.backend!r} must be {choices}")
@@ -522,7 +522,7 @@ def resolve_sources(items: Iterable[str | Path]) -> list[tuple[str, FrameSource]
             name = (
                 src.sequence.name
                 if isinstance(src, MotSequenceSource)
-                else (path.stem if path.is_file() else path.name)
+                else (path.stem if path.is_file() else path.resolve().name)  # "." names the folder it is
             )
             out.append((name, src))
     names = [n for n, _ in out]
@@ -698,10 +698,11 @@ def run_track(
     dets = read_sequence_detections(public, det_dir)
     sources = resolve_sources([*(s.path for s in live_seqs), *other]) if live_seqs or other else []
     out_dir = check_output_dir(out_dir)
+    inputs = frozenset(p.resolve() for p in _input_files(public, det_dir, sources))
     for seq in public:
-        _source_outputs(out_dir, seq.name, False)
+        _source_outputs(out_dir, seq.name, False, inputs)
     for name, _ in sources:
-        _source_outputs(out_dir, name, save_video)
+        _source_outputs(out_dir, name, save_video, inputs)
     onnx = runtime.uses_onnx(cfg.backend)  # after the inputs: a first use exports the branch (seconds)
     branch = runtime.onnx_appearance(cfg.appearance) if onnx else load_branch(cfg.appearance)
     report = TrackReport(out_dir, predictor=cfg.tracker.predictor)
@@ -724,13 +725,30 @@ def run_track(
     return report
 
 
-def _source_outputs(out_dir: Path, name: str, save_video: bool) -> tuple[Path, Path | None]:
+def _source_outputs(
+    out_dir: Path, name: str, save_video: bool, inputs: frozenset[Path] = frozenset()
+) -> tuple[Path, Path | None]:
     """``out_dir/<name>.txt`` and, with ``save_video``, ``<name>.mp4``, each checked writable (not a folder, the
-    folder writable) before the first frame."""
+    folder writable) and not one of the run's ``inputs`` (resolved paths: a video, a detection file) before the
+    first frame."""
     from sctmot.io.report import check_output_file
 
-    results = check_output_file(out_dir / f"{name}.txt", "--out")
-    return results, check_output_file(out_dir / f"{name}.mp4", "--save-video") if save_video else None
+    paths = [("--out", out_dir / f"{name}.txt")] + ([("--save-video", out_dir / f"{name}.mp4")] if save_video else [])
+    for flag, path in paths:
+        check_output_file(path, flag)
+        if path.resolve() in inputs:
+            raise SctmotError(f"{flag} {path}: is one of this run's inputs; write the results to another folder")
+    return paths[0][1], paths[1][1] if save_video else None
+
+
+def _input_files(public: list[Any], det_dir: Path | None, sources: list[tuple[str, FrameSource]]) -> list[Path]:
+    """The files a track run reads: video sources, the detection files and the sequences' own det/gt files."""
+    files = [src.path for _, src in sources if src.path.is_file()]
+    for seq in public:
+        files += [seq.path / "det" / "det.txt", seq.path / "gt" / "gt.txt"]
+        if det_dir is not None:
+            files.append(det_dir / f"{seq.name}.txt")
+    return files
 
 
 def _check_workers(workers: int, engine: str, threads: int) -> None:

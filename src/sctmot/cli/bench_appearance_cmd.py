@@ -18,7 +18,7 @@ from sctmot.cli.options import json_option
 @click.option("--repeats", type=click.IntRange(min=3), default=20, show_default=True, help="Timed calls per figure.")
 @click.option(
     "--threads",
-    type=click.IntRange(min=1),
+    type=click.IntRange(1, 1024),
     default=1,
     show_default=True,
     help="torch threads of the detector (the appearance branch keeps its own, 1, as in the pipeline).",

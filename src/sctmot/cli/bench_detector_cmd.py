@@ -21,7 +21,7 @@ from sctmot.cli.options import check_device, input_size_option, json_option
 @input_size_option("the weights' own with --weights, 640x384 for presets")
 @click.option("--iters", type=click.IntRange(min=1), default=30, show_default=True, help="Timed frames (median).")
 @click.option(
-    "--threads", type=click.IntRange(min=0), default=2, show_default=True, help="torch CPU threads (0: default)."
+    "--threads", type=click.IntRange(0, 1024), default=2, show_default=True, help="torch CPU threads (0: default)."
 )
 @click.option(
     "--matmul-size",

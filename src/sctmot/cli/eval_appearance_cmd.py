@@ -22,8 +22,10 @@ from sctmot.cli.options import json_option, split_option
 @click.option("--clips", type=click.IntRange(min=1), default=200, show_default=True, help="Clips drawn (fixed seed).")
 @click.option("--clip", "length", type=click.IntRange(min=2), default=16, show_default=True, help="Frames per clip.")
 @click.option("--max-ids", type=click.IntRange(min=1), default=16, show_default=True, help="Identities per clip.")
-@click.option("--seed", type=int, default=0, show_default=True, help="Seed of the clip draw and the box jitter.")
-@click.option("--threads", type=click.IntRange(min=1), default=1, show_default=True, help="torch CPU threads.")
+@click.option(
+    "--seed", type=click.IntRange(min=0), default=0, show_default=True, help="Seed of the clip draw and the box jitter."
+)
+@click.option("--threads", type=click.IntRange(1, 1024), default=1, show_default=True, help="torch CPU threads.")
 @json_option("Also write the rows as JSON.")
 def eval_appearance(
     data: str,

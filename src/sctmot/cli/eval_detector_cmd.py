@@ -37,7 +37,7 @@ from sctmot.cli.options import FiniteFloat, input_size_option, json_option, spli
 @input_size_option()
 @click.option("--batch-size", type=click.IntRange(min=1), default=4, show_default=True)
 @click.option(
-    "--threads", type=click.IntRange(min=0), default=1, show_default=True, help="torch CPU threads (0: default)."
+    "--threads", type=click.IntRange(0, 1024), default=1, show_default=True, help="torch CPU threads (0: default)."
 )
 @json_option("Also write the figures as JSON.")
 def eval_detector(

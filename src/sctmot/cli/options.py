@@ -190,7 +190,7 @@ def train_data_options(data_example: str, val_help: str, recipe: str, out_help: 
             split_option("Named split applied to every --data root."),
             click.option("--config", "recipe", default=None, help=recipe_help(config, bundled)),
             click.option("--out", required=True, type=click.Path(path_type=Path), help=out_help),
-            click.option("--threads", type=click.IntRange(min=1), default=2, show_default=True,
+            click.option("--threads", type=click.IntRange(1, 1024), default=2, show_default=True,
                          help="torch CPU threads."),
             click.option("--resume", is_flag=True, help="Continue from OUT.ckpt when it exists (after an "
                          "interruption)."),

@@ -25,7 +25,9 @@ from sctmot.errors import SctmotError
     help="mini (3 x 40 frames, 320x192), synthswarm (benchmark, 24/6/10 sequences at 640x384), "
     "paper (1920x1080, 12/8), or a YAML file with SimPreset fields.",
 )
-@click.option("--seed", default=0, show_default=True, type=int, help="Dataset seed: same seed, identical files.")
+@click.option(
+    "--seed", default=0, show_default=True, type=click.IntRange(min=0), help="Dataset seed: same seed, identical files."
+)
 @click.option(
     "--sequences", type=click.IntRange(min=1), default=None, help="Sequences per split (overrides the preset)."
 )

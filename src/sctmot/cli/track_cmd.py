@@ -75,7 +75,7 @@ from sctmot.cli.options import (
 @appearance_options
 @click.option("--min-score", type=FiniteFloat(0.0, 1.0), default=None, help="Drop detections below (0.05).")
 @click.option(
-    "--threads", type=click.IntRange(min=0), default=None, help="CPU threads for the detector (0: one per core)."
+    "--threads", type=click.IntRange(0, 1024), default=None, help="CPU threads for the detector (0: one per core)."
 )
 @click.option(
     "--backend",

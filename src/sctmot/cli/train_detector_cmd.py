@@ -35,7 +35,7 @@ from sctmot.cli.options import check_train_device, check_train_output, split_opt
 )
 @click.option(
     "--threads",
-    type=click.IntRange(min=0),
+    type=click.IntRange(0, 1024),
     default=1,
     show_default=True,
     help="torch CPU threads per process (0: torch default).",

@@ -34,7 +34,7 @@ RECIPE_HELP = recipe_help("TrainMotionConfig", "train-motion-smtp, train-motion-
 @recipe_field("--max-minutes", "Stop after this wall time (0: none).")
 @recipe_field("--val-fraction", "Share of the sequences held out for validation.")
 @recipe_field("--seed", "Random seed.", int)
-@click.option("--threads", type=click.IntRange(min=1), default=1, show_default=True, help="torch CPU threads.")
+@click.option("--threads", type=click.IntRange(1, 1024), default=1, show_default=True, help="torch CPU threads.")
 @click.option("--resume", is_flag=True, help="Continue from OUT.ckpt when it exists (after an interruption).")
 @click.option("--no-flip", is_flag=True, help="Disable the horizontal-flip augmentation.")
 @click.option("--no-zoom", is_flag=True, help="Disable the zoom augmentation.")

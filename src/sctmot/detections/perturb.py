@@ -37,10 +37,11 @@ import hashlib
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 
-from sctmot.config import load_config
+from sctmot.config import check_ranges, load_config
 from sctmot.errors import SctmotError
 from sctmot.io.mot import MotTable, SeqInfo, Sequence, write_det
 
@@ -79,19 +80,30 @@ class PerturbConfig:
     fp_far_per_frame: float = 0.2
     fp_score_range: tuple[float, float] = (0.1, 0.7)
 
+    #: Intervals of the fields (:func:`sctmot.config.check_ranges`); the ranges are (low, high) pairs too.
+    RANGES: ClassVar[dict[str, str]] = {
+        "center_jitter": "[0, inf)",
+        "size_jitter": "[0, inf)",
+        "miss_rate": "[0, 1]",
+        "burst_start": "[0, 1]",
+        "burst_len": "[1, 100000]",
+        "tiny_px": "[0, inf)",
+        "tiny_miss_rate": "[0, 1]",
+        "low_score_share": "[0, 1]",
+        "low_score_range": "[0, 1]",
+        "high_score_range": "[0, 1]",
+        "fp_near_rate": "[0, 1]",
+        "fp_near_dist": "[0, inf)",
+        "fp_far_per_frame": "[0, 1000]",
+        "fp_score_range": "[0, 1]",
+    }
+
     def __post_init__(self) -> None:
-        for name in ("miss_rate", "burst_start", "tiny_miss_rate", "low_score_share", "fp_near_rate"):
-            if not 0.0 <= getattr(self, name) <= 1.0:
-                raise SctmotError(f"PerturbConfig.{name} must be in [0, 1], got {getattr(self, name)}")
-        for name in ("center_jitter", "size_jitter", "fp_far_per_frame", "tiny_px"):
-            if getattr(self, name) < 0:
-                raise SctmotError(f"PerturbConfig.{name} must be >= 0, got {getattr(self, name)}")
         for name in ("burst_len", "low_score_range", "high_score_range", "fp_near_dist", "fp_score_range"):
-            lo, hi = getattr(self, name)
-            if not 0 <= lo <= hi:
-                raise SctmotError(f"PerturbConfig.{name} must be (low, high) with 0 <= low <= high, got {(lo, hi)}")
-        if self.burst_len[0] < 1:
-            raise SctmotError(f"PerturbConfig.burst_len must start at >= 1, got {self.burst_len}")
+            pair = getattr(self, name)
+            if len(pair) != 2 or not pair[0] <= pair[1]:
+                raise SctmotError(f"perturb config: {name} = {list(pair)} must be [low, high] with low <= high")
+        check_ranges(self, "perturb config", self.RANGES)
 
 
 #: The named presets, read from ``configs/perturb-{easy,medium,hard}.yaml``.

@@ -17,6 +17,7 @@ Example:
 
 from __future__ import annotations
 
+import re
 import warnings
 from abc import ABC, abstractmethod
 from collections.abc import Iterator
@@ -144,6 +145,13 @@ class VideoSource(FrameSource):
             yield frame, img
         if frame == 0:
             raise SctmotError(f"{self.path}: no frame could be decoded")
+        if frame < self._length:  # OpenCV's decoder stops at the first frame it cannot decode
+            warnings.warn(
+                f"{self.path}: decoding stopped after frame {frame} of the {self._length} the file declares "
+                "(corrupt or truncated data); the frames after it are not read",
+                CorruptFrameWarning,
+                stacklevel=2,
+            )
 
 
 class CameraSource(FrameSource):
@@ -187,14 +195,27 @@ def _read(cap: cv2.VideoCapture) -> Iterator[tuple[int, np.ndarray]]:
         cap.release()
 
 
+def natural_key(name: str) -> tuple[tuple[int, int | str], ...]:
+    """Sort key of a file name with its digit runs compared as numbers (``2.jpg`` before ``10.jpg``).
+
+    Example:
+        >>> sorted(["10.jpg", "2.jpg", "1.jpg", "frame_b.jpg", "frame_a.jpg"], key=natural_key)
+        ['1.jpg', '2.jpg', '10.jpg', 'frame_a.jpg', 'frame_b.jpg']
+    """
+    return tuple((0, int(part)) if part.isdigit() else (1, part) for part in re.split(r"(\d+)", name) if part)
+
+
 class ImageFolderSource(FrameSource):
-    """Images of a folder in file-name order; frame ``k`` is the ``k``-th image."""
+    """Images of a folder in natural file-name order (``2.jpg`` before ``10.jpg``; zero-padded names sort as
+    they read); frame ``k`` is the ``k``-th image. Hidden files (``.name``, such as macOS's ``._000001.jpg``
+    resource forks) and folders are not frames."""
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
         if not self.path.is_dir():
             raise SctmotError(f"{self.path}: no such image folder")
-        self.files = sorted(p for p in self.path.iterdir() if p.suffix.lower() in IMAGE_EXTENSIONS and p.is_file())
+        files = [p for p in self.path.iterdir() if p.suffix.lower() in IMAGE_EXTENSIONS and not p.name.startswith(".")]
+        self.files = sorted((p for p in files if p.is_file()), key=lambda p: natural_key(p.name))
         if not self.files:
             raise SctmotError(f"{self.path}: no image files ({', '.join(IMAGE_EXTENSIONS)})")
 

@@ -21,12 +21,14 @@ Example:
 
 from __future__ import annotations
 
+import dataclasses
+import re
 import zlib
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from sctmot.config import CONFIG_DIR, load_config
+from sctmot.config import CONFIG_DIR, check_pairs, check_ranges, load_config
 from sctmot.errors import SctmotError
 from sctmot.sim.scene import SceneConfig
 
@@ -49,10 +51,49 @@ class SimPreset:
     sequences: int = 3
     scene: SceneConfig = field(default_factory=SceneConfig)
 
+    def __post_init__(self) -> None:
+        if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]*", self.name) or ".." in self.name:
+            raise SctmotError(f"simulator preset: name = {self.name!r} must be letters, digits, '_', '-' or '.' "
+                              "(it names the sequences' folders)")  # fmt: skip
+        bad = {k: v for k, v in self.splits.items() if not re.fullmatch(r"[A-Za-z0-9_-]+", str(k)) or v < 1}
+        if bad or self.sequences < 1:
+            raise SctmotError(f"simulator preset: splits {bad or self.splits} / sequences {self.sequences}: every "
+                              "split needs a plain name and >= 1 sequence")  # fmt: skip
+        for part, ranges in _SCENE_RANGES.items():
+            cfg = self.scene if not part else getattr(self.scene, part)
+            where = f"simulator preset: scene{'.' + part if part else ''}"
+            check_ranges(cfg, where, ranges)
+            check_pairs(cfg, where, [n for n in ranges if n in _PAIRS])
+            empty = [f.name for f in dataclasses.fields(cfg) if getattr(cfg, f.name) == ()]
+            if empty:
+                raise SctmotError(f"{where}: {empty[0]} must list at least one value")
+
     def layout(self, sequences: int | None = None) -> dict[str, int]:
         """``{split: count}`` (split ``""`` for a flat layout), with an optional per-split override."""
         base = dict(self.splits) if self.splits else {"": self.sequences}
         return {k: (sequences if sequences is not None else v) for k, v in base.items()}
+
+
+#: Intervals of the scene's numeric fields by part ("": the scene, then its dynamics, camera, background); every
+#: other float must be finite and every other int >= 0 (:func:`sctmot.config.check_ranges`).
+_SCENE_RANGES: dict[str, dict[str, str]] = {
+    "": {"size": "[16, 8192]", "frames": "[1, 100000]", "fps": "(0, 1000]", "sprite_px": "(0, 4096)",
+         "sprite_clip": "(0, 4096)", "mixed_types_prob": "[0, 1]", "spacing_spans": "(0, inf)",
+         "fixedwing_speedup": "(0, inf)", "birds": "[0, 1000]", "specks": "[0, 10000]", "exposure": "[0, 1]",
+         "noise_sigma": "[0, 255]", "jpeg_quality": "[1, 100]", "min_visibility": "[0, 1]"},
+    "dynamics": {"n_uav": "[1, 10000]", "n_frames": "[1, 100000]", "fps": "(0, 1000]", "substeps": "[1, 100]",
+                 "groups": "[1, 1000]", "split_prob": "[0, 1]", "merge_prob": "[0, 1]", "enter_prob": "[0, 1]",
+                 "spacing": "(0, inf)", "range_m": "(0, inf)", "speed": "[0, inf)", "transition_every": "(0, inf)",
+                 "elevation": "(-1.6, 1.6)"},
+    "camera": {"hfov_deg": "(0, 180)", "shake": "[0, inf)", "track_lag": "[0, inf)", "pan_rate": "[0, inf)",
+               "zoom": "(0, inf)"},
+    "background": {"ground_prob": "[0, 1]", "cloud_cover": "[0, 1]", "fg_cloud_prob": "[0, 1]",
+                   "fg_cloud_cover": "[0, 1]", "glare_prob": "[0, 1]", "building_prob": "[0, 1]"},
+}  # fmt: skip
+#: The fields above that are inclusive (low, high) ranges.
+_PAIRS = {"frames", "sprite_px", "sprite_clip", "spacing_spans", "birds", "specks", "exposure", "noise_sigma",
+          "jpeg_quality", "n_uav", "groups", "spacing", "range_m", "speed", "transition_every", "elevation", "shake",
+          "track_lag", "pan_rate", "zoom", "cloud_cover", "fg_cloud_cover"}  # fmt: skip
 
 
 def load_preset(name_or_path: str) -> SimPreset:

@@ -106,7 +106,7 @@ class TrainConfig:
         "l1_weight": "[0, inf)",
         "center_radius": "(0, inf)",
         "min_box": "[0, inf)",
-        "ckpt_every_s": "(0, inf)",
+        "ckpt_every_s": "[0, inf)",  # 0: after every step
     }
 
     def __post_init__(self) -> None:
