@@ -54,6 +54,18 @@ def inputs(tmp_path_factory) -> dict[str, str]:
     p |= {"gt": d / "gt", "det": d / "det", "res": d / "res", "seq": d / "gt" / "SYN-A"}
     simulate_dataset(d / "mini", preset="mini", seed=3, sequences=1, frames=3)  # frames for the image verbs
     p["mini"] = d / "mini"
+    import shutil
+
+    shutil.copytree(d / "mini" / "SynthSwarm-mini-001", d / "mini_size" / "SYN-A")  # seqinfo names another size
+    ini = d / "mini_size" / "SYN-A" / "seqinfo.ini"
+    ini.write_text(
+        ini.read_text().replace("imWidth=320", "imWidth=640").replace("name=SynthSwarm-mini-001", "name=SYN-A")
+    )
+    p["mini_size"] = d / "mini_size"
+    shutil.copytree(d / "mini" / "SynthSwarm-mini-001", d / "mini_ext" / "E")
+    ini = d / "mini_ext" / "E" / "seqinfo.ini"
+    ini.write_text(ini.read_text().replace("imExt=.jpg", "imExt=jpg"))
+    p["mini_ext"] = d / "mini_ext"
     (d / "afile").write_text("a file, not a folder\n")
     p["afile"] = d / "afile"
     p["smtp"] = Path("smtp")  # the bundled SMTP weights, by name
@@ -219,6 +231,24 @@ CASES: dict[str, tuple[str, str]] = {
     "track config not a mapping": (TRACK_DET + " --config {y_list}", "y_list.yaml"),
     "track out is the detections": ("track --seqs {gt} --detections {det} --out {det} --predictor cv", "inputs"),
     "track threads huge": (TRACK_DET + " --threads 100000000000000000000", "--threads"),
+    "track detections with a fusion": (TRACK_DET + " --fusion tgstff", "--fusion would not be used"),
+    "track detections with a video": (TRACK_DET + " --save-video", "--save-video would not be used"),
+    "track appearance of another kind": (
+        "track {mini} --out {out} --predictor cv --appearance detector-nano-synthswarm",
+        "expected appearance",
+    ),  # fmt: skip
+    "track seqinfo of another size": ("track {mini_size} --out {out} --predictor cv --no-appearance", "640x"),
+    "detect detector and weights": (
+        "detect --seqs {mini} --out {out} --detector x.onnx --weights detector-nano-synthswarm",
+        "give one of them",
+    ),  # fmt: skip
+    "bench paper fusion of another kind": (
+        "bench paper --data {mini} --out {out} --fusion x=smtp",
+        "expected detector",
+    ),
+    "bench paper quick with a missing root": ("bench paper --quick --data {out}/nope --out {out}", "no such folder"),
+    "bench appearance negative uavs": ("bench appearance --data {mini} --uavs -5 --json {json}", "--uavs"),
+    "bench detector no preset": ("bench detector --preset , --iters 1 --json {json}", "--preset"),
     "track config key twice": (TRACK_DET + " --config {y_dupkey}", "y_dupkey.yaml:3"),
     "track set sigma inf": (TRACK_DET + " --set spatial.sigma=.inf", "spatial.sigma"),
     "track set window huge": (TRACK_DET + " --set window=100000000", "window"),
@@ -274,6 +304,10 @@ CASES: dict[str, tuple[str, str]] = {
     "eval seqinfo not an ini file": ("eval --gt {gt_not_ini} --results {res} --json {json}", "seqinfo.ini"),
     "eval split selects nothing": ("eval --gt {gt} --results {res} --split uavswarm-val", "selects no sequence"),
     # ---------------------------------------------------------------- eval-detector
+    "eval-detector a root twice": (
+        "eval-detector --data {mini},{mini} --weights detector-nano-synthswarm --json {json}",
+        "given twice",
+    ),  # fmt: skip
     "eval-detector json is a folder": (
         "eval-detector --data {mini} --weights detector-nano-synthswarm --json {out}",
         "--json",
@@ -316,6 +350,10 @@ CASES: dict[str, tuple[str, str]] = {
     "forecast json is a folder": (FORECAST + " --json {out}", "--json"),
     "forecast plot under a file": (FORECAST + " --plot {afile}/p.png", "--plot"),
     "forecast plot is a folder": (FORECAST + " --plot {out}", "--plot"),
+    "forecast plot not an image": (FORECAST + " --plot {out}/p.txt", "--plot"),
+    "forecast no predictor": ("forecast --gt {gt} --predictors ,", "--predictors"),
+    "forecast predictor twice": ("forecast --gt {gt} --predictors cv,cv", "named twice"),
+    "forecast plot-seq without plot": (FORECAST + " --plot-seq SYN-A", "--plot"),
     "forecast horizon 0": (FORECAST + " --horizon 0 --json {json}", "--horizon"),
     "forecast unknown predictor": ("forecast --gt {gt} --predictors nope --json {json}", "nope"),
     "forecast huge gt": ("forecast --gt {gt_huge} --predictors cv --json {json}", "gt.txt:1"),
@@ -507,3 +545,8 @@ def test_frames_of_a_few_pixels_and_a_folder_named_like_an_image_are_accepted(tm
         (folder / "004.jpg").mkdir()  # a folder, not an image: not a frame
         _ok(f"track {folder} --out {{out}} --predictor cv --no-appearance --backend torch", outputs, capsys)
         assert len(read_results(Path(outputs["out"]) / f"{folder.name}.txt")) == 0
+
+
+def test_an_image_extension_without_its_dot_is_accepted(inputs, outputs, capsys):
+    _ok("track {mini_ext} --out {out} --predictor cv --no-appearance --backend torch", inputs | outputs, capsys)
+    assert (Path(outputs["out"]) / "E.txt").is_file()

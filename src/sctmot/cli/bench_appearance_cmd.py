@@ -51,9 +51,11 @@ def bench_appearance(
 
     torch.set_num_threads(threads)
     try:
-        counts = [int(x) for x in uavs.split(",") if x]
+        counts = [int(x) for x in uavs.split(",") if x.strip()]
     except ValueError:
         raise click.BadParameter(f"not a comma-separated list of integers: {uavs}", param_hint="--uavs") from None
+    if not counts or not all(1 <= n <= 10_000 for n in counts):
+        raise click.BadParameter(f"{uavs!r}: UAV counts from 1 to 10000, comma-separated", param_hint="--uavs")
     det = build_detector(detector or DEFAULT_DETECTOR, None)
     rows = run(det, load_appearance(appearance), sample_frames(data, n_frames), counts, repeats)
     click.echo(format_cost(rows))

@@ -94,10 +94,19 @@ def bench_backend(
         base,
         weight_files,
         tune_on=tune_on,
-        tune_presets=[p.strip() for p in tune_presets.split(",")],
+        tune_presets=_presets(tune_presets),
         tune_seqs=tune_seqs,
         tuned=load_tuned(params_from) if params_from else None,
     )
     click.echo(report.format())
     if json_out is not None:
         click.echo(f"wrote {write_json(json_out, report.to_json())}")
+
+
+def _presets(text: str) -> list[str]:
+    """``--tune-presets``: at least one perturb preset name (a tuning averaged over none would be NaN)."""
+    names = [p.strip() for p in text.split(",") if p.strip()]
+    if not names:
+        raise click.BadParameter(f"{text!r}: name at least one perturb preset (easy, medium, hard or a YAML)",
+                                 param_hint="--tune-presets")  # fmt: skip
+    return names

@@ -29,18 +29,18 @@ def bench_paper(data: Path | None, out: Path, fusion: tuple[str, ...], quick: bo
     from sctmot.bench.paper import run_paper_bench
     from sctmot.errors import SctmotError
     from sctmot.io.report import check_output_dir
-    from sctmot.io.weights import resolve_weights
+    from sctmot.io.weights import read_header
 
     if data is None and not quick:
         raise SctmotError("bench paper needs --data ROOT (or --quick)")
-    if data is not None and not quick and not data.is_dir():
+    if data is not None and not data.is_dir():
         raise SctmotError(f"--data {data}: no such folder")
     pairs = {}
     for item in fusion:
         name, sep, weights = item.partition("=")
         if not sep or not name or not weights:
             raise SctmotError(f"--fusion {item!r}: expected NAME=WEIGHTS")
-        resolve_weights(weights)  # a missing file fails before any work
+        read_header(weights, kinds=("detector",))  # a missing file or other weights fail before any work
         pairs[name] = weights
     out = check_output_dir(out)
     report = run_paper_bench(data, out, pairs, quick)

@@ -26,9 +26,8 @@ from sctmot.pipeline import DEFAULT_DETECTOR
 @click.option("--out", required=True, type=click.Path(path_type=Path), help="Output folder; writes OUT/<SEQ>.txt.")
 @click.option(
     "--weights",
-    default=DEFAULT_DETECTOR,
-    show_default=True,
-    help="Detector safetensors file, or the name of a bundled one in sctmot/weights.",
+    default=None,
+    help=f"Detector safetensors file, or the name of a bundled one in sctmot/weights. Default: {DEFAULT_DETECTOR}.",
 )
 @click.option(
     "--detector",
@@ -59,7 +58,7 @@ from sctmot.pipeline import DEFAULT_DETECTOR
 def detect(
     seqs_root: Path,
     out: Path,
-    weights: str,
+    weights: str | None,
     detector: str | None,
     min_score: float,
     input_size: tuple[int, int] | None,
@@ -83,6 +82,9 @@ def detect(
     from sctmot.models.detector import load_detector
     from sctmot.pipeline import detect_sequences
 
+    if detector is not None and weights is not None:
+        raise click.UsageError(f"--detector {detector} runs instead of --weights {weights}: give one of them")
+    weights = weights or DEFAULT_DETECTOR
     if threads:
         torch.set_num_threads(threads)
     seqs = discover_roots([seqs_root], split, "--seqs")

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from sctmot.cli.options import dataset_root_option, output_file, split_option
+from sctmot.cli.options import dataset_root_option, image_file, output_file, split_option
 from sctmot.errors import SctmotError
 
 
@@ -42,7 +42,7 @@ from sctmot.errors import SctmotError
 @click.option(
     "--plot",
     type=click.Path(path_type=Path),
-    callback=output_file,
+    callback=image_file,
     help="PNG with one frame's history, truth and forecasts.",
 )
 @click.option("--plot-seq", help="Sequence to plot (default: the first).")
@@ -73,7 +73,13 @@ def forecast(
     from sctmot.io.splits import discover_roots
     from sctmot.motion.specs import build_predictors, parse_weight_specs
 
-    names = [n for n in predictors.split(",") if n]
+    names = [n.strip() for n in predictors.split(",") if n.strip()]
+    if not names and not weights:
+        raise SctmotError(f"--predictors {predictors!r}: name at least one predictor (e.g. cv,kalman,smtp)")
+    if len(set(names)) < len(names):
+        raise SctmotError(f"--predictors {predictors}: a predictor named twice (its rows would repeat)")
+    if plot is None and (plot_seq is not None or plot_frame is not None):
+        raise SctmotError("--plot-seq and --plot-frame choose what --plot draws; give --plot PNG too")
     preds = build_predictors(names, parse_weight_specs(weights), history, horizon)
     seqs = discover_roots([gt_root], split, "--gt")
     if plot and plot_seq is not None and plot_seq not in {s.name for s in seqs}:

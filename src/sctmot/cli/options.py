@@ -134,6 +134,17 @@ def output_file(ctx: click.Context, param: click.Parameter, value: Path | None) 
     return None if value is None else check_output_file(value, max(param.opts, key=len))
 
 
+#: What a plot can be saved as (matplotlib's raster and vector formats).
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".pdf", ".svg")
+
+
+def image_file(ctx: click.Context, param: click.Parameter, value: Path | None) -> Path | None:
+    """:func:`output_file` for a plot: also a file name ending in one of :data:`IMAGE_SUFFIXES`."""
+    if value is not None and value.suffix.lower() not in IMAGE_SUFFIXES:
+        raise click.BadParameter(f"{value}: a plot is saved as {', '.join(IMAGE_SUFFIXES)}", ctx, param)
+    return output_file(ctx, param, value)
+
+
 def json_option(help: str) -> Callable:
     """The ``--json`` option of a reporting verb (parameter ``json_out``), checked writable before any work."""
     return click.option("--json", "json_out", type=click.Path(path_type=Path), default=None, callback=output_file,

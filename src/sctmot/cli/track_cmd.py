@@ -146,6 +146,13 @@ def track(
     from sctmot.config import parse_overrides
     from sctmot.pipeline import load_pipeline_config, run_track
 
+    if detections is not None:
+        unused = [f for f, v in (("--detector", detector), ("--input", input_size), ("--fusion", fusion)) if v]
+        if unused or save_video:
+            raise click.UsageError(
+                f"--detections tracks the given detection files: {', '.join(unused or ['--save-video'])} would "
+                "not be used (no detector runs and no video is drawn)"
+            )
     items = [*sources, *([seqs_root] if seqs_root is not None else [])]
     given = {"detector": detector, "input_size": input_size, "min_score": min_score, "threads": threads}
     given |= {"fusion": fusion, "backend": backend}

@@ -237,8 +237,15 @@ def onnx_detector(weights: str | Path, input_size: tuple[int, int] | None = None
 
 
 def onnx_appearance(weights: str | Path | None) -> OnnxAppearance | None:
-    """The appearance branch of ``weights`` on onnxruntime (``None``: none, motion only)."""
-    return None if weights is None else OnnxAppearance(cached_export(weights))
+    """The appearance branch of ``weights`` on onnxruntime (``None``: none, motion only); weights of another kind
+    are refused before anything is exported."""
+    if weights is None:
+        return None
+    from sctmot.io.weights import read_header
+    from sctmot.models.appearance import KIND
+
+    read_header(weights, kinds=(KIND,))
+    return OnnxAppearance(cached_export(weights))
 
 
 _PREDICTORS: dict[Path, OnnxPredictor] = {}

@@ -244,13 +244,27 @@ class MotSequenceSource(FrameSource):
         self.sequence = Sequence(self.path, read_seqinfo(self.path / "seqinfo.ini"))
         if not self.sequence.img_dir.is_dir():
             raise SctmotError(f"{self.sequence.img_dir}: sequence has no image folder")
+        first = self.sequence.image_path(1)
+        img = cv2.imread(str(first)) if first.is_file() else None  # a wrong seqinfo.ini fails before any work
+        if img is not None:
+            self._check_size(img, 1)
+
+    def _check_size(self, img: np.ndarray, frame: int) -> None:
+        info = self.sequence.info
+        if img.shape[:2] != (info.im_height, info.im_width):  # results and scores use the declared size
+            raise SctmotError(
+                f"{self.sequence.image_path(frame)}: {img.shape[1]}x{img.shape[0]} differs from the "
+                f"{info.im_width}x{info.im_height} of {self.path / 'seqinfo.ini'}"
+            )
 
     def __len__(self) -> int:
         return self.sequence.info.seq_length
 
     def __iter__(self) -> Iterator[tuple[int, np.ndarray]]:
         paths = ((f, self.sequence.image_path(f)) for f in range(1, len(self) + 1))
-        yield from _decoded(paths, self)
+        for frame, img in _decoded(paths, self):
+            self._check_size(img, frame)
+            yield frame, img
 
 
 def open_frames(path: str | int | Path) -> FrameSource:

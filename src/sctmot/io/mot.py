@@ -29,6 +29,7 @@ from collections.abc import Iterator
 from collections.abc import Sequence as SequenceABC
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TextIO
 
 import numpy as np
 
@@ -115,6 +116,9 @@ def read_seqinfo(path: str | Path) -> SeqInfo:
     if not (math.isfinite(rate) and rate > 0):  # type: ignore[arg-type]
         raise InputFileError(path, _ini_line(text, "framerate"), f"frameRate must be a positive number, got {rate}")
     values.setdefault("name", path.parent.name)
+    ext = str(values.get("im_ext", ".jpg"))
+    if ext and not ext.startswith("."):
+        values["im_ext"] = "." + ext  # imExt=jpg, as some tools write it
     return SeqInfo(**values)  # type: ignore[arg-type]
 
 
@@ -456,7 +460,9 @@ def write_results(table: MotTable, path: str | Path) -> None:
 
 class ResultsWriter:
     """Tracker results written as they come (frame by frame), flushed each time: an interrupted run leaves a valid
-    file for the frames done. Writing frames in order gives the same text as :func:`write_results`.
+    file for the frames done. Writing frames in order gives the same text as :func:`write_results`. The file is
+    opened (and an older one replaced) at the first :meth:`write`: a run that fails before its first frame leaves
+    what was there.
 
     Example:
         >>> import tempfile, pathlib
@@ -469,17 +475,20 @@ class ResultsWriter:
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._fh = self.path.open("w")
+        self._fh: TextIO | None = None
 
     def write(self, table: MotTable) -> None:
         """Append ``table``'s rows (sorted by frame, id) and flush."""
+        if self._fh is None:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._fh = self.path.open("w")
         for line in _rows_text(_result_cols(table), _RESULT_FMTS):
             self._fh.write(line + "\n")
         self._fh.flush()
 
     def close(self) -> None:
-        self._fh.close()
+        if self._fh is not None:
+            self._fh.close()
 
     def __enter__(self) -> ResultsWriter:
         return self

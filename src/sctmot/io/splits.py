@@ -76,7 +76,12 @@ def discover_roots(
     items = [r for r in str(roots).split(",") if r] if isinstance(roots, (str, Path)) else [str(r) for r in roots]
     if not items:
         raise SctmotError(f"{flag}: give at least one dataset root")
-    return [s for root in items for s in select_split(discover_sequences(root), split)]
+    seqs = [s for root in items for s in select_split(discover_sequences(root), split)]
+    paths = [s.path.resolve() for s in seqs]
+    twice = next((s for s, p in zip(seqs, paths, strict=True) if paths.count(p) > 1), None)
+    if twice is not None:  # it would count twice in every total
+        raise SctmotError(f"{flag} {roots}: sequence {twice.path} is given twice")
+    return seqs
 
 
 def with_images(seqs: list[Sequence], why: str = "the detector runs on frames") -> list[Sequence]:
