@@ -550,3 +550,18 @@ def test_frames_of_a_few_pixels_and_a_folder_named_like_an_image_are_accepted(tm
 def test_an_image_extension_without_its_dot_is_accepted(inputs, outputs, capsys):
     _ok("track {mini_ext} --out {out} --predictor cv --no-appearance --backend torch", inputs | outputs, capsys)
     assert (Path(outputs["out"]) / "E.txt").is_file()
+
+
+def test_opencv_and_ffmpeg_print_nothing_beside_the_error_line(tmp_path):
+    """Their own log lines ("moov atom not found") go to the process's stderr, below Python: a real process."""
+    import subprocess
+    import sys
+
+    video = tmp_path / "notes.mp4"
+    video.write_text("not a video\n")
+    env = {k: v for k, v in os.environ.items() if not k.startswith("OPENCV_")}
+    cmd = [sys.executable, "-m", "sctmot", "track", str(video), "--out", str(tmp_path / "o"), "--predictor", "cv"]
+    run = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=120)
+    assert run.returncode == 2 and run.stderr.strip().splitlines() == [
+        f"error: {video}: cannot open video (corrupt or unsupported format)"
+    ], run.stderr

@@ -229,3 +229,17 @@ def test_the_bulk_parser_leaves_every_doubtful_file_to_the_line_parser(text):
     from sctmot.io.mot import _parse_valid
 
     assert _parse_valid(text, "gt", None, False) is None
+
+
+def test_a_file_whose_every_line_ends_in_a_comma_is_read(tmp_path):
+    from sctmot.io import read_det
+
+    plain, trailing = tmp_path / "a.txt", tmp_path / "b.txt"
+    rows = ["1,-1,115,70,24,13,0.9,-1,-1,-1", "2,-1,167,100,15,10,0.8,-1,-1,-1"]
+    plain.write_text("\n".join(rows) + "\n")
+    trailing.write_text("\n".join(r + "," for r in rows) + "\n")
+    a, b = read_det(plain), read_det(trailing)
+    assert len(a) == 2 and (a.boxes == b.boxes).all() and (a.score == b.score).all()
+    trailing.write_text(rows[0] + ",\n" + rows[1] + "\n")  # only some lines: not a consistent file
+    with pytest.raises(InputFileError, match="b.txt:1: expected 7 to 10 comma-separated fields"):
+        read_det(trailing)

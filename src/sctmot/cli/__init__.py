@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import importlib
 import importlib.util
+import os
 import sys
 
 import click
@@ -100,6 +101,11 @@ cli.add_command(train)
 cli.add_command(bench)
 
 
+#: OpenCV's and FFmpeg's own log levels for the command line (a value you set is kept): their messages ("moov atom
+#: not found", camera probes) repeat, in their words, what the one ``error:`` or ``warning:`` line says.
+OPENCV_QUIET = {"OPENCV_LOG_LEVEL": "OFF", "OPENCV_FFMPEG_LOGLEVEL": "-8"}
+
+
 def _one_line_warning(message, category, filename, lineno, line=None) -> str:
     return f"warning: {message}\n"
 
@@ -111,6 +117,8 @@ def main(argv: list[str] | None = None) -> None:
     from sctmot.threads import passive_openmp
 
     passive_openmp()  # before torch starts: its CPU pool sleeps, not spins, while it waits (sctmot.threads)
+    for var, quiet in OPENCV_QUIET.items():  # what OpenCV and FFmpeg print beside our one error line
+        os.environ.setdefault(var, quiet)
     warnings.formatwarning = _one_line_warning
     try:
         cli.main(args=argv, prog_name="sctmot", standalone_mode=False)

@@ -254,7 +254,7 @@ def _read_table(path: str | Path, kind: str, seqinfo: SeqInfo | None, unit_score
     path = Path(path)
     if not path.is_file():
         raise InputFileError(path, None, "no such file")
-    text = read_text_file(path)  # UTF-8, a byte-order mark tolerated
+    text = _without_trailing_commas(read_text_file(path))  # UTF-8, a byte-order mark tolerated
     fast = _parse_valid(text, kind, seqinfo, unit_scores)
     if fast is not None:
         return _table(fast, kind, fast.shape[1])
@@ -287,6 +287,16 @@ def _parse_valid(text: str, kind: str, seqinfo: SeqInfo | None, unit_scores: boo
         if ok.all() and len(np.unique(a[:, :2], axis=0)) != len(a):  # an id twice in a frame
             return None
     return a if ok.all() else None
+
+
+def _without_trailing_commas(text: str) -> str:
+    """``text`` with one trailing comma taken off every line when every non-blank line ends with one (files that
+    some tools write, e.g. VisDrone's); the line numbers stay."""
+    lines = text.splitlines()
+    filled = [line.rstrip() for line in lines if line.strip()]
+    if not filled or not all(line.endswith(",") for line in filled):
+        return text
+    return "\n".join(line.rstrip()[:-1] if line.strip() else line for line in lines) + "\n"
 
 
 def _table(a: np.ndarray, kind: str, n_fields: int) -> MotTable:
