@@ -15,7 +15,10 @@ import click
               "simulated swarm, e.g. ../shared/data/uavswarm/train/UAVSwarm-03.")  # fmt: skip
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True, help="Simulation seed.")
 @click.option("--frames", type=click.IntRange(min=2), default=150, show_default=True, help="Frames to simulate.")
-def demo(out: Path, replay: Path | None, seed: int, frames: int) -> None:
+@click.option("--backend", type=click.Choice(["auto", "torch", "onnxruntime"]), default="auto", show_default=True,
+              help="PyTorch, or the ONNX exports through onnxruntime (the export extra; exported once and cached); "
+              "auto: onnxruntime when the extra is installed.")  # fmt: skip
+def demo(out: Path, replay: Path | None, seed: int, frames: int, backend: str) -> None:
     """Run the whole job on one clip with the bundled weights: simulate (or replay) -> detect -> track -> score.
 
     Writes OUT/data/<SEQ>/ (the clip), OUT/<SEQ>.txt (MOT results), OUT/<SEQ>.mp4 (annotated video),
@@ -29,6 +32,8 @@ def demo(out: Path, replay: Path | None, seed: int, frames: int) -> None:
 
     if replay is not None:
         discover_sequences(replay)[0].load_gt()  # the replayed gt is checked before anything is drawn
-    r = run_demo(out, replay, seed, frames)
+    from sctmot.pipeline import PipelineConfig
+
+    r = run_demo(out, replay, seed, frames, PipelineConfig(backend=backend))
     click.echo(format_scores(r.scores))
     click.echo(f"{r.frames} frames at {r.fps:.1f} fps; wrote {r.results}, {r.video}, {r.metrics}, {r.sheet}")
