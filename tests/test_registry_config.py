@@ -183,3 +183,25 @@ def test_tuples_are_checked_value_by_value_and_by_length_unless_variable():
     with pytest.raises(SctmotError, match="burst_len: expected 2 values"):
         from_dict(PerturbConfig, {"burst_len": [3]})
     assert from_dict(CameraConfig, {"modes": ["pan"]}).modes == ("pan",)  # tuple[str, ...]: any length
+
+
+def test_nested_overrides_merge_at_every_depth_and_null_is_one_error():
+    from sctmot.config import with_overrides
+    from sctmot.pipeline import PipelineConfig
+    from sctmot.tracking import TrackerConfig
+    from sctmot.tracking.similarity import SpatialParams
+
+    cfg = PipelineConfig(tracker=TrackerConfig(spatial=SpatialParams(sigma=0.45)))
+    out = with_overrides(cfg, {"tracker": {"spatial": {"gate": 2.0}}})
+    assert out.tracker.spatial.sigma == 0.45 and out.tracker.spatial.gate == 2.0
+    with pytest.raises(SctmotError, match="cmc"):
+        with_overrides(cfg, {"cmc": None})
+
+
+def test_yaml_merge_keys_are_read_and_exponents_with_a_fraction_are_numbers(tmp_path):
+    from sctmot.config import load_config
+    from sctmot.tracking import TrackerConfig
+
+    (tmp_path / "t.yaml").write_text("spatial:\n  <<: {sigma: 0.5}\n  recency: 0.25\nsmoothing: 1.5e-1\n")
+    cfg = load_config(TrackerConfig, tmp_path / "t.yaml")
+    assert cfg.spatial.sigma == 0.5 and cfg.spatial.recency == 0.25 and cfg.smoothing == 0.15

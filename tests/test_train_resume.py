@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 import random
+import re
 import warnings
 from pathlib import Path
 
@@ -351,7 +352,7 @@ def test_a_learning_rate_that_is_no_rate_is_an_error_before_any_work(
     root = swarm_root if verb == "motion" else image_root
     args = ["train", verb, "--data", str(root), "--out", str(out), "--threads", "1", "--lr", lr, *TRAIN_VERBS[verb]]
     assert run_cli(args) == 2
-    assert "lr" in one_error_line(capsys)  # the option or the config field
+    assert re.search(r"\blr = |'--lr'", one_error_line(capsys))  # the config field, or click's range of the option
     assert not out.exists() and not ckpt_of(out).exists()
 
 

@@ -18,6 +18,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+import numbers
 import re
 import types
 import typing
@@ -89,13 +90,14 @@ def check_ranges(cfg: Any, source: str, ranges: typing.Mapping[str, str]) -> Non
     for f in dataclasses.fields(cfg):
         value = getattr(cfg, f.name)
         values = value if isinstance(value, tuple) else (value,)
-        if not values or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
+        if not values or not all(isinstance(v, numbers.Real) and not isinstance(v, bool) for v in values):
             continue
         spec = ranges.get(f.name)
         for v in values:
-            ok = _in_interval(v, spec) if spec else (v >= 0 if isinstance(v, int) else math.isfinite(v))
+            whole = isinstance(v, numbers.Integral)
+            ok = _in_interval(float(v), spec) if spec else (v >= 0 if whole else math.isfinite(v))
             if not ok:
-                shown = spec or ("[0, )" if isinstance(v, int) else "finite")
+                shown = spec or ("[0, )" if whole else "finite")
                 raise SctmotError(f"{source}: {f.name} = {value} is out of range {shown}")
 
 
@@ -164,8 +166,9 @@ def _like_hint(hint: Any, value: Any, where: str) -> Any:
 _NO = object()
 
 
-#: A decimal number in exponent notation without a dot (``1e-3``), which YAML 1.1 (PyYAML) reads as text.
-_EXPONENT = re.compile(r"[-+]?[0-9]+[eE][-+]?[0-9]+")
+#: A decimal number in exponent notation (``1e-3``, ``1.0e5``), which YAML 1.1 (PyYAML) reads as text unless it has
+#: both a dot and a signed exponent.
+_EXPONENT = re.compile(r"[-+]?([0-9]+\.?[0-9]*|\.[0-9]+)[eE][-+]?[0-9]+")
 
 
 def _number(value: Any) -> Any:
@@ -250,6 +253,8 @@ class _UniqueKeyLoader(yaml.SafeLoader):
     def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
         seen: set[Any] = set()
         for key_node, _ in node.value:
+            if key_node.tag == "tag:yaml.org,2002:merge":  # ``<<: *anchor``: PyYAML flattens it; keys may repeat
+                continue
             key = self.construct_object(key_node, deep=deep)
             if not isinstance(key, typing.Hashable):
                 continue  # PyYAML's own error follows
@@ -279,10 +284,18 @@ def with_overrides(cfg: C, params: dict[str, Any], source: str = "overrides") ->
             node = node[name]
         if leaf in node:
             value = _like(node[leaf], value, f"{source}: {key}")
-            if isinstance(node[leaf], dict):  # a nested config: the given fields over the current ones
-                value = {**node[leaf], **value}
+            if isinstance(node[leaf], dict) and isinstance(value, dict):  # a nested config: merged, at every depth
+                value = _merged(node[leaf], value)
         node[leaf] = value
     return from_dict(type(cfg), data, source)
+
+
+def _merged(old: dict[str, Any], new: dict[str, Any]) -> dict[str, Any]:
+    """``new``'s fields over ``old``'s, nested dicts merged the same way."""
+    out = dict(old)
+    for k, v in new.items():
+        out[k] = _merged(out[k], v) if isinstance(out.get(k), dict) and isinstance(v, dict) else v
+    return out
 
 
 def _like(old: Any, new: Any, where: str) -> Any:

@@ -63,13 +63,13 @@ def eval_cmd(gt_root: Path, results_dir: Path, json_out: Path | None, switches_o
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", EvalWarning)
         gts, results = load_eval_inputs(gt_root, results_dir, names)
-    if not results:
+    if not results:  # one line: it says what each "no result file" warning would
         raise SctmotError(
             f"--results {results_dir}: no result file names a gt sequence of {gt_root} (expected RES/<SEQ>.txt for "
             f"{', '.join(sorted(gts)[:3])}{', ...' if len(gts) > 3 else ''})"
         )
     inputs = {(results_dir / f"{n}.txt").resolve() for n in results}
-    inputs |= {p.resolve() for p in Path(gt_root).rglob("gt.txt")}
+    inputs |= {s.gt_path.resolve() for s in discover_sequences(gt_root, list(gts))}
     for flag, out in (("--json", json_out), ("--switches", switches_out)):
         if out is not None and Path(out).resolve() in inputs:
             raise SctmotError(f"{flag} {out}: is one of the files being scored; write it elsewhere")

@@ -215,7 +215,7 @@ class ImageFolderSource(FrameSource):
         if not self.path.is_dir():
             raise SctmotError(f"{self.path}: no such image folder")
         files = [p for p in self.path.iterdir() if p.suffix.lower() in IMAGE_EXTENSIONS and not p.name.startswith(".")]
-        self.files = sorted((p for p in files if p.is_file()), key=lambda p: natural_key(p.name))
+        self.files = sorted((p for p in files if p.is_file()), key=lambda p: (natural_key(p.name), p.name))
         if not self.files:
             raise SctmotError(f"{self.path}: no image files ({', '.join(IMAGE_EXTENSIONS)})")
 
@@ -244,10 +244,18 @@ class MotSequenceSource(FrameSource):
         self.sequence = Sequence(self.path, read_seqinfo(self.path / "seqinfo.ini"))
         if not self.sequence.img_dir.is_dir():
             raise SctmotError(f"{self.sequence.img_dir}: sequence has no image folder")
-        first = self.sequence.image_path(1)
-        img = cv2.imread(str(first)) if first.is_file() else None  # a wrong seqinfo.ini fails before any work
-        if img is not None:
-            self._check_size(img, 1)
+        self._check_declared_size()
+
+    def _check_declared_size(self) -> None:
+        """The first image against ``seqinfo.ini``'s size, before any work: decoded at 1/8 scale (JPEG decodes
+        that in a fraction of the time), so a size within 8 px of the declared one is left to the frame check."""
+        first, info = self.sequence.image_path(1), self.sequence.info
+        if not first.is_file() or (first.suffix.lower() in (".jpg", ".jpeg") and not _jpeg_complete(first)):
+            return  # a missing or truncated first frame is reported when it is read
+        small = cv2.imread(str(first), cv2.IMREAD_REDUCED_GRAYSCALE_8)
+        if small is not None and small.shape[:2] != (-(-info.im_height // 8), -(-info.im_width // 8)):
+            full = read_image(first)
+            self._check_size(full, 1)
 
     def _check_size(self, img: np.ndarray, frame: int) -> None:
         info = self.sequence.info

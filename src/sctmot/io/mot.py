@@ -292,6 +292,8 @@ def _parse_valid(text: str, kind: str, seqinfo: SeqInfo | None, unit_scores: boo
 def _without_trailing_commas(text: str) -> str:
     """``text`` with one trailing comma taken off every line when every non-blank line ends with one (files that
     some tools write, e.g. VisDrone's); the line numbers stay."""
+    if not text.rstrip().endswith(","):  # the common case, at no cost: the last line has none
+        return text
     lines = text.splitlines()
     filled = [line.rstrip() for line in lines if line.strip()]
     if not filled or not all(line.endswith(",") for line in filled):

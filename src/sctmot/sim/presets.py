@@ -55,7 +55,8 @@ class SimPreset:
         if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]*", self.name) or ".." in self.name:
             raise SctmotError(f"simulator preset: name = {self.name!r} must be letters, digits, '_', '-' or '.' "
                               "(it names the sequences' folders)")  # fmt: skip
-        bad = {k: v for k, v in self.splits.items() if not re.fullmatch(r"[A-Za-z0-9_-]+", str(k)) or v < 1}
+        counted = {k: v for k, v in self.splits.items() if isinstance(v, int) and not isinstance(v, bool) and v >= 1}
+        bad = {k: v for k, v in self.splits.items() if k not in counted or not re.fullmatch(r"[A-Za-z0-9_-]+", str(k))}
         if bad or self.sequences < 1:
             raise SctmotError(f"simulator preset: splits {bad or self.splits} / sequences {self.sequences}: every "
                               "split needs a plain name and >= 1 sequence")  # fmt: skip

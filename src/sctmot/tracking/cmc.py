@@ -89,7 +89,7 @@ class CMCConfig:
             raise SctmotError(f"cmc method must be one of {', '.join(CMC_METHODS)}, got {self.method!r}")
         checks = [
             ("downscale", self.downscale, 1 <= self.downscale < math.inf),
-            ("max_corners", self.max_corners, self.max_corners >= 1),
+            ("max_corners", self.max_corners, self.max_corners >= 0),  # 0: OpenCV's "no limit"
             ("quality", self.quality, 0 < self.quality < 1),
             ("min_distance", self.min_distance, self.min_distance >= 0),
             ("box_margin", self.box_margin, 0 <= self.box_margin < math.inf),

@@ -48,7 +48,7 @@ from typing import Any, ClassVar
 import numpy as np
 import torch
 
-from sctmot.config import check_ranges, from_dict, load_config, to_dict, with_overrides
+from sctmot.config import check_pairs, check_ranges, from_dict, load_config, to_dict, with_overrides
 from sctmot.errors import SctmotError
 from sctmot.eval.association import SequenceCrops, clip_parts, crop_sequence
 from sctmot.io.mot import Sequence
@@ -146,7 +146,7 @@ class TrainAssocConfig:
         "lr": "(0, inf)",
         "appearance_lr": "(0, inf)",
         "weight_decay": "[0, inf)",
-        "grad_clip": "(0, inf)",
+        "grad_clip": "(0, inf]",  # inf: the norm measured, not clipped
         "balance": "[0, inf)",
         "jitter": "[0, inf)",
         "photometric": "[0, 1)",
@@ -156,6 +156,7 @@ class TrainAssocConfig:
 
     def __post_init__(self) -> None:
         check_ranges(self, "train assoc config", self.RANGES)
+        check_pairs(self, "train assoc config", ["zoom"])
 
 
 def recipe_config(recipe: str | Path | None, fields: dict[str, Any] | None = None) -> TrainAssocConfig:

@@ -140,7 +140,7 @@ class TrainFusionConfig:
         "batch_size": "[1, )",
         "lr": "(0, inf)",
         "weight_decay": "[0, inf)",
-        "grad_clip": "(0, inf)",
+        "grad_clip": "(0, inf]",  # inf: the norm measured, not clipped
         "noise": "[0, inf)",
         "drop": "[0, 1]",
         "forecast_share": "[0, 1]",

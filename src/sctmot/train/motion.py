@@ -47,7 +47,7 @@ from typing import Any, ClassVar
 import numpy as np
 import torch
 
-from sctmot.config import check_ranges, from_dict, load_config, parse_overrides, with_overrides
+from sctmot.config import check_pairs, check_ranges, from_dict, load_config, parse_overrides, with_overrides
 from sctmot.errors import SctmotError
 from sctmot.io import MotTable, Sequence
 from sctmot.models.smtp import motion_loss
@@ -105,7 +105,7 @@ class TrainMotionConfig:
         "batch_size": "[1, )",
         "lr": "(0, inf)",
         "weight_decay": "[0, inf)",
-        "grad_clip": "(0, inf)",
+        "grad_clip": "(0, inf]",  # inf: the norm measured, not clipped
         "patience": "[1, )",
         "ema_decay": "[0, 1)",
         "ema_tau": "(0, inf)",
@@ -120,6 +120,7 @@ class TrainMotionConfig:
 
     def __post_init__(self) -> None:
         check_ranges(self, "train motion config", self.RANGES)
+        check_pairs(self, "train motion config", ["zoom"])
 
 
 def recipe_config(
