@@ -85,10 +85,14 @@ def test_frame_source_errors_are_clear(tmp_path: Path) -> None:
         open_frames(tmp_path / "empty")
     (tmp_path / "bad").mkdir()
     (tmp_path / "bad" / "000001.jpg").write_bytes(b"garbage")
+    import warnings
+
     from sctmot.errors import CorruptFrameWarning
 
-    with pytest.warns(CorruptFrameWarning), pytest.raises(SctmotError, match=r"000001.jpg: cannot read image"):
-        list(open_frames(tmp_path / "bad"))  # no frame decodes: an error
+    with warnings.catch_warnings(record=True) as caught, pytest.raises(SctmotError, match=r"000001.jpg: cannot read"):
+        warnings.simplefilter("always")
+        list(open_frames(tmp_path / "bad"))  # no frame decodes: one error, without a warning per file
+    assert not [w for w in caught if issubclass(w.category, CorruptFrameWarning)]
     with pytest.raises(SctmotError, match="no such image file"):
         read_image(tmp_path / "nope.png")
     seq = tmp_path / "SEQ"
@@ -167,3 +171,21 @@ def test_a_video_that_stops_decoding_before_its_declared_length_warns(tmp_path: 
     with pytest.warns(CorruptFrameWarning, match="decoding stopped after frame [0-9]+ of the 12"):
         frames = list(src)
     assert 0 < len(frames) < 12
+
+
+def test_many_corrupt_frames_give_ten_warnings_and_one_count(tmp_path: Path) -> None:
+    import warnings
+
+    from sctmot.errors import CorruptFrameWarning
+
+    folder = tmp_path / "imgs"
+    folder.mkdir()
+    cv2.imwrite(str(folder / "000.png"), _frame(1))
+    for k in range(1, 16):
+        (folder / f"{k:03d}.png").write_bytes(b"garbage")
+    src = open_frames(folder)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        assert len(list(src)) == 1
+    messages = [str(w.message) for w in caught if issubclass(w.category, CorruptFrameWarning)]
+    assert len(messages) == 11 and messages[-1].endswith("5 more corrupt frame(s) skipped") and src.skipped == 15

@@ -74,10 +74,16 @@ def _jpeg_complete(path: Path) -> bool:
         return b"\xff\xd9" in fh.read()
 
 
+#: Corrupt frames warned about one by one; the rest are counted in one warning at the end.
+MAX_FRAME_WARNINGS = 10
+
+
 def _decoded(paths: Iterator[tuple[int, Path]], source: FrameSource) -> Iterator[tuple[int, np.ndarray]]:
     """``(frame, image)`` for every path that decodes; a corrupt frame is skipped with a
-    :class:`~sctmot.errors.CorruptFrameWarning` and counted in ``source.skipped``; none decoding is an error."""
+    :class:`~sctmot.errors.CorruptFrameWarning` (the first :data:`MAX_FRAME_WARNINGS` one by one, then one count)
+    and counted in ``source.skipped``; none decoding is one error, without the warnings."""
     first: CorruptImageError | None = None
+    pending: list[str] = []  # held until a frame decodes: a folder of nothing but corrupt files is one error
     yielded = False
     source.skipped = 0
     for frame, p in paths:
@@ -86,12 +92,24 @@ def _decoded(paths: Iterator[tuple[int, Path]], source: FrameSource) -> Iterator
         except CorruptImageError as exc:
             first = first or exc
             source.skipped += 1
-            warnings.warn(f"{exc}; frame {frame} skipped", CorruptFrameWarning, stacklevel=2)
+            if source.skipped <= MAX_FRAME_WARNINGS:
+                pending.append(f"{exc}; frame {frame} skipped")
+            if yielded:
+                _warn_frames(pending)
             continue
         yielded = True
+        _warn_frames(pending)
         yield frame, img
     if first is not None and not yielded:
         raise SctmotError(f"{first}; no frame of {source.path} could be decoded")
+    if source.skipped > MAX_FRAME_WARNINGS:
+        _warn_frames([f"{source.path}: {source.skipped - MAX_FRAME_WARNINGS} more corrupt frame(s) skipped"])
+
+
+def _warn_frames(messages: list[str]) -> None:
+    for message in messages:
+        warnings.warn(message, CorruptFrameWarning, stacklevel=3)
+    messages.clear()
 
 
 class FrameSource(ABC):
