@@ -96,6 +96,9 @@ def detect(
         model = OnnxDetector(runtime.onnx_detector(weights, input_size), threads=threads or 0)
     elif detector is None:
         model = load_detector(weights, input_size=input_size).fuse_for_inference()
+        if model.cfg.fusion != "identity":
+            click.echo(f"note: {weights} has a {model.cfg.fusion} fusion module; detect sees no tracks, so it adds "
+                       "nothing here (sctmot track runs it with the tracker's priors)", err=True)  # fmt: skip
     else:
         model = build_detector(detector, input_size)
     n_det, total = detect_sequences(model, sources, out, batch, min_score)
