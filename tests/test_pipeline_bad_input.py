@@ -63,3 +63,37 @@ def test_bad_input_is_one_error_line(case, tmp_path, folder, capsys):
     args, expected = _cases(tmp_path, folder)[case]
     code, err = _run(args, capsys)
     assert code == 2 and len(err.splitlines()) == 1 and expected in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize(
+    ("image", "message"),
+    [
+        (np.zeros((48, 64, 3), np.float32), "float32 \\(scale it to 0-255"),
+        (np.zeros((3, 48, 64), np.uint8), "shape \\(3, 48, 64\\)"),
+        (np.zeros((48, 64, 3), np.uint16), "uint16"),
+        (np.zeros((0, 64, 3), np.uint8), "empty"),
+        (None, "got NoneType"),
+        ([[0, 1]], "got list"),
+    ],
+)
+def test_pipeline_step_refuses_an_image_it_cannot_read_in_one_error(image, message):
+    from sctmot.errors import SctmotError
+    from sctmot.pipeline import Pipeline, PipelineConfig
+    from sctmot.tracking import TrackerConfig
+
+    pipe = Pipeline(PipelineConfig(tracker=TrackerConfig(predictor="cv"), appearance=None, backend="torch"))
+    with pytest.raises(SctmotError, match=f"frame 1: .*{message}"):
+        pipe.step(image)
+    with pytest.raises(SctmotError, match="frame number 'a'"):
+        pipe.step(np.zeros((48, 64, 3), np.uint8), frame="a")
+
+
+def test_pipeline_step_converts_grey_and_bgra_frames():
+    from sctmot.pipeline import Pipeline, PipelineConfig
+    from sctmot.tracking import TrackerConfig
+
+    pipe = Pipeline(PipelineConfig(tracker=TrackerConfig(predictor="cv"), appearance=None, backend="torch"))
+    for shape in [(48, 64), (48, 64, 1), (48, 64, 4)]:
+        image = np.full(shape, 90, np.uint8)
+        pipe.reset()
+        assert pipe.step(image).frame == 1

@@ -381,3 +381,10 @@ def test_train_detector_refuses_a_device_it_cannot_use(device, image_root, tmp_p
     out = tmp_path / "w.safetensors"
     assert run_cli(["train", "detector", "--data", str(image_root), "--out", str(out), "--device", device]) == 2
     assert "--device" in one_error_line(capsys)
+
+
+def test_an_assoc_control_that_trains_nothing_is_an_error(image_root, tmp_path, capsys):
+    out = tmp_path / "w.safetensors"
+    args = ["train", "assoc", "--data", str(image_root), "--out", str(out), "--threads", "1", "--no-embeddings"]
+    assert run_cli(args + ["--epochs", "1"]) == 2  # refused with the config, before any weights are read
+    assert "trains nothing" in one_error_line(capsys)

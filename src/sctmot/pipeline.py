@@ -270,8 +270,10 @@ class Pipeline:
         self._size: tuple[int, int] | None = None if image_size is None else tuple(image_size)
 
     def step(self, image: np.ndarray, frame: int | None = None) -> FrameTracks:
-        """Detect and track one ``(H, W, 3)`` uint8 BGR frame; ``frame`` defaults to the previous one + 1."""
-        frame = self.frame + 1 if frame is None else int(frame)
+        """Detect and track one ``(H, W, 3)`` uint8 BGR frame (grey ``(H, W)`` / ``(H, W, 1)`` and BGRA are
+        converted); ``frame`` defaults to the previous one + 1."""
+        frame = self.frame + 1 if frame is None else _frame_number(frame)
+        image = as_bgr(image, frame)
         self._check_size(image, frame)
         self._compensate(image)
         priors = self._priors(self._size) if self.detector.uses_priors else None
@@ -323,7 +325,7 @@ class Pipeline:
                 f, image = next(it)
             except StopIteration:
                 return None
-            f = last_frame + 1 if f is None else int(f)
+            f = last_frame + 1 if f is None else _frame_number(f)
             if last_image is not None and np.may_share_memory(image, last_image):
                 raise SctmotError(
                     f"frame {f}: the source handed back the previous frame's image buffer; the pipeline detects "
@@ -331,6 +333,7 @@ class Pipeline:
                     "overlap: false)"
                 )
             last_frame, last_image = f, image
+            image = as_bgr(image, f)
             # the caller's mode (entering inference_mode(False) would turn grad mode on)
             mode = torch.inference_mode() if inference else torch.set_grad_enabled(grad)
             with mode, self._detecting:
@@ -503,6 +506,41 @@ def _counting(source: Iterable[tuple[int, np.ndarray]], bar) -> Iterable[tuple[i
     for item in source:
         yield item
         bar.update(1)
+
+
+def as_bgr(image: Any, frame: int) -> np.ndarray:
+    """``image`` as the ``(H, W, 3)`` uint8 BGR array the detector takes: grey ``(H, W)`` or ``(H, W, 1)`` and BGRA
+    ``(H, W, 4)`` are converted; anything else is one error naming the frame (a float image is not guessed at).
+
+    Example:
+        >>> as_bgr(np.zeros((4, 6), np.uint8), 1).shape
+        (4, 6, 3)
+    """
+    import cv2
+
+    if not isinstance(image, np.ndarray):
+        raise SctmotError(f"frame {frame}: expected an image array (H, W, 3) uint8 BGR, got {type(image).__name__}")
+    if image.dtype != np.uint8 or image.ndim not in (2, 3) or (image.ndim == 3 and image.shape[2] not in (1, 3, 4)):
+        raise SctmotError(
+            f"frame {frame}: expected an (H, W, 3) uint8 BGR image (or grey, or BGRA), got shape {image.shape} "
+            f"{image.dtype}" + (" (scale it to 0-255 and convert to uint8)" if image.dtype.kind == "f" else "")
+        )
+    if min(image.shape[:2]) < 1:
+        raise SctmotError(f"frame {frame}: the image is empty, shape {image.shape}")
+    if image.ndim == 2 or image.shape[2] == 1:
+        return cv2.cvtColor(image.reshape(image.shape[:2]), cv2.COLOR_GRAY2BGR)
+    return cv2.cvtColor(image, cv2.COLOR_BGRA2BGR) if image.shape[2] == 4 else image
+
+
+def _frame_number(frame: Any) -> int:
+    """A frame number given to :meth:`Pipeline.step` (an int, or text or a float that is one), else one error."""
+    try:
+        n = int(frame)
+    except (TypeError, ValueError):
+        raise SctmotError(f"frame number {frame!r}: expected a whole number") from None
+    if n < 1 or n != float(frame):
+        raise SctmotError(f"frame number {frame!r}: expected a whole number >= 1")
+    return n
 
 
 def resolve_sources(items: Iterable[str | Path]) -> list[tuple[str, FrameSource]]:

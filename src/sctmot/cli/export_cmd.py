@@ -36,6 +36,12 @@ def export_onnx(weights: str, out: Path, input_size: tuple[int, int] | None, fp1
 
     Example: sctmot export onnx --weights smtp --out runs/export/smtp.onnx
     """
+    from sctmot.errors import SctmotError
     from sctmot.export.onnx import export_onnx as write
+    from sctmot.io.weights import resolve_weights
 
+    if out.suffix.lower() != ".onnx":
+        raise click.BadParameter(f"{out}: an ONNX file is named *.onnx", param_hint="--out")
+    if out.resolve() == resolve_weights(weights).resolve():  # (a .onnx --weights is refused by its reader)
+        raise SctmotError(f"--out {out}: is the --weights file itself")
     click.echo(f"wrote {write(weights, out, input_size, fp16)}")

@@ -131,7 +131,21 @@ def output_file(ctx: click.Context, param: click.Parameter, value: Path | None) 
     the command line is read, before any work (:func:`~sctmot.io.report.check_output_file`)."""
     from sctmot.io.report import check_output_file
 
-    return None if value is None else check_output_file(value, max(param.opts, key=len))
+    if value is None:
+        return None
+    flag = max(param.opts, key=len)
+    path = check_output_file(value, flag)
+    if flag == "--json" and path.is_file() and not _looks_like_json(path):
+        raise click.BadParameter(f"{path} exists and is no JSON report (an input file?); write the report elsewhere",
+                                 ctx, param)  # fmt: skip
+    return path
+
+
+def _looks_like_json(path: Path) -> bool:
+    """Whether ``path`` is empty or starts like a JSON document (what a report being replaced looks like)."""
+    with path.open("rb") as fh:
+        head = fh.read(64).lstrip(b"\xef\xbb\xbf \t\r\n")
+    return not head or head[:1] in (b"{", b"[")
 
 
 #: What a plot can be saved as (matplotlib's raster and vector formats).

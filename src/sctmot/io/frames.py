@@ -349,8 +349,13 @@ def unletterbox_boxes(boxes_xyxy: np.ndarray, scale: float, pad: tuple[int, int]
     return (np.asarray(boxes_xyxy, dtype=np.float64) - offset) / scale
 
 
+#: The largest frame or network-input side any size option takes (pixels).
+MAX_SIDE = 16384
+
+
 def parse_size(text: str, flag: str = "--size", multiple: int = 2, minimum: int = 32) -> tuple[int, int]:
-    """``"640x384"`` -> ``(640, 384)``; both sides must be multiples of ``multiple`` and at least ``minimum``.
+    """``"640x384"`` -> ``(640, 384)``; both sides must be multiples of ``multiple``, at least ``minimum`` and at
+    most :data:`MAX_SIDE`.
 
     Example:
         >>> parse_size("704x416", "--input", multiple=32)
@@ -360,6 +365,8 @@ def parse_size(text: str, flag: str = "--size", multiple: int = 2, minimum: int 
         w, h = (int(v) for v in text.lower().split("x"))
     except ValueError:
         raise SctmotError(f"{flag} {text!r}: expected WIDTHxHEIGHT, e.g. 640x384") from None
-    if w < minimum or h < minimum or w % multiple or h % multiple:
-        raise SctmotError(f"{flag} {text!r}: width and height must be multiples of {multiple} and >= {minimum}")
+    if not (minimum <= w <= MAX_SIDE and minimum <= h <= MAX_SIDE) or w % multiple or h % multiple:
+        raise SctmotError(
+            f"{flag} {text!r}: width and height must be multiples of {multiple} from {minimum} to {MAX_SIDE}"
+        )
     return w, h

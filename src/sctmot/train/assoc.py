@@ -156,6 +156,11 @@ class TrainAssocConfig:
 
     def __post_init__(self) -> None:
         check_ranges(self, "train assoc config", self.RANGES)
+        if not self.use_embeddings and self.smtp_params == "embedding" and not self.train_appearance:
+            raise SctmotError(
+                "train assoc config: use_embeddings false with smtp_params embedding trains nothing (only the maps "
+                "from E train, and E = 0); that control is the initial SMTP itself, or use smtp_params all"
+            )
         check_pairs(self, "train assoc config", ["zoom"])
 
 
