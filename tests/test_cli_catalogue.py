@@ -571,3 +571,17 @@ def test_opencv_and_ffmpeg_print_nothing_beside_the_error_line(tmp_path):
     assert run.returncode == 2 and run.stderr.strip().splitlines() == [
         f"error: {video}: cannot open video (corrupt or unsupported format)"
     ], run.stderr
+
+
+def test_an_error_inside_a_progress_bar_is_a_line_of_its_own(tmp_path, capsys):
+    """The bar is closed first: the error is not the tail of the bar's line."""
+    import shutil
+
+    from sctmot.sim import simulate_dataset
+    from test_pipeline_bad_input import _run
+
+    seq = simulate_dataset(tmp_path / "d", preset="mini", seed=1, sequences=1, frames=6)[0]
+    (seq / "gt" / "gt.txt").write_text("{\n")  # read once the crop bar has started
+    code, err = _run(["eval-appearance", "--data", str(tmp_path / "d"), "--clips", "2", "--clip", "4"], capsys)
+    shutil.rmtree(tmp_path / "d")
+    assert code == 2 and err.splitlines()[-1].startswith("error: ") and "gt.txt:1" in err.splitlines()[-1], err

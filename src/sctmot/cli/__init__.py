@@ -106,6 +106,14 @@ cli.add_command(bench)
 OPENCV_QUIET = {"OPENCV_LOG_LEVEL": "OFF", "OPENCV_FFMPEG_LOGLEVEL": "-8"}
 
 
+def _close_bars() -> None:
+    """Close the progress bars still open (a run stopped by an error inside one), so the error is a line of its own
+    and not the tail of the bar's."""
+    tqdm = getattr(sys.modules.get("tqdm"), "tqdm", None)
+    for bar in list(getattr(tqdm, "_instances", ())):
+        bar.close()
+
+
 def _one_line_warning(message, category, filename, lineno, line=None) -> str:
     return f"warning: {message}\n"
 
@@ -123,6 +131,7 @@ def main(argv: list[str] | None = None) -> None:
     try:
         cli.main(args=argv, prog_name="sctmot", standalone_mode=False)
     except SctmotError as exc:
+        _close_bars()
         click.echo(f"error: {exc}", err=True)
         sys.exit(2)
     except click.exceptions.Abort:
