@@ -400,6 +400,7 @@ CASES: dict[str, tuple[str, str]] = {
         "bench pipeline --data {mini} --out {out} --trackers sctmot --json {out}",
         "--json",
     ),  # fmt: skip
+    "bench pipeline out inside the data": ("bench pipeline --data {mini} --out {mini}/run --trackers sctmot", "inside"),
     "bench pipeline gt-only": ("bench pipeline --data {gt} --out {out} --trackers sctmot --json {json}", "image"),
     # ---------------------------------------------------------------- bench appearance
     "bench appearance json is a folder": (

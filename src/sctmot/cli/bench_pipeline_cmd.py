@@ -14,6 +14,7 @@ from sctmot.cli.options import (
     split_option,
     with_appearance,
 )
+from sctmot.errors import SctmotError
 
 
 @click.command("pipeline")
@@ -58,6 +59,9 @@ def bench_pipeline(
 
     cfg = with_appearance(load_pipeline_config(config, parse_overrides(overrides, "--set")), appearance, no_appearance)
     cfg.check()
+    for root in (data, tune_on):
+        if root is not None and Path(root).resolve() in (Path(out).resolve(), *Path(out).resolve().parents):
+            raise SctmotError(f"--out {out}: is inside the dataset {root}; write the run elsewhere")
     check_output_dir(out)
     report = run_pipeline_bench(data, out, split, trackers, cfg, tune_on, tune_seqs)
     click.echo(report.format())
