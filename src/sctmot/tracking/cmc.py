@@ -42,12 +42,13 @@ Example:
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+from typing import ClassVar
 
 import cv2
 import numpy as np
 
+from sctmot.config import check_ranges
 from sctmot.errors import SctmotError
 
 __all__ = ["CMC_METHODS", "CMCConfig", "CameraMotion", "apply_affine"]
@@ -84,23 +85,22 @@ class CMCConfig:
     ecc_eps: float = 1e-4
     verify: bool = True
 
+    #: Intervals of the numeric fields (:func:`sctmot.config.check_ranges`; the ints not listed are >= 0:
+    #: ``max_corners`` 0 is OpenCV's "no limit").
+    RANGES: ClassVar[dict[str, str]] = {
+        "downscale": "[1, inf)",
+        "quality": "(0, 1)",
+        "box_margin": "[0, inf)",
+        "ransac_px": "(0, inf)",
+        "min_inliers": "[2, )",  # a similarity transform needs two points
+        "ecc_iterations": "[1, )",
+        "ecc_eps": "(0, inf)",
+    }
+
     def __post_init__(self) -> None:
         if self.method not in CMC_METHODS:
             raise SctmotError(f"cmc method must be one of {', '.join(CMC_METHODS)}, got {self.method!r}")
-        checks = [
-            ("downscale", self.downscale, 1 <= self.downscale < math.inf),
-            ("max_corners", self.max_corners, self.max_corners >= 0),  # 0: OpenCV's "no limit"
-            ("quality", self.quality, 0 < self.quality < 1),
-            ("min_distance", self.min_distance, self.min_distance >= 0),
-            ("box_margin", self.box_margin, 0 <= self.box_margin < math.inf),
-            ("ransac_px", self.ransac_px, 0 < self.ransac_px < math.inf),
-            ("min_inliers", self.min_inliers, self.min_inliers >= 2),  # a similarity transform needs two points
-            ("ecc_iterations", self.ecc_iterations, self.ecc_iterations >= 1),
-            ("ecc_eps", self.ecc_eps, 0 < self.ecc_eps < math.inf),
-        ]
-        for name, value, ok in checks:
-            if not ok:  # NaN fails every comparison
-                raise SctmotError(f"cmc {name} = {value} is out of range")
+        check_ranges(self, "cmc config", self.RANGES)
 
 
 _BLURS = (1.0, float(np.sqrt(3.0)))  # sigma 1, then 1 more by sqrt(3): sigma 2 in all
