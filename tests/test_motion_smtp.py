@@ -8,6 +8,7 @@ import torch
 from torch.nn import functional as F
 
 from _motion_helpers import tiny_smtp
+from sctmot.errors import SctmotError
 from sctmot.models.smtp import SMTP, CausalDilatedConv, motion_loss, nearest_neighbours, swarm_velocity_frame
 from sctmot.motion.geometry import anchor_forecast, first_differences, swarm_mean
 
@@ -235,7 +236,7 @@ def test_cv_gain_reproduces_a_held_frame():
 
 
 def test_unknown_decode_is_an_error():
-    with pytest.raises(ValueError, match="decode"):
+    with pytest.raises(SctmotError, match="decode"):
         SMTP(tiny_smtp(decode="mean"))
 
 

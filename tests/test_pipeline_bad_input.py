@@ -97,3 +97,43 @@ def test_pipeline_step_converts_grey_and_bgra_frames():
         image = np.full(shape, 90, np.uint8)
         pipe.reset()
         assert pipe.step(image).frame == 1
+
+
+@pytest.mark.parametrize(
+    ("build", "message"),
+    [
+        (lambda s: s.Pipeline("flight.mp4"), "config must be a PipelineConfig.*Pipeline\\(\\).run\\(SOURCE\\)"),
+        (lambda s: s.Pipeline(tracker=5), "tracker must be an SCTTracker"),
+        (lambda s: s.Pipeline(appearance=5), "appearance must be a branch with embed"),
+        (lambda s: s.SCTTracker(5), "SCTTracker\\(config=...\\) takes a TrackerConfig"),
+        (lambda s: s.SCTTracker(predictor="smtp"), "SCTTracker\\(predictor=...\\) takes a MotionPredictor"),
+    ],
+)
+def test_constructors_name_an_argument_of_the_wrong_type(build, message):
+    """``Pipeline(5)`` used to end in ``AttributeError: 'int' object has no attribute 'check'``."""
+    import sctmot
+
+    with pytest.raises(TypeError, match=message):
+        build(sctmot)
+
+
+def test_pipeline_takes_the_appearance_branch_by_name():
+    from sctmot import Pipeline, PipelineConfig, TrackerConfig
+
+    cfg = PipelineConfig(tracker=TrackerConfig(predictor="cv"), appearance=None, backend="torch")
+    pipe = Pipeline(cfg, appearance="appearance-synthswarm")
+    assert pipe.config.appearance == "appearance-synthswarm" and callable(pipe.appearance.embed)
+    assert cfg.appearance is None  # the caller's config is not changed
+
+
+def test_the_package_names_the_public_api_without_importing_torch():
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, sctmot; assert 'torch' not in sys.modules; "
+        "from sctmot import Pipeline, SCTTracker, TrackerConfig, load_detector, simulate_dataset; "
+        "assert set(sctmot.__all__) <= set(dir(sctmot)); print(Pipeline.__module__, SCTTracker.__module__)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.split() == ["sctmot.pipeline", "sctmot.tracking.tracker"]

@@ -73,11 +73,10 @@ def test_a_typo_in_a_yaml_is_an_error_naming_the_file_and_field(tmp_path):
 
 
 def test_a_typo_in_a_model_override_is_an_error():
-    from sctmot.train.motion import recipe_config, train_motion
+    from sctmot.train.motion import recipe_config
 
-    cfg = recipe_config(None, {"epochs": 1}, ["ancor=kalman"])
-    with pytest.raises(SctmotError, match="ancor"):
-        train_motion([], "unused.safetensors", cfg)
+    with pytest.raises(SctmotError, match="model: unknown field.*'ancor'"):  # with the recipe, before any data
+        recipe_config(None, {"epochs": 1}, ["ancor=kalman"])
 
 
 def test_a_value_unlike_the_field_is_an_error_naming_it():

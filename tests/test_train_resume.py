@@ -388,3 +388,38 @@ def test_an_assoc_control_that_trains_nothing_is_an_error(image_root, tmp_path, 
     args = ["train", "assoc", "--data", str(image_root), "--out", str(out), "--threads", "1", "--no-embeddings"]
     assert run_cli(args + ["--epochs", "1"]) == 2  # refused with the config, before any weights are read
     assert "trains nothing" in one_error_line(capsys)
+
+
+@pytest.mark.parametrize(
+    ("verb", "recipe", "expect"),
+    [
+        ("motion", "model:\n  heads: 0\n", "heads = 0"),
+        ("motion", "model:\n  f: 30\n", "must divide f = 30"),
+        ("motion", "model:\n  anchor: spline\n", "anchor = 'spline'"),
+        ("motion", "predictor: eqmotion\nmodel:\n  layers: 0\n", "layers = 0"),
+        ("detector", "model:\n  conf_thresh: 2.0\n", "conf_thresh = 2.0"),
+        ("appearance", "model:\n  parts: 0\n", "parts = 0"),
+        ("appearance", "model:\n  temperature: 0.0\n", "temperature = 0.0"),
+        ("appearance", "model:\n  widths: []\n", "widths"),
+        ("assoc", "smtp: ''\nmodel:\n  radius: -1.0\n", "radius = -1.0"),
+        ("assoc", "appearance: ''\napp_model:\n  dim: 0\n", "dim = 0"),
+        ("fusion", "fusion_kwargs:\n  heads: 0\n", "heads = 0"),
+        ("fusion", "fusion_kwargs:\n  window: -1\n", "window = -1"),
+        ("fusion", "fusion_kwargs:\n  heads: four\n", "must be an integer"),
+        ("fusion", "fusion_kwargs:\n  form: exact\n", "form = 'exact'"),
+        ("fusion", "fusion: ima\nfusion_kwargs:\n  support: .nan\n", "support = nan"),
+    ],
+)
+def test_model_settings_out_of_range_in_a_recipe_are_one_error_line(
+    verb, recipe, expect, swarm_root, image_root, tmp_path, capsys
+):
+    """A recipe's model section (SMTP, EqMotion, detector, appearance branch, fusion module) is range-checked with
+    the recipe: ``heads: 0`` used to end in a ZeroDivisionError, ``temperature: 0`` trained NaN."""
+    path = tmp_path / "recipe.yaml"
+    path.write_text(recipe)
+    out = tmp_path / "w.safetensors"
+    root = swarm_root if verb == "motion" else image_root
+    args = ["train", verb, "--data", str(root), "--out", str(out), "--threads", "1", "--config", str(path)]
+    assert run_cli(args) == 2
+    assert expect in one_error_line(capsys)
+    assert not out.exists() and not ckpt_of(out).exists()

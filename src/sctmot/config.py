@@ -88,17 +88,36 @@ def check_ranges(cfg: Any, source: str, ranges: typing.Mapping[str, str]) -> Non
         sctmot.errors.SctmotError: train config: lr = -1.0 is out of range (0, inf)
     """
     for f in dataclasses.fields(cfg):
-        value = getattr(cfg, f.name)
-        values = value if isinstance(value, tuple) else (value,)
-        if not values or not all(isinstance(v, numbers.Real) and not isinstance(v, bool) for v in values):
-            continue
-        spec = ranges.get(f.name)
-        for v in values:
-            whole = isinstance(v, numbers.Integral)
-            ok = _in_interval(float(v), spec) if spec else (v >= 0 if whole else math.isfinite(v))
-            if not ok:
-                shown = spec or ("[0, )" if whole else "finite")
-                raise SctmotError(f"{source}: {f.name} = {value} is out of range {shown}")
+        check_value(source, f.name, getattr(cfg, f.name), ranges.get(f.name))
+
+
+def check_value(source: str, name: str, value: Any, spec: str | None = None) -> None:
+    """:func:`check_ranges` for one value (a number or a tuple of numbers; anything else passes): in ``spec``'s
+    interval, or without one finite (a float) or >= 0 (an int). For settings passed as keywords (a fusion module's).
+
+    Example:
+        >>> check_value("fusion 'tgstff'", "heads", 0, "[1, )")
+        Traceback (most recent call last):
+        ...
+        sctmot.errors.SctmotError: fusion 'tgstff': heads = 0 is out of range [1, )
+    """
+    values = value if isinstance(value, tuple) else (value,)
+    if not values or not all(isinstance(v, numbers.Real) and not isinstance(v, bool) for v in values):
+        return
+    for v in values:
+        whole = isinstance(v, numbers.Integral)
+        ok = _in_interval(float(v), spec) if spec else (v >= 0 if whole else math.isfinite(v))
+        if not ok:
+            shown = spec or ("[0, )" if whole else "finite")
+            raise SctmotError(f"{source}: {name} = {value} is out of range {shown}")
+
+
+def check_choices(cfg: Any, source: str, choices: typing.Mapping[str, typing.Iterable[Any]]) -> None:
+    """One error for the first field of dataclass ``cfg`` named in ``choices`` whose value is not one of them."""
+    for name, allowed in choices.items():
+        value, allowed = getattr(cfg, name), list(allowed)
+        if value not in allowed:
+            raise SctmotError(f"{source}: {name} = {value!r} must be one of {allowed}")
 
 
 def check_pairs(cfg: Any, source: str, names: typing.Iterable[str]) -> None:

@@ -25,6 +25,7 @@ Example:
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import threading
 from collections.abc import Callable, Iterable, Iterator
@@ -213,7 +214,8 @@ class Pipeline:
             scores)`` (see :mod:`sctmot.detectors`).
         tracker: an already built tracker (overrides ``config.tracker``).
         appearance: an appearance branch to use instead of ``config.appearance``
-            (:class:`~sctmot.models.appearance.AppearanceBranch`).
+            (:class:`~sctmot.models.appearance.AppearanceBranch` or anything with its ``embed``), or the name or
+            path of its weights.
 
     Example (three lines, bundled weights)::
 
@@ -234,7 +236,16 @@ class Pipeline:
         from sctmot.detectors import OnnxDetector, build_detector, detector_kind
         from sctmot.export import runtime
 
-        self.config = c = (config or PipelineConfig()).check()
+        _expect(config, PipelineConfig, "config", "a PipelineConfig (load_pipeline_config(YAML) reads one)")
+        _expect(tracker, SCTTracker, "tracker", "an SCTTracker")
+        named = isinstance(appearance, str | Path)  # weights by path or bundled name, like config.appearance
+        if not named and appearance is not None and not callable(getattr(appearance, "embed", None)):
+            raise TypeError(f"appearance must be a branch with embed() or its weights' name or path, "
+                            f"got {type(appearance).__name__}")  # fmt: skip
+        config = config or PipelineConfig()
+        if named:
+            config, appearance = dataclasses.replace(config, appearance=str(appearance)), None
+        self.config = c = config.check()
         if c.threads:
             torch.set_num_threads(c.threads)
         onnx = runtime.uses_onnx(c.backend)
@@ -410,6 +421,14 @@ class Pipeline:
         self.roi_history.record(tracks[seen, 4].astype(np.int64), lb.to_input(tracks[seen, :4]))
         bank = self.tracker.bank
         self.roi_history.keep_only(bank.ids if bank is not None else np.zeros(0, np.int64))
+
+
+def _expect(value: Any, kind: type, name: str, what: str) -> None:
+    """A ``TypeError`` naming argument ``name`` of a constructor when ``value`` is neither ``None`` nor a ``kind``
+    (``Pipeline("flight.mp4")`` is a config mistaken for a source: ``run`` takes the source)."""
+    if value is not None and not isinstance(value, kind):
+        hint = "; the source goes to run(): Pipeline().run(SOURCE)" if name == "config" else ""
+        raise TypeError(f"{name} must be {what} or None, got {type(value).__name__} {value!r:.60}{hint}")
 
 
 def load_branch(weights: str | Path | None) -> Any:

@@ -18,9 +18,12 @@ from sctmot.cli.options import check_train_device, check_train_output, split_opt
 @split_option("Named split applied to every root (uavswarm-train keeps the validation sequences out).")
 @click.option(
     "--preset",
+    "--config",
+    "preset",
     default="nano",
     show_default=True,
-    help="nano | tiny | s (configs/detector-<name>.yaml) or a YAML file with model:/train: sections.",
+    help="nano | tiny | s (configs/detector-<name>.yaml) or a YAML file with model:/train: sections "
+    "(--config: the other trainers' name for it).",
 )
 @click.option("--out", required=True, type=click.Path(path_type=Path), help="Output weights (.safetensors).")
 @click.option("--iters", type=click.IntRange(min=1), default=None, help="Override the preset's step count.")

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import ClassVar
 
 import cv2
 import numpy as np
@@ -39,7 +40,8 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from sctmot.config import from_dict
+from sctmot.config import check_ranges, from_dict
+from sctmot.errors import SctmotError
 from sctmot.io.weights import load_weights
 from sctmot.models.threads import intra_op_threads
 from sctmot.registry import Registry
@@ -78,6 +80,25 @@ class AppearanceConfig:
     posture_temperature: float = 0.1
     temperature: float = 0.1
 
+    #: Intervals of the numeric fields (:func:`sctmot.config.check_ranges`; other ints >= 0, floats finite).
+    RANGES: ClassVar[dict[str, str]] = {
+        "crop": "[8, )",
+        "context": "(0, inf)",
+        "min_box": "[0, inf)",
+        "stem_stride": "[1, )",
+        "widths": "[1, )",
+        "parts": "[1, )",
+        "dim": "[1, )",
+        "window": "[1, )",
+        "posture_temperature": "(0, inf)",
+        "temperature": "(0, inf)",
+    }
+
+    def __post_init__(self) -> None:
+        if not self.widths:
+            raise SctmotError("appearance config: widths must name at least one stage's channels")
+        check_ranges(self, "appearance config", self.RANGES)
+
 
 @APPEARANCES.register("homa")
 class AppearanceBranch(nn.Module):
@@ -95,8 +116,6 @@ class AppearanceBranch(nn.Module):
         super().__init__()
         self.threads = 1
         self.config = c = config or AppearanceConfig()
-        if c.crop < 8 or c.parts < 1 or c.dim < 1 or not c.widths:
-            raise ValueError(f"appearance config: need crop >= 8, parts >= 1, dim >= 1, widths; got {c}")
         from torchvision.models.resnet import BasicBlock  # here: the onnxruntime back-end runs without torchvision
 
         w0 = c.widths[0]

@@ -35,10 +35,12 @@ Example:
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import torch
 from torch import nn
 
+from sctmot.config import check_choices, check_ranges
 from sctmot.motion.geometry import Forecaster, anchor_displacement, first_differences
 
 
@@ -56,6 +58,24 @@ class EqMotionConfig:
     vel_scale: float = 100.0
     disp_scale: float = 20.0
     anchor: str = "cv"
+
+    #: Intervals of the numeric fields (:func:`sctmot.config.check_ranges`; other ints >= 0, floats finite).
+    RANGES: ClassVar[dict[str, str]] = {
+        "history": "[1, )",
+        "horizon": "[1, )",
+        "channels": "[1, )",
+        "hidden": "[1, )",
+        "layers": "[1, )",
+        "edge_types": "[1, )",
+        "pos_scale": "(0, inf)",
+        "vel_scale": "(0, inf)",
+        "disp_scale": "(0, inf)",
+    }
+    CHOICES: ClassVar[dict[str, tuple[str, ...]]] = {"anchor": ("cv", "kalman", "last")}
+
+    def __post_init__(self) -> None:
+        check_ranges(self, "eqmotion config", self.RANGES)
+        check_choices(self, "eqmotion config", self.CHOICES)
 
 
 def safe_norm(x: torch.Tensor, dim: int = -1) -> torch.Tensor:

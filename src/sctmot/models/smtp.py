@@ -81,12 +81,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import torch
 from torch import nn
 from torch.nn import functional as F
 
+from sctmot.config import check_choices, check_ranges
+from sctmot.errors import SctmotError
 from sctmot.motion.geometry import Forecaster, anchor_displacement, first_differences, mean_velocity, swarm_mean
 
 
@@ -115,6 +117,34 @@ class SMTPConfig:
     decode: str = "flatten"
     swarm_frame: str = "velocity"
     speed_floor: float = 0.002
+
+    #: Intervals of the numeric fields (:func:`sctmot.config.check_ranges`; other ints >= 0, floats finite).
+    RANGES: ClassVar[dict[str, str]] = {
+        "history": "[1, )",
+        "horizon": "[1, )",
+        "f": "[1, )",
+        "heads": "[1, )",
+        "kernel": "[1, )",
+        "dilation": "[1, )",
+        "d_out": "[1, )",
+        "decoder_hidden": "[1, )",
+        "radius": "(0, inf)",
+        "pos_scale": "(0, inf)",
+        "vel_scale": "(0, inf)",
+        "disp_scale": "(0, inf)",
+        "speed_floor": "(0, inf)",
+    }
+    CHOICES: ClassVar[dict[str, tuple[str, ...]]] = {
+        "anchor": ("kalman", "cv", "cv-gain", "last"),
+        "decode": ("flatten", "last"),
+        "swarm_frame": ("velocity", "first", "image"),
+    }
+
+    def __post_init__(self) -> None:
+        check_ranges(self, "smtp config", self.RANGES)
+        check_choices(self, "smtp config", self.CHOICES)
+        if self.f % self.heads:
+            raise SctmotError(f"smtp config: heads = {self.heads} must divide f = {self.f}")
 
 
 def swarm_velocity_frame(pos: torch.Tensor, mask: torch.Tensor, floor: float) -> tuple[torch.Tensor, torch.Tensor]:
@@ -314,10 +344,6 @@ class SMTP(Forecaster):
     def __init__(self, config: SMTPConfig | None = None) -> None:
         super().__init__()
         c = self.config = config or SMTPConfig()
-        if c.swarm_frame not in ("velocity", "first", "image"):
-            raise ValueError(f"swarm_frame must be 'velocity', 'first' or 'image', got {c.swarm_frame!r}")
-        if c.decode not in ("last", "flatten"):
-            raise ValueError(f"decode must be 'last' or 'flatten', got {c.decode!r}")
         f = c.f
         # Eq. 2
         self.w_c = nn.Linear(2, f)

@@ -253,6 +253,9 @@ class SCTTracker:
         image_size: tuple[int, int] | None = None,
         predictor: MotionPredictor | None = None,
     ) -> None:
+        for value, kind, name in ((config, TrackerConfig, "config"), (predictor, MotionPredictor, "predictor")):
+            if value is not None and not isinstance(value, kind):
+                raise TypeError(f"SCTTracker({name}=...) takes a {kind.__name__} or None, got {type(value).__name__}")
         self.config = config or TrackerConfig()
         c = self.config.check()
         if predictor is None:

@@ -35,7 +35,6 @@ import numpy as np
 import torch
 
 from sctmot.config import check_ranges, from_dict, load_config, to_dict, with_overrides
-from sctmot.errors import SctmotError
 from sctmot.eval.association import clip_parts, crop_sequences, evaluate_top1, validation_clips
 from sctmot.io.mot import Sequence, discover_sequences  # noqa: F401  (doctest)
 from sctmot.io.weights import save_weights
@@ -108,6 +107,11 @@ class TrainAppearanceConfig:
 
     def __post_init__(self) -> None:
         check_ranges(self, "train appearance config", self.RANGES)
+        self.model_config()  # the branch's settings, checked with the recipe
+
+    def model_config(self) -> AppearanceConfig:
+        """The :class:`~sctmot.models.appearance.AppearanceConfig` of the branch trained (``model``, T' = ``clip``)."""
+        return from_dict(AppearanceConfig, {**self.model, "window": self.clip}, "train appearance config: model")
 
 
 def recipe_config(recipe: str | Path | None, fields: dict[str, Any] | None = None) -> TrainAppearanceConfig:
@@ -144,11 +148,9 @@ def train_appearance(
 
     cfg = cfg or TrainAppearanceConfig()
     say = log or (lambda _msg: None)
-    if cfg.clip < 2 or cfg.max_ids < 1 or cfg.clips_per_step < 1 or cfg.steps_per_epoch < 1:
-        raise SctmotError(f"train appearance: need clip >= 2, max_ids >= 1, clips_per_step >= 1; got {cfg}")
     if cfg.threads:
         torch.set_num_threads(cfg.threads)
-    model_cfg = from_dict(AppearanceConfig, {**cfg.model, "window": cfg.clip}, "model")
+    model_cfg = cfg.model_config()
     torch.manual_seed(cfg.seed)
     model: AppearanceBranch = APPEARANCES.build("homa", model_cfg)
     out = Path(out)

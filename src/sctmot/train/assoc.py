@@ -162,6 +162,14 @@ class TrainAssocConfig:
                 "from E train, and E = 0); that control is the initial SMTP itself, or use smtp_params all"
             )
         check_pairs(self, "train assoc config", ["zoom"])
+        if not self.appearance:
+            self.app_config()
+        if not self.smtp:  # a loaded SMTP's overrides are checked with its stored config when it is read
+            from_dict(SMTPConfig, self.model, "train assoc config: model")
+
+    def app_config(self) -> AppearanceConfig:
+        """The settings of a fresh appearance branch (``app_model``, T' = ``clip``)."""
+        return from_dict(AppearanceConfig, {**self.app_model, "window": self.clip}, "train assoc config: app_model")
 
 
 def recipe_config(recipe: str | Path | None, fields: dict[str, Any] | None = None) -> TrainAssocConfig:
@@ -257,7 +265,7 @@ def _initial_models(cfg: TrainAssocConfig) -> tuple[SMTP, AppearanceBranch, dict
     if cfg.appearance:
         branch = load_appearance(cfg.appearance, fuse=False)
     else:
-        branch = APPEARANCES.build("homa", from_dict(AppearanceConfig, {**cfg.app_model, "window": cfg.clip}, "app"))
+        branch = APPEARANCES.build("homa", cfg.app_config())
     want = branch.config.parts * branch.config.dim
     if cfg.smtp:
         smtp, info = _load_smtp(cfg.smtp, cfg.model)

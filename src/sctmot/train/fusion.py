@@ -65,7 +65,7 @@ from sctmot.models.detector import Letterbox
 from sctmot.models.detector.assign import SimOTAAssigner
 from sctmot.models.detector.loss import DetectionLoss
 from sctmot.models.detector.weights import load_detector, save_detector
-from sctmot.models.fusion import FUSIONS, TrackPriors
+from sctmot.models.fusion import FUSIONS, TrackPriors, check_fusion_kwargs
 from sctmot.models.fusion.tgstff import roi_features
 from sctmot.motion import MotionPredictor, build_predictor
 from sctmot.train.engine import (
@@ -152,6 +152,7 @@ class TrainFusionConfig:
 
     def __post_init__(self) -> None:
         check_ranges(self, "train fusion config", self.RANGES)
+        check_fusion_kwargs(self.fusion, self.fusion_kwargs)
 
 
 #: Non-finite steps in a row after which :func:`train_fusion` stops with an error (fewer are skipped).
@@ -365,8 +366,6 @@ def train_fusion(
 
     cfg = cfg or TrainFusionConfig()
     say = log or (lambda _msg: None)
-    if cfg.history < 1 or cfg.epochs < 1 or cfg.steps_per_epoch < 1 or cfg.batch_size < 1:
-        raise SctmotError(f"train fusion: need history, epochs, steps_per_epoch, batch_size >= 1; got {cfg}")
     if cfg.threads:
         torch.set_num_threads(cfg.threads)
     torch.manual_seed(cfg.seed)

@@ -121,6 +121,15 @@ class TrainMotionConfig:
     def __post_init__(self) -> None:
         check_ranges(self, "train motion config", self.RANGES)
         check_pairs(self, "train motion config", ["zoom"])
+        self.model_config()  # the model's settings, checked with the recipe
+
+    def model_config(self) -> Any:
+        """The config dataclass of the model trained (``predictor``'s, from ``model``, ``history``, ``horizon``)."""
+        spec = PREDICTORS.get(self.predictor)
+        if not isinstance(spec, LearnedModel):
+            raise SctmotError(f"predictor {self.predictor!r} is not a learned motion model; known: smtp, eqmotion")
+        fields = {**self.model, "history": self.history, "horizon": self.horizon}
+        return from_dict(spec.config, fields, "train motion config: model")
 
 
 def recipe_config(
@@ -444,9 +453,7 @@ def train_motion(
 
     cfg = cfg or TrainMotionConfig()
     spec = PREDICTORS.get(cfg.predictor)
-    if not isinstance(spec, LearnedModel):
-        raise SctmotError(f"predictor {cfg.predictor!r} is not a learned motion model; known: smtp, eqmotion")
-    model_cfg = from_dict(spec.config, {**cfg.model, "history": cfg.history, "horizon": cfg.horizon}, "model")
+    model_cfg = cfg.model_config()
     torch.manual_seed(cfg.seed)
     model = spec.build(model_cfg)
     out = Path(out)

@@ -15,12 +15,13 @@ Example:
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from typing import ClassVar
 
 import numpy as np
 import torch
 from torch import nn
 
-from sctmot.config import CONFIG_DIR, from_dict, load_yaml
+from sctmot.config import CONFIG_DIR, check_ranges, from_dict, load_yaml
 from sctmot.errors import SctmotError
 from sctmot.models.detector.backbone import CSPDarknet
 from sctmot.models.detector.blocks import BaseConv
@@ -60,6 +61,22 @@ class DetectorConfig:
     nms_iou: float = 0.1
     pre_nms: int = 1000
     max_det: int = 300
+
+    #: Intervals of the numeric fields (:func:`sctmot.config.check_ranges`; other ints >= 0, floats finite).
+    RANGES: ClassVar[dict[str, str]] = {
+        "depth": "(0, inf)",
+        "width": "(0, inf)",
+        "num_classes": "[1, )",
+        "input_size": "[32, )",
+        "strides": "[1, )",
+        "conf_thresh": "[0, 1]",
+        "nms_iou": "[0, 1]",
+        "pre_nms": "[1, )",
+        "max_det": "[1, )",
+    }
+
+    def __post_init__(self) -> None:
+        check_ranges(self, "detector config", self.RANGES)
 
     @classmethod
     def preset(cls, name: str, **overrides) -> DetectorConfig:

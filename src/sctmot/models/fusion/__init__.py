@@ -16,12 +16,17 @@ Example:
 
 from __future__ import annotations
 
+import inspect
+import numbers
 from dataclasses import dataclass
+from typing import Any, ClassVar
 
 import torch
 from torch import nn
 
-from sctmot.registry import Registry
+from sctmot.config import check_value
+from sctmot.errors import SctmotError
+from sctmot.registry import Registry, check_kwargs
 
 FUSIONS: Registry[type[nn.Module]] = Registry(
     "fusion", plugins=("sctmot.models.fusion.tgstff", "sctmot.models.fusion.ima")
@@ -56,6 +61,10 @@ class FusionModule(nn.Module):
     uses_priors: bool = True
     #: Whether it reads the tracklets' RoI histories (``priors.history``); the pipeline then records them.
     uses_history: bool = False
+    #: Intervals of its numeric settings (:func:`~sctmot.config.check_value`), checked by :func:`build_fusion`.
+    RANGES: ClassVar[dict[str, str]] = {}
+    #: The allowed values of its text settings.
+    CHOICES: ClassVar[dict[str, tuple[str, ...]]] = {}
 
     def __init__(self, channels: tuple[int, ...] = (), strides: tuple[int, ...] = (8, 16, 32)) -> None:
         super().__init__()
@@ -77,5 +86,47 @@ class IdentityFusion(FusionModule):
 
 
 def build_fusion(name: str, channels: tuple[int, ...], strides: tuple[int, ...] = (8, 16, 32), **kw) -> FusionModule:
-    """Build the fusion module registered as ``name`` for maps with ``channels`` per level."""
+    """Build the fusion module registered as ``name`` for maps with ``channels`` per level.
+
+    The settings ``kw`` (a recipe's ``fusion_kwargs``) are checked first: each must be a keyword of the module,
+    of its default's type (an int where the default is an int; a number where it is a float) and inside the
+    module's ``RANGES`` (other ints >= 0, other floats finite), so ``heads: 0`` is one error, not a
+    ZeroDivisionError inside the constructor.
+
+    Example:
+        >>> build_fusion("tgstff", (16,), (8,), heads=0)
+        Traceback (most recent call last):
+        ...
+        sctmot.errors.SctmotError: fusion 'tgstff': heads = 0 is out of range [1, )
+    """
+    check_fusion_kwargs(name, kw)
     return FUSIONS.build(name, channels=channels, strides=strides, **kw)
+
+
+def check_fusion_kwargs(name: str, kw: dict[str, Any]) -> None:
+    """The checks of :func:`build_fusion` on the settings ``kw`` of fusion ``name``, without building it."""
+    cls = FUSIONS.get(name)
+    what = f"fusion {name!r}"
+    check_kwargs(cls, kw, what)
+    params = inspect.signature(cls).parameters
+    for key, value in kw.items():
+        default = params[key].default
+        number = isinstance(value, numbers.Real) and not isinstance(value, bool)
+        if isinstance(default, bool):
+            ok = isinstance(value, bool)
+        elif isinstance(default, int):
+            ok = number and isinstance(value, numbers.Integral)
+        elif isinstance(default, float):
+            ok = number
+        elif isinstance(default, str):
+            ok = isinstance(value, str)
+        else:
+            ok = True
+        if not ok:
+            kinds = {"bool": "true or false", "int": "an integer", "float": "a number"}
+            kind = kinds.get(type(default).__name__, "text")
+            raise SctmotError(f"{what}: {key} = {value!r} must be {kind}")
+        check_value(what, key, value, cls.RANGES.get(key))
+        choices = cls.CHOICES.get(key)
+        if choices is not None and value not in choices:
+            raise SctmotError(f"{what}: {key} = {value!r} must be one of {list(choices)}")

@@ -25,6 +25,8 @@ Example:
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 import torch
 from torch import nn
 
@@ -55,6 +57,8 @@ class IMAFusion(FusionModule):
         support: Gaussian truncation radius in σ (as TG-STFF's).
         history: accepted for a common config with TG-STFF; IMA reads no RoI history.
     """
+
+    RANGES: ClassVar[dict[str, str]] = {"history": "[1, )", "support": "(0, inf)"}
 
     def __init__(
         self,

@@ -46,12 +46,14 @@ from __future__ import annotations
 
 import contextlib
 import math
+from typing import ClassVar
 
 import torch
 from torch import nn
 from torch.nn import functional as F
 from torch.nn.attention import SDPBackend, sdpa_kernel
 
+from sctmot.errors import SctmotError
 from sctmot.models.fusion import FUSIONS, FusionModule, TrackPriors
 
 __all__ = ["TGSTFF", "form_difference", "gaussian_weights", "roi_features"]
@@ -144,6 +146,8 @@ class TGSTFF(FusionModule):
     """
 
     uses_history = True
+    RANGES: ClassVar[dict[str, str]] = {"history": "[1, )", "heads": "[1, )", "support": "(0, inf)"}
+    CHOICES: ClassVar[dict[str, tuple[str, ...]]] = {"form": ("fast", "literal")}
 
     def __init__(
         self,
@@ -159,7 +163,7 @@ class TGSTFF(FusionModule):
         if form not in ("fast", "literal"):
             raise ValueError(f"TG-STFF form must be 'fast' or 'literal', got {form!r}")
         if any(c % heads for c in self.channels) or len(self.channels) != len(self.strides):
-            raise ValueError(f"TG-STFF: {heads} heads must divide every level's channels {self.channels}")
+            raise SctmotError(f"TG-STFF: {heads} heads must divide every level's channels {self.channels}")
         self.history, self.heads, self.support, self.form, self.window = history, heads, support, form, window
         self.levels = nn.ModuleList(_Level(c, history) for c in self.channels)
 
