@@ -150,6 +150,10 @@ def inputs(tmp_path_factory) -> dict[str, str]:
     p["j_latin"] = d / "j_latin.json"
     (d / "j_tuned_list.json").write_text('{"tuned": [1, 2]}\n')
     p["j_tuned_list"] = d / "j_tuned_list.json"
+    for key, text in {"j_no_tuned": "{}", "j_tuned_empty": '{"tuned": {}}', "j_tuned_other": '{"tuned": {"ocsort": {'
+                      '"params": {"det_thresh": 0.3}}}}'}.items():  # fmt: skip
+        (d / f"{key}.json").write_text(text + "\n")
+        p[key] = d / f"{key}.json"
     return {k: str(v) for k, v in p.items()}
 
 
@@ -195,6 +199,15 @@ CASES: dict[str, tuple[str, str]] = {
     "simulate preset not UTF-8": ("simulate --out {out}/s --preset {y_latin}", "y_latin.yaml"),
     "simulate replay missing": ("simulate --out {out}/s --replay {out}/nope", "no such directory"),
     "simulate replay huge gt": ("simulate --out {out}/s --replay {gt_huge}", "gt.txt:1"),
+    "simulate replay onto its own root": ("simulate --out {mini} --replay {mini}", "written over the replayed"),
+    "simulate replay onto its sequence": (
+        "simulate --out {mini} --replay {mini}/SynthSwarm-mini-001",
+        "written over the replayed",
+    ),
+    "simulate replay inside its sequence": (
+        "simulate --out {mini}/SynthSwarm-mini-001/x --replay {mini}",
+        "written over the replayed",
+    ),
     "simulate preset name escapes --out": ("simulate --out {out}/s --preset {y_sim_escape}", "name"),
     "simulate preset frames reversed": ("simulate --out {out}/s --preset {y_sim_frames}", "frames"),
     "simulate preset no UAVs": ("simulate --out {out}/s --preset {y_sim_uavs}", "n_uav"),
@@ -359,6 +372,18 @@ CASES: dict[str, tuple[str, str]] = {
     "forecast plot not an image": (FORECAST + " --plot {out}/p.txt", "--plot"),
     "forecast no predictor": ("forecast --gt {gt} --predictors ,", "--predictors"),
     "forecast predictor twice": ("forecast --gt {gt} --predictors cv,cv", "named twice"),
+    "bench backend tracker twice": (
+        "bench backend --gt {gt} --detections {det} --trackers sctmot+cv,bytetrack,sctmot+cv",
+        "'sctmot+cv' is named twice",
+    ),
+    "bench backend preset twice": (BACKEND + " --tune-on {gt} --tune-presets easy,easy", "'easy' is named twice"),
+    "bench detector preset twice": ("bench detector --preset nano,nano --iters 1", "'nano' is named twice"),
+    "track --split of an image folder": (
+        "track {mini}/SynthSwarm-mini-001/img1 --out {out} --split uavswarm-val",
+        "--split uavswarm-val",
+    ),
+    "track empty --out": ("track {seq} --out= --predictor cv", "--out': an empty path"),
+    "eval empty --gt": ("eval --gt= --results {res}", "--gt': an empty path"),
     "forecast plot-seq without plot": (FORECAST + " --plot-seq SYN-A", "--plot"),
     "forecast horizon 0": (FORECAST + " --horizon 0 --json {json}", "--horizon"),
     "forecast unknown predictor": ("forecast --gt {gt} --predictors nope --json {json}", "nope"),
@@ -393,6 +418,9 @@ CASES: dict[str, tuple[str, str]] = {
     "bench backend params-from missing": (BACKEND + " --params-from {out}/nope.json --json {json}", "nope.json"),
     "bench backend params-from not UTF-8": (BACKEND + " --params-from {j_latin} --json {json}", "j_latin.json"),
     "bench backend params-from tuned list": (BACKEND + " --params-from {j_tuned_list} --json {json}", "'tuned'"),
+    "bench backend params-from without tuned": (BACKEND + " --params-from {j_no_tuned}", "no 'tuned' table"),
+    "bench backend params-from tuned empty": (BACKEND + " --params-from {j_tuned_empty}", "'tuned' table is empty"),
+    "bench backend params-from other trackers": (BACKEND + " --params-from {j_tuned_other}", "settings of ocsort"),
     "bench backend tune-seqs 0": (BACKEND + " --tune-on {gt} --tune-seqs 0 --json {json}", "--tune-seqs"),
     # ---------------------------------------------------------------- bench pipeline
     "bench pipeline out is a file": ("bench pipeline --data {mini} --out {afile} --trackers sctmot", "afile"),

@@ -52,6 +52,23 @@ def test_track_writes_results_for_every_sequence(dataset, tmp_path, capsys):
         np.testing.assert_allclose(res.sorted().boxes, gt.sorted().boxes, atol=0.01)
 
 
+@pytest.mark.parametrize(
+    ("flags", "note"),
+    [
+        (["--cmc", "sparse", "--no-appearance"], "tracked without CMC, which"),
+        (["--cmc", "none", "--appearance", "appearance-synthswarm"], "tracked without appearance, which"),
+        (["--cmc", "none", "--no-appearance"], None),
+    ],
+)
+def test_track_says_when_sequences_without_frames_run_without_cmc_or_appearance(flags, note, dataset, tmp_path, capsys):
+    gt_root, det_dir, _ = dataset
+    args = ["track", "--seqs", str(gt_root), "--detections", str(det_dir), "--out", str(tmp_path / "r")]
+    assert run_cli([*args, "--predictor", "cv", *flags]) == 0
+    out = capsys.readouterr().out
+    assert ("note: 2 sequence(s) have no frames" in out) == (note is not None)
+    assert note is None or note in out
+
+
 def test_track_reads_seq_det_when_no_detections_given(dataset, tmp_path):
     gt_root, det_dir, _ = dataset
     for name in ("SYN-A", "SYN-B"):

@@ -112,6 +112,27 @@ def check_value(source: str, name: str, value: Any, spec: str | None = None) -> 
             raise SctmotError(f"{source}: {name} = {value} is out of range {shown}")
 
 
+def comma_names(text: str, flag: str, example: str, allow_empty: bool = False) -> list[str]:
+    """The names of a comma-separated option (blanks dropped); one error when there is none (unless
+    ``allow_empty``) or one is named twice (its rows would repeat, or a dict would silently keep one).
+
+    Example:
+        >>> comma_names("cv, kalman", "--predictors", "cv,kalman")
+        ['cv', 'kalman']
+        >>> comma_names("cv,cv", "--predictors", "cv,kalman")
+        Traceback (most recent call last):
+        ...
+        sctmot.errors.SctmotError: --predictors 'cv,cv': 'cv' is named twice
+    """
+    names = [n.strip() for n in str(text).split(",") if n.strip()]
+    if not names and not allow_empty:
+        raise SctmotError(f"{flag} {text!r}: name at least one (e.g. {example})")
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise SctmotError(f"{flag} {text!r}: {', '.join(map(repr, twice))} is named twice")
+    return names
+
+
 def check_choices(cfg: Any, source: str, choices: typing.Mapping[str, typing.Iterable[Any]]) -> None:
     """One error for the first field of dataclass ``cfg`` named in ``choices`` whose value is not one of them."""
     for name, allowed in choices.items():

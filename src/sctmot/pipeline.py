@@ -681,6 +681,10 @@ class TrackReport:
     public_frames: int = 0
     predictor: str = ""
     failed: list[tuple[str, str]] = field(default_factory=list)
+    #: Sequences tracked on detections without frames to read, and the configured parts that need them
+    #: (``CMC``, ``appearance``) which they therefore ran without.
+    frameless: int = 0
+    unused: tuple[str, ...] = ()
 
     def format(self) -> str:
         """The closing line(s) of ``sctmot track``."""
@@ -695,6 +699,9 @@ class TrackReport:
             lines.append(
                 f"tracked {self.public_sequences} sequence(s) on their detections, {self.public_frames} frames"
             )
+        if self.frameless and self.unused:
+            lines.append(f"note: {self.frameless} sequence(s) have no frames, so they were tracked without "
+                         f"{' and '.join(self.unused)}, which read the images")  # fmt: skip
         frames = sum(s.frames for s in self.live) + self.public_frames
         lines.append(f"tracked {len(self.live) + self.public_sequences} source(s), {frames} frames, "
                      f"predictor {self.predictor}; results in {self.out}"
@@ -742,6 +749,9 @@ def run_track(
     shared_predictor(cfg.tracker.predictor, cfg.tracker.weights)  # a bad predictor or weights file fails first
     seq_items = [Path(i) for i in items if Path(i).is_dir() and _is_mot(Path(i))]
     other = [i for i in items if Path(i) not in seq_items]
+    if split != "all" and not seq_items:
+        raise SctmotError(f"--split {split} selects MOT sequences by name; none of the sources is a sequence or a "
+                          f"root of them ({other[0]})")  # fmt: skip
     seqs: list[MotSequence] = [s for root in seq_items for s in select_split(discover_sequences(root), split)]
     if detections is not None:
         if other:
@@ -763,6 +773,9 @@ def run_track(
     onnx = runtime.uses_onnx(cfg.backend)  # after the inputs: a first use exports the branch (seconds)
     branch = runtime.onnx_appearance(cfg.appearance) if onnx else load_branch(cfg.appearance)
     report = TrackReport(out_dir, predictor=cfg.tracker.predictor)
+    report.frameless = sum(not s.has_images for s in public)
+    wanted = {"CMC": cfg.cmc is not None and cfg.cmc.method != "none", "appearance": branch is not None}
+    report.unused = tuple(k for k, on in wanted.items() if on)
     if workers > 1 or engine == "ray":
         if sources:  # the detector is checked here (and its ONNX export cached) before a worker starts
             Pipeline(cfg, appearance=branch)

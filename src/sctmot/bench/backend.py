@@ -35,6 +35,7 @@ import numpy as np
 
 from sctmot.bench import DEFAULT_TRACKERS
 from sctmot.bench.timer import Stopwatch
+from sctmot.config import comma_names
 from sctmot.detections.perturb import perturb_detections
 from sctmot.errors import SctmotError
 from sctmot.eval import METRIC_KEYS, evaluate_tables
@@ -79,16 +80,12 @@ class TrackerSpec:
 def parse_trackers(text: str) -> list[TrackerSpec]:
     """Specs from a comma-separated list such as ``sctmot,sctmot+kalman,bytetrack``."""
     specs = []
-    for item in (t.strip() for t in text.split(",")):
-        if not item:
-            continue
+    for item in comma_names(text, "--trackers", "sctmot,bytetrack"):
         name, _, predictor = item.partition("+")
         if name not in TRACKERS or (predictor and not TRACKERS.get(name).motion_swappable):
             swappable = [f"{n}+PREDICTOR" for n in TRACKERS.names() if TRACKERS.get(n).motion_swappable]
             raise SctmotError(f"unknown tracker {item!r}; known: {', '.join([*TRACKERS.names(), *swappable])}")
         specs.append(TrackerSpec(item, name, predictor or None))
-    if not specs:
-        raise SctmotError("--trackers is empty")
     return specs
 
 
@@ -411,11 +408,15 @@ def load_tuned(paths: Iterable[Path]) -> dict[str, dict[str, Any]]:
         if not Path(path).is_file():
             raise SctmotError(f"{path}: no such file")
         try:
-            found = json.loads(read_text_file(path)).get("tuned", {})
+            found = json.loads(read_text_file(path)).get("tuned")
         except (json.JSONDecodeError, AttributeError) as exc:
             raise SctmotError(f"{path}: not a bench backend JSON report ({exc})") from None
+        if found is None:
+            raise SctmotError(f"{path}: not a bench backend JSON report (it has no 'tuned' table)")
         if not isinstance(found, dict) or not all(isinstance(v, dict) for v in found.values()):
             raise SctmotError(f"{path}: not a bench backend JSON report ('tuned' is not a table of settings)")
+        if not found:
+            raise SctmotError(f"{path}: its 'tuned' table is empty (a report of a run with --tune-on holds one)")
         tuned.update(found)
     return tuned
 
@@ -463,6 +464,9 @@ def run_backend(
     factory = TrackerFactory(config, weights)
     search = tuned is None
     tuned = dict(tuned or {})
+    if not search and not {spec.name for spec in specs} & set(tuned):
+        raise SctmotError(f"--params-from holds tuned settings of {', '.join(sorted(tuned))}, none of which is "
+                          f"in --trackers {trackers}")  # fmt: skip
     tune_embeds: dict[float, SequenceEmbeddings] = {}
     if tune_on is not None and search:
         sets = None

@@ -24,7 +24,7 @@ import torch
 from torch.utils.flop_counter import FlopCounterMode
 
 from sctmot.bench.timer import median_time
-from sctmot.errors import SctmotError
+from sctmot.config import comma_names
 from sctmot.models.detector.model import Detector
 
 
@@ -131,9 +131,7 @@ def bench_models(
         models = {weights: load_detector(weights, input_size=input_size)}
     else:
         size = input_size or (640, 384)
-        names = [p.strip() for p in presets.split(",") if p.strip()]
-        if not names:
-            raise SctmotError(f"--preset {presets!r}: name at least one detector preset (nano, tiny, s)")
+        names = comma_names(presets, "--preset", "nano,tiny,s")
         models = {p: Detector(DetectorConfig.preset(p, input_size=size)) for p in names}
     frames = sample_frames(data, iters + 5) if data else None
     source = f"{len(frames)} frames of {data}" if frames else "a random frame"

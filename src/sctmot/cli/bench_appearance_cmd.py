@@ -6,11 +6,11 @@ from pathlib import Path
 
 import click
 
-from sctmot.cli.options import json_option
+from sctmot.cli.options import PathArg, json_option
 
 
 @click.command("appearance")
-@click.option("--data", required=True, type=click.Path(path_type=Path), help="MOT root with images to sample frames.")
+@click.option("--data", required=True, type=PathArg(path_type=Path), help="MOT root with images to sample frames.")
 @click.option("--frames", "n_frames", type=click.IntRange(min=1), default=8, show_default=True, help="Frames sampled.")
 @click.option("--detector", default=None, help="Detector weights (default: the bundled one).")
 @click.option("--appearance", default="appearance-synthswarm", show_default=True, help="Appearance weights.")

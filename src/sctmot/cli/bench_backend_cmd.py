@@ -14,15 +14,16 @@ from pathlib import Path
 import click
 
 from sctmot.bench import DEFAULT_TRACKERS
-from sctmot.cli.options import json_option, set_option, split_option
+from sctmot.cli.options import PathArg, json_option, set_option, split_option
+from sctmot.config import comma_names
 
 
 @click.command("backend")
-@click.option("--gt", "gt_root", required=True, type=click.Path(path_type=Path), help="Dataset root with gt.")
+@click.option("--gt", "gt_root", required=True, type=PathArg(path_type=Path), help="Dataset root with gt.")
 @click.option(
     "--detections",
     required=True,
-    type=click.Path(path_type=Path),
+    type=PathArg(path_type=Path),
     help="Folder of detection files DET/<SEQ>.txt (e.g. from sctmot perturb).",
 )
 @click.option("--trackers", default=DEFAULT_TRACKERS, show_default=True, help="Comma-separated tracker specs.")
@@ -38,7 +39,7 @@ from sctmot.cli.options import json_option, set_option, split_option
 )
 @click.option(
     "--tune-on",
-    type=click.Path(path_type=Path),
+    type=PathArg(path_type=Path),
     default=None,
     help="Training gt root: also add a tuned row per tracker (small grid search on its uavswarm-train split).",
 )
@@ -50,7 +51,7 @@ from sctmot.cli.options import json_option, set_option, split_option
 )
 @click.option(
     "--params-from",
-    type=click.Path(path_type=Path),
+    type=PathArg(path_type=Path),
     multiple=True,
     help="Reuse the tuned parameters stored in earlier --json files instead of tuning (repeatable; later wins).",
 )
@@ -105,8 +106,4 @@ def bench_backend(
 
 def _presets(text: str) -> list[str]:
     """``--tune-presets``: at least one perturb preset name (a tuning averaged over none would be NaN)."""
-    names = [p.strip() for p in text.split(",") if p.strip()]
-    if not names:
-        raise click.BadParameter(f"{text!r}: name at least one perturb preset (easy, medium, hard or a YAML)",
-                                 param_hint="--tune-presets")  # fmt: skip
-    return names
+    return comma_names(text, "--tune-presets", "easy,medium,hard or a YAML")

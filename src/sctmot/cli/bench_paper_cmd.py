@@ -6,11 +6,13 @@ from pathlib import Path
 
 import click
 
+from sctmot.cli.options import PathArg
+
 
 @click.command("paper")
-@click.option("--data", type=click.Path(path_type=Path), default=None,
+@click.option("--data", type=PathArg(path_type=Path), default=None,
               help="Root of the scored MOT sequences with images and gt (e.g. data/synthswarm/test).")  # fmt: skip
-@click.option("--out", required=True, type=click.Path(path_type=Path),
+@click.option("--out", required=True, type=PathArg(path_type=Path),
               help="Folder for the detections and the report: paper.json, paper.md, paper.png.")  # fmt: skip
 @click.option("--fusion", "fusion", multiple=True, metavar="NAME=WEIGHTS",
               help="A fused detector for Tables 5-6 (repeatable), e.g. tgstff=runs/tgstff.safetensors; default: "

@@ -8,6 +8,7 @@ import click
 
 from sctmot.bench import DEFAULT_TRACKERS
 from sctmot.cli.options import (
+    PathArg,
     appearance_options,
     json_option,
     set_option,
@@ -18,14 +19,14 @@ from sctmot.errors import SctmotError
 
 
 @click.command("pipeline")
-@click.option("--data", required=True, type=click.Path(path_type=Path),
+@click.option("--data", required=True, type=PathArg(path_type=Path),
               help="Root of the scored MOT sequences, with images and gt (e.g. data/synthswarm/test).")  # fmt: skip
-@click.option("--out", required=True, type=click.Path(path_type=Path), help="Folder for the detection files.")
+@click.option("--out", required=True, type=PathArg(path_type=Path), help="Folder for the detection files.")
 @click.option("--trackers", default=DEFAULT_TRACKERS, show_default=True, help="Comma-separated tracker specs.")
 @split_option("Named split of --data.")
 @click.option("--config", default=None, help="Pipeline or tracker YAML (detector and the sctmot rows' settings).")
 @set_option("the pipeline config")
-@click.option("--tune-on", type=click.Path(path_type=Path), default=None,
+@click.option("--tune-on", type=PathArg(path_type=Path), default=None,
               help="Root of training sequences with images: also a tuned row per tracker, searched on the "
               "detector's output there (never on the scored sequences).")  # fmt: skip
 @click.option("--tune-seqs", type=click.IntRange(min=1), default=8, show_default=True,

@@ -6,11 +6,13 @@ from pathlib import Path
 
 import click
 
+from sctmot.cli.options import PathArg
+
 
 @click.command("demo")
-@click.option("--out", type=click.Path(path_type=Path), default=Path("runs/demo"), show_default=True,
+@click.option("--out", type=PathArg(path_type=Path), default=Path("runs/demo"), show_default=True,
               help="Output folder (clip, results, video, metrics, contact sheet).")  # fmt: skip
-@click.option("--replay", type=click.Path(path_type=Path), default=None,
+@click.option("--replay", type=PathArg(path_type=Path), default=None,
               help="Render this ground-truth MOT sequence (or the first of a root) as the clip instead of a "
               "simulated swarm, e.g. ../shared/data/uavswarm/train/UAVSwarm-03.")  # fmt: skip
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True, help="Simulation seed.")

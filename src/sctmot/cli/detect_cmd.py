@@ -13,7 +13,7 @@ from pathlib import Path
 
 import click
 
-from sctmot.cli.options import FiniteFloat, dataset_root_option, input_size_option, split_option
+from sctmot.cli.options import FiniteFloat, PathArg, dataset_root_option, input_size_option, split_option
 from sctmot.pipeline import DEFAULT_DETECTOR
 
 
@@ -23,7 +23,7 @@ from sctmot.pipeline import DEFAULT_DETECTOR
     "seqs_root",
     "Dataset root (a folder of MOTChallenge sequence folders with img1/), or one sequence folder.",
 )
-@click.option("--out", required=True, type=click.Path(path_type=Path), help="Output folder; writes OUT/<SEQ>.txt.")
+@click.option("--out", required=True, type=PathArg(path_type=Path), help="Output folder; writes OUT/<SEQ>.txt.")
 @click.option(
     "--weights",
     default=None,

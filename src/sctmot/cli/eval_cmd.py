@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from sctmot.cli.options import dataset_root_option, output_file, split_option
+from sctmot.cli.options import PathArg, dataset_root_option, output_file, split_option
 from sctmot.errors import SctmotError
 
 
@@ -17,20 +17,20 @@ from sctmot.errors import SctmotError
     "--results",
     "results_dir",
     required=True,
-    type=click.Path(path_type=Path),
+    type=PathArg(path_type=Path),
     help="Folder of tracker results RES/<SEQ>.txt (frame,id,x,y,w,h,score,-1,-1,-1). A missing file scores as empty.",
 )
 @click.option(
     "--json",
     "json_out",
-    type=click.Path(path_type=Path),
+    type=PathArg(path_type=Path),
     callback=output_file,
     help="Also write the scores as JSON here.",
 )
 @click.option(
     "--switches",
     "switches_out",
-    type=click.Path(path_type=Path),
+    type=PathArg(path_type=Path),
     callback=output_file,
     help="Also write every identity switch (the IDSW column, one CSV row each: frame, gt id, the track before and "
     "after, and whether the new track jumped from another UAV, was new or returned) here.",

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from sctmot.cli.options import input_size_option, output_file
+from sctmot.cli.options import PathArg, input_size_option, output_file
 
 
 @click.group("export")
@@ -18,7 +18,7 @@ def export() -> None:
 @click.option("--weights", default="detector-nano-synthswarm", show_default=True,
               help="A .safetensors file or bundled name: a detector, SMTP/EqMotion or appearance-branch weights "
                    "file (the kind is read from the file).")  # fmt: skip
-@click.option("--out", required=True, type=click.Path(dir_okay=False, path_type=Path), callback=output_file,
+@click.option("--out", required=True, type=PathArg(dir_okay=False, path_type=Path), callback=output_file,
               help="The .onnx file.")  # fmt: skip
 @input_size_option("the weights' own; detectors only")
 @click.option("--fp16", is_flag=True, help="float16 weights and activations (float32 inputs and outputs), for GPU "

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from sctmot.cli.options import dataset_root_option, image_file, output_file, split_option
+from sctmot.cli.options import PathArg, dataset_root_option, image_file, output_file, split_option
 from sctmot.errors import SctmotError
 
 
@@ -35,13 +35,13 @@ from sctmot.errors import SctmotError
 @click.option(
     "--json",
     "json_out",
-    type=click.Path(path_type=Path),
+    type=PathArg(path_type=Path),
     callback=output_file,
     help="Write overall + per-sequence figures.",
 )
 @click.option(
     "--plot",
-    type=click.Path(path_type=Path),
+    type=PathArg(path_type=Path),
     callback=image_file,
     help="PNG with one frame's history, truth and forecasts.",
 )
@@ -68,16 +68,13 @@ def forecast(
 
     Example: sctmot forecast --gt ../shared/data/uavswarm/train --split uavswarm-val --json runs/forecast.json
     """
+    from sctmot.config import comma_names
     from sctmot.eval.forecast import evaluate_forecast, format_forecast
     from sctmot.io.report import write_json
     from sctmot.io.splits import discover_roots
     from sctmot.motion.specs import build_predictors, parse_weight_specs
 
-    names = [n.strip() for n in predictors.split(",") if n.strip()]
-    if not names and not weights:
-        raise SctmotError(f"--predictors {predictors!r}: name at least one predictor (e.g. cv,kalman,smtp)")
-    if len(set(names)) < len(names):
-        raise SctmotError(f"--predictors {predictors}: a predictor named twice (its rows would repeat)")
+    names = comma_names(predictors, "--predictors", "cv,kalman,smtp", allow_empty=bool(weights))
     if plot is None and (plot_seq is not None or plot_frame is not None):
         raise SctmotError("--plot-seq and --plot-frame choose what --plot draws; give --plot PNG too")
     preds = build_predictors(names, parse_weight_specs(weights), history, horizon)

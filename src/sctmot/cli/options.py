@@ -27,6 +27,16 @@ DATASET_ROOT_HELP = (
 )
 
 
+class PathArg(click.Path):
+    """``click.Path`` that refuses an empty value: ``--out ""`` is the current folder to ``pathlib`` and would
+    write there unasked."""
+
+    def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None) -> Any:
+        if isinstance(value, str) and not value.strip():
+            self.fail("an empty path; give a file or folder name ('.' for the current folder)", param, ctx)
+        return super().convert(value, param, ctx)
+
+
 def split_option(help: str = "Use only this named split of the sequences.") -> Callable:
     """``--split all|uavswarm-train|uavswarm-val`` (see :mod:`sctmot.io.splits`), default ``all``."""
     return click.option("--split", type=click.Choice(SPLITS), default="all", show_default=True, help=help)
@@ -34,7 +44,7 @@ def split_option(help: str = "Use only this named split of the sequences.") -> C
 
 def dataset_root_option(flag: str, dest: str, help: str = DATASET_ROOT_HELP) -> Callable:
     """A required dataset-root path option such as ``--gt`` or ``--seqs``, passed as ``dest``."""
-    return click.option(flag, dest, required=True, type=click.Path(path_type=Path), help=help)
+    return click.option(flag, dest, required=True, type=PathArg(path_type=Path), help=help)
 
 
 def _parse_input_size(ctx: click.Context, param: click.Parameter, value: str | None) -> tuple[int, int] | None:
@@ -161,7 +171,7 @@ def image_file(ctx: click.Context, param: click.Parameter, value: Path | None) -
 
 def json_option(help: str) -> Callable:
     """The ``--json`` option of a reporting verb (parameter ``json_out``), checked writable before any work."""
-    return click.option("--json", "json_out", type=click.Path(path_type=Path), default=None, callback=output_file,
+    return click.option("--json", "json_out", type=PathArg(path_type=Path), default=None, callback=output_file,
                         help=help)  # fmt: skip
 
 
@@ -214,7 +224,7 @@ def train_data_options(data_example: str, val_help: str, recipe: str, out_help: 
             click.option("--val", "val_data", default=None, help=val_help),
             split_option("Named split applied to every --data root."),
             click.option("--config", "recipe", default=None, help=recipe_help(config, bundled)),
-            click.option("--out", required=True, type=click.Path(path_type=Path), help=out_help),
+            click.option("--out", required=True, type=PathArg(path_type=Path), help=out_help),
             click.option("--threads", type=click.IntRange(1, 1024), default=2, show_default=True,
                          help="torch CPU threads."),
             click.option("--resume", is_flag=True, help="Continue from OUT.ckpt when it exists (after an "

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from sctmot.cli.options import dataset_root_option, split_option
+from sctmot.cli.options import PathArg, dataset_root_option, split_option
 
 
 @click.command("perturb")
@@ -15,7 +15,7 @@ from sctmot.cli.options import dataset_root_option, split_option
     "--out",
     "out_dir",
     required=True,
-    type=click.Path(path_type=Path),
+    type=PathArg(path_type=Path),
     help="Output folder; writes OUT/<SEQ>.txt as frame,-1,x,y,w,h,score,-1,-1,-1.",
 )
 @click.option("--seed", required=True, type=click.IntRange(min=0), help="Random seed (with the sequence name).")

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from sctmot.cli.options import split_option
+from sctmot.cli.options import PathArg, split_option
 from sctmot.errors import SctmotError
 
 
@@ -15,7 +15,7 @@ from sctmot.errors import SctmotError
     "--out",
     "out",
     required=True,
-    type=click.Path(file_okay=False, path_type=Path),
+    type=PathArg(file_okay=False, path_type=Path),
     help="Output root: OUT/SEQ (flat presets) or OUT/{train,val,test}/SEQ (presets with splits).",
 )
 @click.option(
@@ -42,7 +42,7 @@ from sctmot.errors import SctmotError
 @click.option(
     "--replay",
     "replay",
-    type=click.Path(path_type=Path),
+    type=PathArg(path_type=Path),
     default=None,
     help="Render the trajectories of an existing MOT gt root (e.g. UAVSwarm/train) instead: same "
     "frames, image sizes, boxes and ids; --preset/--sequences/--frames/--size are ignored.",
@@ -75,12 +75,14 @@ def simulate(
     if preview:
         check_output_file(out / "preview.png", "--preview")
     if replay is not None:
-        from sctmot.sim.replay import replay_dataset
+        from sctmot.sim.replay import check_replay_out, replay_dataset
 
         if not replay.exists():
             raise SctmotError(f"--replay {replay}: no such directory")
-        for seq in select_split(discover_sequences(replay), split):
+        seqs = select_split(discover_sequences(replay), split)
+        for seq in seqs:
             seq.load_gt()  # every gt file is checked before the first frame is drawn
+        check_replay_out(seqs, out)
         check_output_dir(out)
         written = replay_dataset(replay, out, seed=seed, split=split, progress=True)
     else:

@@ -16,6 +16,7 @@ import click
 
 from sctmot.cli.options import (
     FiniteFloat,
+    PathArg,
     appearance_options,
     input_size_option,
     set_option,
@@ -25,15 +26,15 @@ from sctmot.cli.options import (
 
 
 @click.command("track")
-@click.argument("sources", nargs=-1, type=click.Path(path_type=Path))
+@click.argument("sources", nargs=-1, type=PathArg(path_type=Path))
 @click.option(
     "--seqs",
     "seqs_root",
-    type=click.Path(path_type=Path),
+    type=PathArg(path_type=Path),
     default=None,
     help="A dataset root (folder of MOT sequences) or one sequence: the same as giving it as SOURCE.",
 )
-@click.option("--out", required=True, type=click.Path(path_type=Path), help="Output folder: OUT/<name>.txt (+ .mp4).")
+@click.option("--out", required=True, type=PathArg(path_type=Path), help="Output folder: OUT/<name>.txt (+ .mp4).")
 @click.option(
     "--detections",
     default=None,

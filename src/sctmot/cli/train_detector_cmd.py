@@ -8,7 +8,7 @@ from pathlib import Path
 
 import click
 
-from sctmot.cli.options import check_train_device, check_train_output, split_option
+from sctmot.cli.options import PathArg, check_train_device, check_train_output, split_option
 
 
 @click.command("detector")
@@ -25,7 +25,7 @@ from sctmot.cli.options import check_train_device, check_train_output, split_opt
     help="nano | tiny | s (configs/detector-<name>.yaml) or a YAML file with model:/train: sections "
     "(--config: the other trainers' name for it).",
 )
-@click.option("--out", required=True, type=click.Path(path_type=Path), help="Output weights (.safetensors).")
+@click.option("--out", required=True, type=PathArg(path_type=Path), help="Output weights (.safetensors).")
 @click.option("--iters", type=click.IntRange(min=1), default=None, help="Override the preset's step count.")
 @click.option("--batch-size", type=click.IntRange(min=1), default=None, help="Images per step per process.")
 @click.option("--lr", type=float, default=None, help="Override the preset's learning rate.")

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from sctmot.cli.options import check_train_output, command_line, recipe_field, recipe_help, split_option
+from sctmot.cli.options import PathArg, check_train_output, command_line, recipe_field, recipe_help, split_option
 
 RECIPE_HELP = recipe_help("TrainMotionConfig", "train-motion-smtp, train-motion-eqmotion")
 
@@ -24,9 +24,7 @@ RECIPE_HELP = recipe_help("TrainMotionConfig", "train-motion-smtp, train-motion-
 @click.option("--predictor", type=click.Choice(["smtp", "eqmotion"]), default=None, help="Model kind (recipe: smtp).")
 @recipe_field("--history", "T, history frames.", click.IntRange(min=2))
 @recipe_field("--horizon", "P, predicted frames.", click.IntRange(min=1))
-@click.option(
-    "--out", required=True, type=click.Path(path_type=Path), help="Output weights (.safetensors); best epoch."
-)
+@click.option("--out", required=True, type=PathArg(path_type=Path), help="Output weights (.safetensors); best epoch.")
 @recipe_field("--epochs", "Epochs.", click.IntRange(min=1))
 @recipe_field("--batch-size", "Window groups per step.", click.IntRange(min=1))
 @recipe_field("--lr", "AdamW learning rate (warm-up + cosine).")

@@ -32,6 +32,7 @@ import numpy as np
 from scipy.ndimage import gaussian_filter1d
 from tqdm import tqdm
 
+from sctmot.errors import SctmotError
 from sctmot.io import MotTable, SeqInfo, Sequence, discover_sequences, write_seqinfo
 from sctmot.io.splits import select_split
 from sctmot.sim.background import BackgroundConfig, make_background
@@ -209,6 +210,18 @@ def render_replay_frame(rs: ReplaySequence, frame: int) -> np.ndarray:
     return img
 
 
+def check_replay_out(seqs: list[Sequence], out: Path) -> None:
+    """One error when the replay of a sequence of ``seqs`` under ``out`` would land on (or inside) that sequence:
+    written over its own source, a replay replaces the real frames and gt it reads."""
+    for seq in seqs:
+        dst, src = (out / seq.name).resolve(), seq.path.resolve()
+        if dst == src or src in dst.parents:
+            raise SctmotError(
+                f"--out {out}: the replay of {seq.name} would be written over the replayed sequence {seq.path} "
+                "(its frames and gt); choose an --out outside the replayed root"
+            )
+
+
 def replay_dataset(
     gt_root: str | Path,
     out: str | Path,
@@ -233,6 +246,7 @@ def replay_dataset(
     cfg = cfg or ReplayConfig()
     seqs = select_split(discover_sequences(gt_root), split)
     out = Path(out)
+    check_replay_out(seqs, out)
     cv2.setNumThreads(1)
     written = []
     with tqdm(total=sum(s.info.seq_length for s in seqs), unit="frame", desc="replay", disable=not progress) as bar:
