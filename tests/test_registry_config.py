@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from sctmot.config import CONFIG_DIR, load_config, load_yaml, to_dict, with_overrides
+from sctmot.config import CONFIG_DIR, load_config, load_yaml, parse_overrides, to_dict, with_overrides
 from sctmot.errors import SctmotError
 from sctmot.registry import Registry
 
@@ -204,3 +204,31 @@ def test_yaml_merge_keys_are_read_and_exponents_with_a_fraction_are_numbers(tmp_
     (tmp_path / "t.yaml").write_text("spatial:\n  <<: {sigma: 0.5}\n  recency: 0.25\nsmoothing: 1.5e-1\n")
     cfg = load_config(TrackerConfig, tmp_path / "t.yaml")
     assert cfg.spatial.sigma == 0.5 and cfg.spatial.recency == 0.25 and cfg.smoothing == 0.15
+
+
+@pytest.mark.parametrize(
+    ("text", "value"),
+    [
+        ("010", 10),  # YAML 1.1: octal 8
+        ("0x10", 16),
+        ("0o17", 15),
+        ("1e-3", 0.001),  # YAML 1.1: text
+        ("-.5", -0.5),
+        (".inf", float("inf")),
+        ("1:30", "1:30"),  # YAML 1.1: 90 (base 60)
+        ("1_000", "1_000"),  # YAML 1.1: 1000
+        ("0b11", "0b11"),  # YAML 1.1: 3
+    ],
+)
+def test_numbers_in_configs_and_overrides_are_read_as_yaml_1_2_reads_them(text, value, tmp_path):
+    path = tmp_path / "c.yaml"
+    path.write_text(f"x: {text}\n")
+    assert load_yaml(path)["x"] == value and type(load_yaml(path)["x"]) is type(value)
+    assert parse_overrides([f"x={text}"], "--set")["x"] == value
+
+
+def test_a_window_in_base_60_is_refused_not_read_as_ninety():
+    from sctmot.tracking import TrackerConfig
+
+    with pytest.raises(SctmotError, match="window: expected a value like 16, got '1:30'"):
+        with_overrides(TrackerConfig(), parse_overrides(["window=1:30"], "--set"))

@@ -206,16 +206,8 @@ def _like_hint(hint: Any, value: Any, where: str) -> Any:
 _NO = object()
 
 
-#: A decimal number in exponent notation (``1e-3``, ``1.0e5``), which YAML 1.1 (PyYAML) reads as text unless it has
-#: both a dot and a signed exponent.
-_EXPONENT = re.compile(r"[-+]?([0-9]+\.?[0-9]*|\.[0-9]+)[eE][-+]?[0-9]+")
-
-
 def _number(value: Any) -> Any:
-    """``value`` as a float when it is a number (ints promote, bools are not numbers, ``1e-3`` from YAML is), else
-    ``_NO``."""
-    if isinstance(value, str) and _EXPONENT.fullmatch(value.strip()):
-        return float(value)
+    """``value`` as a float when it is a number (ints promote, bools are not numbers), else ``_NO``."""
     return float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else _NO
 
 
@@ -305,6 +297,30 @@ class _UniqueKeyLoader(yaml.SafeLoader):
             seen.add(key)
         return super().construct_mapping(node, deep=deep)
 
+    def construct_yaml_int(self, node: yaml.ScalarNode) -> int:
+        """YAML 1.2's integers: decimal (``010`` is ten, not YAML 1.1's octal eight), ``0x`` hex, ``0o`` octal."""
+        text = str(self.construct_scalar(node))
+        sign, digits = (-1, text[1:]) if text[:1] == "-" else (1, text.lstrip("+"))
+        base = {"0x": 16, "0o": 8}.get(digits[:2].lower(), 10)
+        return sign * int(digits[2:] if base != 10 else digits, base)
+
+
+#: YAML 1.2's number forms, replacing YAML 1.1's (which read ``1:30`` as 90, ``010`` as eight, ``1e-3`` as text and
+#: accepted ``0b11`` and ``1_000``): a value that looks like none of them is text, which the field's check refuses.
+_INT = re.compile(r"^(?:[-+]?[0-9]+|0x[0-9a-fA-F]+|0o[0-7]+)$")
+_FLOAT = re.compile(
+    r"^(?:[-+]?(?:\.[0-9]+|[0-9]+\.[0-9]*)(?:[eE][-+]?[0-9]+)?|[-+]?[0-9]+[eE][-+]?[0-9]+"
+    r"|[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$"
+)
+_NUMBER_TAGS = ("tag:yaml.org,2002:int", "tag:yaml.org,2002:float")
+_UniqueKeyLoader.yaml_implicit_resolvers = {
+    first: [(tag, rx) for tag, rx in resolvers if tag not in _NUMBER_TAGS]
+    for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
+}
+_UniqueKeyLoader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT, list("-+0123456789."))
+_UniqueKeyLoader.add_implicit_resolver("tag:yaml.org,2002:int", _INT, list("-+0123456789"))
+_UniqueKeyLoader.add_constructor("tag:yaml.org,2002:int", _UniqueKeyLoader.construct_yaml_int)
+
 
 def with_overrides(cfg: C, params: dict[str, Any], source: str = "overrides") -> C:
     """``cfg`` with (dotted) field overrides applied; unknown fields are an error naming ``source``.
@@ -375,7 +391,7 @@ def parse_overrides(items: tuple[str, ...] | list[str], flag: str) -> dict[str, 
         key, sep, value = item.partition("=")
         if not sep or not key.strip():
             raise SctmotError(f"{flag} {item!r}: expected KEY=VALUE")
-        out[key.strip()] = yaml.safe_load(value)
+        out[key.strip()] = yaml.load(value, Loader=_UniqueKeyLoader)
     return out
 
 
