@@ -371,6 +371,11 @@ CASES: dict[str, tuple[str, str]] = {
     "forecast plot is a folder": (FORECAST + " --plot {out}", "--plot"),
     "forecast plot not an image": (FORECAST + " --plot {out}/p.txt", "--plot"),
     "forecast no predictor": ("forecast --gt {gt} --predictors ,", "--predictors"),
+    "forecast plot onto a frame": (
+        "forecast --gt {mini} --predictors cv --history 2 --horizon 1 "
+        "--plot {mini}/SynthSwarm-mini-001/img1/000001.jpg",
+        "inside the input sequence",
+    ),
     "forecast predictor twice": ("forecast --gt {gt} --predictors cv,cv", "named twice"),
     "bench backend tracker twice": (
         "bench backend --gt {gt} --detections {det} --trackers sctmot+cv,bytetrack,sctmot+cv",

@@ -187,3 +187,33 @@ def test_written_files_get_the_umask_permissions_not_safetensors_owner_only(tmp_
         os.umask(old)
     assert stat.S_IMODE(path.stat().st_mode) == 0o666 & ~umask
     assert stat.S_IMODE((tmp_path / "r.txt").stat().st_mode) == 0o666 & ~umask
+
+
+def test_a_link_is_written_through_and_a_device_or_fifo_into_never_replaced(tmp_path):
+    """A rename over ``/dev/null`` (root may) put a plain file in place of the device; a link lost its target."""
+    import os
+    import stat
+    import threading
+
+    from sctmot.io.atomic import atomic_path
+
+    target, link = tmp_path / "real.json", tmp_path / "link.json"
+    target.write_text("old")
+    link.symlink_to(target)
+    with atomic_path(link) as tmp:
+        tmp.write_text("new")
+    assert link.is_symlink() and target.read_text() == "new"
+
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    got: list[bytes] = []
+    reader = threading.Thread(target=lambda: got.append(fifo.read_bytes()))
+    reader.start()
+    with atomic_path(fifo) as tmp:
+        tmp.write_bytes(b"report")
+    reader.join(10)
+    assert got == [b"report"] and stat.S_ISFIFO(fifo.stat().st_mode)
+
+    with atomic_path("/dev/null") as tmp:
+        tmp.write_text("discarded")
+    assert stat.S_ISCHR(os.stat("/dev/null").st_mode) and not tmp.exists()

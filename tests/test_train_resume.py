@@ -423,3 +423,28 @@ def test_model_settings_out_of_range_in_a_recipe_are_one_error_line(
     assert run_cli(args) == 2
     assert expect in one_error_line(capsys)
     assert not out.exists() and not ckpt_of(out).exists()
+
+
+@pytest.mark.parametrize(
+    ("verb", "target"),
+    [
+        ("motion", "SEQ/gt/gt.txt"),
+        ("motion", "SEQ/weights.safetensors"),
+        ("detector", "SEQ/img1/000001.jpg"),
+        ("appearance", "SEQ/seqinfo.ini"),
+        ("motion", "weights.pt"),
+    ],
+)
+def test_weights_are_written_as_safetensors_outside_the_training_sequences(
+    verb, target, swarm_root, image_root, tmp_path, capsys
+):
+    """``train motion --out SEQ/gt/gt.txt`` used to overwrite the training data with weights, exit 0."""
+    root = swarm_root if verb == "motion" else image_root
+    seq = sorted(p for p in Path(root).iterdir() if p.is_dir())[0]
+    out = tmp_path / target if not target.startswith("SEQ/") else seq / target.removeprefix("SEQ/")
+    before = out.read_bytes() if out.exists() else None
+    args = ["train", verb, "--data", str(root), "--out", str(out), "--threads", "1", *TRAIN_VERBS[verb]]
+    assert run_cli(args) == 2
+    line = one_error_line(capsys)
+    assert "inside the input sequence" in line or ".safetensors" in line
+    assert (out.read_bytes() if out.exists() else None) == before

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from sctmot.cli.options import PathArg, dataset_root_option, image_file, output_file, split_option
+from sctmot.cli.options import PathArg, check_outside, dataset_root_option, image_file, output_file, split_option
 from sctmot.errors import SctmotError
 
 
@@ -79,6 +79,9 @@ def forecast(
         raise SctmotError("--plot-seq and --plot-frame choose what --plot draws; give --plot PNG too")
     preds = build_predictors(names, parse_weight_specs(weights), history, horizon)
     seqs = discover_roots([gt_root], split, "--gt")
+    for flag, path in (("--plot", plot), ("--json", json_out)):
+        if path is not None:
+            check_outside(path, seqs, flag)
     if plot and plot_seq is not None and plot_seq not in {s.name for s in seqs}:
         raise SctmotError(f"--plot-seq {plot_seq}: no such sequence; known: {', '.join(s.name for s in seqs)}")
     result = evaluate_forecast(seqs, preds, history, horizon, progress=True)

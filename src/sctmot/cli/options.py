@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 import re
 import shlex
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
@@ -236,10 +236,23 @@ def train_data_options(data_example: str, val_help: str, recipe: str, out_help: 
     return deco
 
 
-def check_train_output(out: Path, *also: Path) -> None:
-    """Check, before any training work, that a ``train`` verb can write ``--out`` ``out``, its checkpoint
-    ``<out>.ckpt`` and the files ``also`` (other outputs next to it): the folder is created when missing; a
-    parent that is a file, a folder where a file goes or no write permission is one :class:`SctmotError`."""
+def check_outside(path: Path, seqs: Iterable[Any], flag: str) -> None:
+    """One :class:`SctmotError` when the output file ``path`` lies inside one of the input sequences ``seqs``
+    (MOTChallenge folders): it would replace their gt, seqinfo or a frame."""
+    from sctmot.errors import SctmotError
+
+    where = path.resolve().parents
+    for seq in seqs:
+        if seq.path.resolve() in where:
+            raise SctmotError(f"{flag} {path}: is inside the input sequence {seq.path}; write it elsewhere")
+
+
+def check_train_output(out: Path, *also: Path, inputs: Iterable[Any] = ()) -> None:
+    """Check, before any training work, that a ``train`` verb can write ``--out`` ``out`` (a ``.safetensors``
+    file), its checkpoint ``<out>.ckpt`` and the files ``also`` (other outputs next to it): the folder is created
+    when missing; a parent that is a file, a folder where a file goes, no write permission, or a place inside one
+    of the training sequences ``inputs`` (whose gt, seqinfo or frames the weights would replace) is one
+    :class:`SctmotError`."""
     import os
 
     from sctmot.errors import SctmotError
@@ -248,6 +261,9 @@ def check_train_output(out: Path, *also: Path) -> None:
 
     if out.is_dir() or not out.name:
         raise SctmotError(f"--out {out}: is a folder; give the .safetensors file to write")
+    if out.suffix != ".safetensors":
+        raise SctmotError(f"--out {out}: weights are written as .safetensors; name the file OUT.safetensors")
+    check_outside(out, inputs, "--out")
     check_output_dir(out.parent)
     for path in (out, checkpoint_path(out), *also):
         if path.is_dir():
@@ -265,7 +281,7 @@ def train_inputs(
 
     seqs = with_images(discover_roots(data, split, "--data"), why)
     val = with_images(discover_roots(val_data, "all", "--val"), why) if val_data else None
-    check_train_output(out, *also)
+    check_train_output(out, *also, inputs=[*seqs, *(val or [])])
     return seqs, val
 
 

@@ -112,7 +112,7 @@ def train_motion(
     cfg = recipe_config(recipe, flags, model_set)
     roots = [r for r in data.split(",") if r]
     seqs = discover_roots(data, split, "--data")
-    check_train_output(out)
+    check_train_output(out, inputs=seqs)
     command = command_line(click.get_current_context())
     info = {"command": command, "data": roots, "split": split, "recipe": recipe}
     summary = run(seqs, out, cfg, resume=resume, extra=info, log=click.echo)

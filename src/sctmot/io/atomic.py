@@ -3,7 +3,9 @@
 A run killed mid-write (Ctrl-C, out of memory, a lost machine) leaves the previous file, or none, never half of
 one; ``os.replace`` is atomic on one filesystem. The file gets the permissions a plain ``open()`` would give it
 (``0o666`` less the process's umask), whatever the writer chose: safetensors creates its files owner-only
-(``0o600``), which would lock other users out of shared weights and results.
+(``0o600``), which would lock other users out of shared weights and results. A symbolic link is written through
+(its target is replaced, the link stays), and a path that is no regular file (``/dev/null``, a FIFO) is written
+into, not renamed over: a rename would put a plain file in place of the device.
 
 Example:
     >>> import tempfile
@@ -19,6 +21,8 @@ from __future__ import annotations
 
 import contextlib
 import os
+import shutil
+import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -30,12 +34,19 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     """A temporary path beside ``path`` (parent folders created) for the block to write; renamed to ``path`` when
     the block ends without an error, removed in every case."""
     path = Path(path)
+    if path.is_symlink():
+        path = path.resolve()
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    special = path.exists() and not path.is_file()
+    tmp = (Path(tempfile.gettempdir()) if special else path.parent) / f".{path.name}.{os.getpid()}.tmp"
     try:
         yield tmp
-        os.chmod(tmp, 0o666 & ~_umask())
-        os.replace(tmp, path)
+        if special:
+            with tmp.open("rb") as src, path.open("wb") as dst:
+                shutil.copyfileobj(src, dst)
+        else:
+            os.chmod(tmp, 0o666 & ~_umask())
+            os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)
 
