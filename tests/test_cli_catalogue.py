@@ -109,6 +109,14 @@ def inputs(tmp_path_factory) -> dict[str, str]:
     not_ini = _seq(d / "gt_not_ini", "N", gt_a)
     (not_ini / "seqinfo.ini").write_text("seqLength=30\n")
     p["gt_not_ini"] = d / "gt_not_ini"
+    huge_len = _seq(d / "gt_huge_len", "SYN-A", gt_a)
+    (huge_len / "seqinfo.ini").write_text(
+        "[Sequence]\nname=SYN-A\nseqLength=99999999999999\nimWidth=320\nimHeight=240\n"
+    )
+    p["gt_huge_len"] = d / "gt_huge_len"
+    lower = _seq(d / "gt_lower", "SYN-A", gt_a)
+    (lower / "seqinfo.ini").write_text((lower / "seqinfo.ini").read_text().replace("[Sequence]", "[sequence]"))
+    p["gt_lower"] = d / "gt_lower"
 
     # a sequence without gt boxes next to one with (the COMBINED row must stay the count-weighted one)
     _seq(d / "gt_empty", "SYN-A", gt_a)
@@ -321,6 +329,11 @@ CASES: dict[str, tuple[str, str]] = {
     "eval results folder missing": ("eval --gt {gt} --results {out}/nope --json {json}", "no such results directory"),
     "eval seqinfo zero width": ("eval --gt {gt_zero_w} --results {res} --json {json}", "imWidth must be > 0"),
     "eval seqinfo not an ini file": ("eval --gt {gt_not_ini} --results {res} --json {json}", "seqinfo.ini"),
+    "eval seqLength huge": ("eval --gt {gt_huge_len} --results {res}", "seqLength=99999999999999 is above"),
+    "track seqLength huge": (
+        "track --seqs {gt_huge_len} --detections {det} --out {out} --predictor cv",
+        "seqLength=99999999999999 is above",
+    ),
     "eval split selects nothing": ("eval --gt {gt} --results {res} --split uavswarm-val", "selects no sequence"),
     # ---------------------------------------------------------------- eval-detector
     "eval-detector a root twice": (
@@ -585,6 +598,11 @@ def test_frames_of_a_few_pixels_and_a_folder_named_like_an_image_are_accepted(tm
         (folder / "004.jpg").mkdir()  # a folder, not an image: not a frame
         _ok(f"track {folder} --out {{out}} --predictor cv --no-appearance --backend torch", outputs, capsys)
         assert len(read_results(Path(outputs["out"]) / f"{folder.name}.txt")) == 0
+
+
+def test_a_lower_case_sequence_section_is_accepted(inputs, outputs, capsys):
+    out, _ = _ok("eval --gt {gt_lower} --results {res}", inputs | outputs, capsys)
+    assert "SYN-A" in out
 
 
 def test_an_image_extension_without_its_dot_is_accepted(inputs, outputs, capsys):

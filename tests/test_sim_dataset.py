@@ -207,3 +207,42 @@ def test_replay_posture_follows_track_acceleration() -> None:
     vel, acc = track_motion(table, 1, 40, 30.0, smooth=7)
     assert (vel[8:-8, 0] > 0).all()  # smoothing removes the zero-velocity steps of held boxes
     assert (acc[8:-8, 0] > 0).all() and np.abs(acc[8:-8, 1]).max() < 1e-6
+
+
+def test_the_command_lines_frame_and_sequence_limits_are_the_simulators():
+    from sctmot.cli.bench_simulator_cmd import bench_simulator
+    from sctmot.cli.demo_cmd import demo
+    from sctmot.cli.simulate_cmd import simulate
+    from sctmot.sim.presets import MAX_FRAMES, MAX_SEQUENCES
+
+    def most(cmd, name):
+        return next(p for p in cmd.params if p.name == name).type.max
+
+    assert most(simulate, "frames") == most(demo, "frames") == MAX_FRAMES
+    assert most(simulate, "sequences") == most(bench_simulator, "sequences") == MAX_SEQUENCES
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"frames": 10**17}, "--frames"),
+        ({"frames": 2.5}, "--frames"),
+        ({"sequences": 10**14}, "--sequences"),
+        ({"sequences": True}, "--sequences"),
+        ({"seed": -1}, "seed"),
+        ({"seed": "a"}, "seed"),
+        ({"size": "64x64"}, "size"),
+        ({"size": (1, 1)}, "size"),
+        ({"size": (33.5, 40)}, "size"),
+    ],
+)
+def test_simulate_dataset_checks_its_arguments_as_the_command_line_does(kwargs, message, tmp_path):
+    from sctmot.errors import SctmotError
+    from sctmot.sim import simulate_dataset
+
+    with pytest.raises(SctmotError, match=message):
+        simulate_dataset(tmp_path / "d", **{"frames": 2, "sequences": 1, **kwargs})
+    assert not (tmp_path / "d").exists()
+    (tmp_path / "afile").write_text("x")
+    with pytest.raises(SctmotError, match="not a folder"):
+        simulate_dataset(tmp_path / "afile", frames=2, sequences=1)

@@ -117,6 +117,20 @@ def test_ray_address_needs_the_ray_engine(batch, tmp_path, capsys):
     assert "--ray-address needs --engine ray" in capsys.readouterr().err
 
 
+def test_a_ray_cluster_that_cannot_be_reached_is_one_error_line(batch, tmp_path, monkeypatch, capsys):
+    """A ``ray://`` address without ``ray[client]``, or no cluster there: Ray's ValueError was a traceback."""
+    ray = pytest.importorskip("ray")
+
+    def refuse(**kwargs):
+        raise ConnectionError(f"could not connect to {kwargs.get('address')}\nmore detail")
+
+    monkeypatch.setattr(ray, "init", refuse)
+    args = ["track", str(batch), "--out", str(tmp_path / "r"), "--engine", "ray", "--ray-address", "ray://h:1"]
+    assert run_cli(args) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and "error: --engine ray: cannot start Ray at ray://h:1: could not connect" in err
+
+
 def test_ray_engine_without_ray_is_one_line_naming_the_extra(batch, tmp_path, monkeypatch, capsys):
     monkeypatch.setitem(sys.modules, "ray", None)  # import ray fails as if not installed
     assert run_cli(["track", str(batch), "--out", str(tmp_path / "r"), "--engine", "ray", "--workers", "2"]) == 2

@@ -344,7 +344,7 @@ def test_an_output_folder_without_write_permission_is_an_error_before_any_work(s
 
 
 @pytest.mark.parametrize("verb", sorted(TRAIN_VERBS))
-@pytest.mark.parametrize("lr", ["nan", "-1", "inf", "0"])
+@pytest.mark.parametrize("lr", ["nan", "-1", "inf", "0", "1e308"])
 def test_a_learning_rate_that_is_no_rate_is_an_error_before_any_work(
     verb, lr, swarm_root, image_root, tmp_path, capsys
 ):

@@ -365,7 +365,11 @@ def run_ray(
     if not ray.is_initialized():
         address = address or os.environ.get("RAY_ADDRESS") or None
         where = {"address": address} if address else {"num_cpus": workers * setup.config.threads}
-        ray.init(**where, include_dashboard=False, logging_level="warning", configure_logging=True)
+        try:
+            ray.init(**where, include_dashboard=False, logging_level="warning", configure_logging=True)
+        except (ValueError, ConnectionError, TimeoutError, RuntimeError) as exc:  # no cluster there, no ray[client]
+            first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+            raise SctmotError(f"--engine ray: cannot start Ray at {address or 'a local instance'}: {first}") from None
         started = True
     try:
         task = ray.remote(num_cpus=setup.config.threads)(track_job)

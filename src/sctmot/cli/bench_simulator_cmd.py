@@ -13,7 +13,7 @@ from sctmot.cli.options import json_option
 @click.option("--preset", default="synthswarm", show_default=True, help="Simulator preset whose scenes are drawn.")
 @click.option("--size", default="640x384", show_default=True, metavar="WxH", help="Frame size.")
 @click.option("--frames", type=click.IntRange(1, 100_000), default=150, show_default=True, help="Frames per sequence.")
-@click.option("--sequences", type=click.IntRange(min=1), default=8, show_default=True, help="Sequences drawn.")
+@click.option("--sequences", type=click.IntRange(1, 10_000), default=8, show_default=True, help="Sequences drawn.")
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True, help="Seed of the benchmark scenes.")
 @click.option(
     "--uavs",

@@ -16,7 +16,7 @@ from sctmot.cli.options import PathArg
               help="Render this ground-truth MOT sequence (or the first of a root) as the clip instead of a "
               "simulated swarm, e.g. ../shared/data/uavswarm/train/UAVSwarm-03.")  # fmt: skip
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True, help="Simulation seed.")
-@click.option("--frames", type=click.IntRange(min=2), default=150, show_default=True, help="Frames to simulate.")
+@click.option("--frames", type=click.IntRange(2, 100_000), default=150, show_default=True, help="Frames to simulate.")
 @click.option("--backend", type=click.Choice(["auto", "torch", "onnxruntime"]), default="auto", show_default=True,
               help="PyTorch, or the ONNX exports through onnxruntime (the export extra; exported once and cached); "
               "auto: onnxruntime when the extra is installed.")  # fmt: skip

@@ -50,13 +50,14 @@ def eval_appearance(
     """
     import torch
 
-    from sctmot.eval.association import evaluate_appearance, format_top1
+    from sctmot.eval.association import check_clip_length, evaluate_appearance, format_top1
     from sctmot.io.report import write_json
     from sctmot.io.splits import discover_roots, with_images
     from sctmot.models.appearance import APPEARANCES, load_appearance
 
     torch.set_num_threads(threads)
     seqs = with_images(discover_roots(data, split, "--data"), "appearance is scored on crops of the frames")
+    check_clip_length(seqs, length)
     models = {w: load_appearance(w) for w in (weights or ("appearance-synthswarm",))}
     if untrained:
         torch.manual_seed(seed)

@@ -29,11 +29,14 @@ from sctmot.errors import SctmotError
     "--seed", default=0, show_default=True, type=click.IntRange(min=0), help="Dataset seed: same seed, identical files."
 )
 @click.option(
-    "--sequences", type=click.IntRange(min=1), default=None, help="Sequences per split (overrides the preset)."
+    "--sequences",
+    type=click.IntRange(1, 10_000),  # sctmot.sim.presets.MAX_SEQUENCES
+    default=None,
+    help="Sequences per split (overrides the preset).",
 )
 @click.option(
     "--frames",
-    type=click.IntRange(min=1),
+    type=click.IntRange(1, 100_000),  # sctmot.sim.presets.MAX_FRAMES
     default=None,
     help="Frames per sequence (overrides the preset's length range).",
 )

@@ -83,6 +83,11 @@ _SEQINFO_KEYS = {
 }
 
 
+#: The longest sequence a seqinfo.ini may declare: ten million frames (almost four days at 30 fps). A per-frame
+#: table of a typo such as 99999999999999 would not fit in memory.
+MAX_SEQ_LENGTH = 10_000_000
+
+
 def read_seqinfo(path: str | Path) -> SeqInfo:
     """Parse ``seqinfo.ini``; missing or non-numeric required keys are a clear error."""
     path = Path(path)
@@ -95,9 +100,12 @@ def read_seqinfo(path: str | Path) -> SeqInfo:
     except configparser.Error as exc:
         first = exc.message.splitlines()[0] if exc.message else type(exc).__name__
         raise InputFileError(path, getattr(exc, "lineno", None), f"not an ini file: {first}") from None
-    if "Sequence" not in parser:
+    sections = [s for s in parser.sections() if s.lower() == "sequence"]  # [sequence] too: keys are case-free
+    if not sections:
         raise InputFileError(path, None, "missing [Sequence] section")
-    sec = parser["Sequence"]
+    if len(sections) > 1:
+        raise InputFileError(path, None, f"[Sequence] given {len(sections)} times ({', '.join(sections)})")
+    sec = parser[sections[0]]
     values: dict[str, object] = {}
     for key, (attr, conv) in _SEQINFO_KEYS.items():
         if key not in sec:
@@ -112,6 +120,9 @@ def read_seqinfo(path: str | Path) -> SeqInfo:
             raise InputFileError(path, None, f"missing required key {key}")
         if int(values[attr]) <= 0:  # type: ignore[call-overload]
             raise InputFileError(path, _ini_line(text, key.lower()), f"{key} must be > 0")
+        most = MAX_SEQ_LENGTH if attr == "seq_length" else int(MAX_COORD)
+        if int(values[attr]) > most:  # type: ignore[call-overload]
+            raise InputFileError(path, _ini_line(text, key.lower()), f"{key}={values[attr]} is above {most:,}")
     rate = values.get("frame_rate", 30.0)
     if not (math.isfinite(rate) and rate > 0):  # type: ignore[arg-type]
         raise InputFileError(path, _ini_line(text, "framerate"), f"frameRate must be a positive number, got {rate}")

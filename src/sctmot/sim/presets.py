@@ -55,11 +55,11 @@ class SimPreset:
         if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]*", self.name) or ".." in self.name:
             raise SctmotError(f"simulator preset: name = {self.name!r} must be letters, digits, '_', '-' or '.' "
                               "(it names the sequences' folders)")  # fmt: skip
-        counted = {k: v for k, v in self.splits.items() if isinstance(v, int) and not isinstance(v, bool) and v >= 1}
+        counted = {k: v for k, v in self.splits.items() if is_count(v, MAX_SEQUENCES)}
         bad = {k: v for k, v in self.splits.items() if k not in counted or not re.fullmatch(r"[A-Za-z0-9_-]+", str(k))}
-        if bad or self.sequences < 1:
+        if bad or not is_count(self.sequences, MAX_SEQUENCES):
             raise SctmotError(f"simulator preset: splits {bad or self.splits} / sequences {self.sequences}: every "
-                              "split needs a plain name and >= 1 sequence")  # fmt: skip
+                              f"split needs a plain name and 1 to {MAX_SEQUENCES} sequences")  # fmt: skip
         for part, ranges in _SCENE_RANGES.items():
             cfg = self.scene if not part else getattr(self.scene, part)
             where = f"simulator preset: scene{'.' + part if part else ''}"
@@ -75,14 +75,25 @@ class SimPreset:
         return {k: (sequences if sequences is not None else v) for k, v in base.items()}
 
 
+#: The most frames per sequence and sequences per split a preset (or ``--frames``/``--sequences``) may ask for: a
+#: dataset beyond them would not fit on a disk, and the request is a typo.
+MAX_FRAMES = 100_000
+MAX_SEQUENCES = 10_000
+
+
+def is_count(v: object, most: int) -> bool:
+    """Whether ``v`` is a whole number (not a bool) from 1 to ``most``."""
+    return isinstance(v, int) and not isinstance(v, bool) and 1 <= v <= most
+
+
 #: Intervals of the scene's numeric fields by part ("": the scene, then its dynamics, camera, background); every
 #: other float must be finite and every other int >= 0 (:func:`sctmot.config.check_ranges`).
 _SCENE_RANGES: dict[str, dict[str, str]] = {
-    "": {"size": "[16, 8192]", "frames": "[1, 100000]", "fps": "(0, 1000]", "sprite_px": "(0, 4096)",
+    "": {"size": "[16, 8192]", "frames": f"[1, {MAX_FRAMES}]", "fps": "(0, 1000]", "sprite_px": "(0, 4096)",
          "sprite_clip": "(0, 4096)", "mixed_types_prob": "[0, 1]", "spacing_spans": "(0, inf)",
          "fixedwing_speedup": "(0, inf)", "birds": "[0, 1000]", "specks": "[0, 10000]", "exposure": "[0, 1]",
          "noise_sigma": "[0, 255]", "jpeg_quality": "[1, 100]", "min_visibility": "[0, 1]"},
-    "dynamics": {"n_uav": "[1, 10000]", "n_frames": "[1, 100000]", "fps": "(0, 1000]", "substeps": "[1, 100]",
+    "dynamics": {"n_uav": "[1, 10000]", "n_frames": f"[1, {MAX_FRAMES}]", "fps": "(0, 1000]", "substeps": "[1, 100]",
                  "groups": "[1, 1000]", "split_prob": "[0, 1]", "merge_prob": "[0, 1]", "enter_prob": "[0, 1]",
                  "spacing": "(0, inf)", "range_m": "(0, inf)", "speed": "[0, inf)", "transition_every": "(0, inf)",
                  "elevation": "(-1.6, 1.6)"},

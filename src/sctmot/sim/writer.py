@@ -12,6 +12,7 @@ Example:
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from collections.abc import Iterable
 from pathlib import Path
@@ -22,7 +23,7 @@ from tqdm import tqdm
 
 from sctmot.errors import SctmotError
 from sctmot.io import MotTable, SeqInfo, write_gt, write_seqinfo
-from sctmot.sim.presets import load_preset, sequence_name, sequence_rng
+from sctmot.sim.presets import MAX_FRAMES, MAX_SEQUENCES, is_count, load_preset, sequence_name, sequence_rng
 from sctmot.sim.render import Annotation, render_frame
 from sctmot.sim.scene import Scene, make_scene, scene_summary
 
@@ -100,12 +101,17 @@ def simulate_dataset(
         The sequence folders written, in order.
     """
     cfg = load_preset(preset)
-    if size is not None:
-        cfg.scene.size = tuple(size)
-    if frames is not None and frames < 1:
-        raise SctmotError(f"--frames must be >= 1, got {frames}")
-    if sequences is not None and sequences < 1:
-        raise SctmotError(f"--sequences must be >= 1, got {sequences}")
+    if size is not None:  # the preset's checks again, on the new size
+        if not isinstance(size, tuple | list) or len(size) != 2 or not all(is_count(v, 1 << 30) for v in size):
+            raise SctmotError(f"size {size!r}: expected (width, height) in whole pixels")
+        cfg = dataclasses.replace(cfg, scene=dataclasses.replace(cfg.scene, size=tuple(size)))
+    for flag, value, most in (("--frames", frames, MAX_FRAMES), ("--sequences", sequences, MAX_SEQUENCES)):
+        if value is not None and not is_count(value, most):
+            raise SctmotError(f"{flag} {value!r}: expected a whole number from 1 to {most}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise SctmotError(f"seed {seed!r}: expected a whole number >= 0")
+    if Path(out).exists() and not Path(out).is_dir():
+        raise SctmotError(f"--out {out}: exists and is not a folder")
     layout = cfg.layout(sequences)
     if splits is not None:
         unknown = sorted(set(splits) - set(layout))

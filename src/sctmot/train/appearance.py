@@ -35,7 +35,7 @@ import numpy as np
 import torch
 
 from sctmot.config import check_ranges, from_dict, load_config, to_dict, with_overrides
-from sctmot.eval.association import clip_parts, crop_sequences, evaluate_top1, validation_clips
+from sctmot.eval.association import check_clip_length, clip_parts, crop_sequences, evaluate_top1, validation_clips
 from sctmot.io.mot import Sequence, discover_sequences  # noqa: F401  (doctest)
 from sctmot.io.weights import save_weights
 from sctmot.models.appearance import APPEARANCES, KIND, AppearanceBranch, AppearanceConfig, association_loss
@@ -96,7 +96,7 @@ class TrainAppearanceConfig:
         "clips_per_step": "[1, )",
         "steps_per_epoch": "[1, )",
         "epochs": "[1, )",
-        "lr": "(0, inf)",
+        "lr": "(0, 10]",  # above 10 is a typo (and 1e308 overflows float32)
         "weight_decay": "[0, inf)",
         "jitter": "[0, inf)",
         "min_visibility": "[0, 1]",
@@ -151,6 +151,7 @@ def train_appearance(
     if cfg.threads:
         torch.set_num_threads(cfg.threads)
     model_cfg = cfg.model_config()
+    check_clip_length([*train_seqs, *(val_seqs or [])], cfg.clip)
     torch.manual_seed(cfg.seed)
     model: AppearanceBranch = APPEARANCES.build("homa", model_cfg)
     out = Path(out)

@@ -50,7 +50,7 @@ import torch
 
 from sctmot.config import check_pairs, check_ranges, from_dict, load_config, to_dict, with_overrides
 from sctmot.errors import SctmotError
-from sctmot.eval.association import SequenceCrops, clip_parts, crop_sequence
+from sctmot.eval.association import SequenceCrops, check_clip_length, clip_parts, crop_sequence
 from sctmot.io.mot import Sequence
 from sctmot.io.weights import load_weights, save_weights
 from sctmot.models.appearance import (
@@ -143,8 +143,8 @@ class TrainAssocConfig:
         "clip": "[2, )",
         "max_ids": "[2, )",
         "clips_per_step": "[1, )",
-        "lr": "(0, inf)",
-        "appearance_lr": "(0, inf)",
+        "lr": "(0, 10]",  # above 10 is a typo (and 1e308 overflows float32)
+        "appearance_lr": "(0, 10]",  # above 10 is a typo (and 1e308 overflows float32)
         "weight_decay": "[0, inf)",
         "grad_clip": "(0, inf]",  # inf: the norm measured, not clipped
         "balance": "[0, inf)",
@@ -326,6 +326,7 @@ def train_assoc(
     if cfg.threads:
         torch.set_num_threads(cfg.threads)
     torch.manual_seed(cfg.seed)
+    check_clip_length([*train_seqs, *(val_seqs or [])], cfg.clip)
     smtp, branch, init = _initial_models(cfg)
     out = Path(out)
     ckpt = checkpoint_path(out)

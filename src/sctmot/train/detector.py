@@ -96,7 +96,7 @@ class TrainConfig:
     RANGES: ClassVar[dict[str, str]] = {
         "iters": "[1, )",
         "batch_size": "[1, )",
-        "lr": "(0, inf)",
+        "lr": "(0, 10]",  # above 10 is a typo (and 1e308 overflows float32)
         "momentum": "[0, 1)",
         "weight_decay": "[0, inf)",
         "min_lr_ratio": "[0, 1]",

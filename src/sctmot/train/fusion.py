@@ -134,11 +134,11 @@ class TrainFusionConfig:
     #: Intervals of the numeric fields (:func:`sctmot.config.check_ranges`; other floats finite, ints >= 0).
     RANGES: ClassVar[dict[str, str]] = {
         "history": "[1, )",
-        "head_lr": "(0, inf)",
+        "head_lr": "(0, 10]",  # above 10 is a typo (and 1e308 overflows float32)
         "epochs": "[1, )",
         "steps_per_epoch": "[1, )",
         "batch_size": "[1, )",
-        "lr": "(0, inf)",
+        "lr": "(0, 10]",  # above 10 is a typo (and 1e308 overflows float32)
         "weight_decay": "[0, inf)",
         "grad_clip": "(0, inf]",  # inf: the norm measured, not clipped
         "noise": "[0, inf)",

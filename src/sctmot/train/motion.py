@@ -103,7 +103,7 @@ class TrainMotionConfig:
         "horizon": "[1, )",
         "epochs": "[1, )",
         "batch_size": "[1, )",
-        "lr": "(0, inf)",
+        "lr": "(0, 10]",  # above 10 is a typo (and 1e308 overflows float32)
         "weight_decay": "[0, inf)",
         "grad_clip": "(0, inf]",  # inf: the norm measured, not clipped
         "patience": "[1, )",
