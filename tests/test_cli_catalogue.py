@@ -637,3 +637,19 @@ def test_an_error_inside_a_progress_bar_is_a_line_of_its_own(tmp_path, capsys):
     code, err = _run(["eval-appearance", "--data", str(tmp_path / "d"), "--clips", "2", "--clip", "4"], capsys)
     shutil.rmtree(tmp_path / "d")
     assert code == 2 and err.splitlines()[-1].startswith("error: ") and "gt.txt:1" in err.splitlines()[-1], err
+
+
+def test_ctrl_c_is_interrupted_exit_130_and_the_bare_command_prints_the_overview(inputs, capsys, monkeypatch):
+    """click turns a KeyboardInterrupt into Abort before our handler sees it: it printed "aborted"."""
+
+    def interrupt(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr("sctmot.eval.mot_metrics.evaluate_tables", interrupt)
+    code, err = _run(EVAL.format(**inputs).split(), capsys)
+    assert code == 130 and err.strip().splitlines()[-1] == "interrupted" and "Traceback" not in err, err
+    from sctmot.cli import main
+
+    main([])  # returns: exit status 0
+    captured = capsys.readouterr()
+    assert captured.out.startswith("Usage: sctmot") and not captured.err

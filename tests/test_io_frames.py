@@ -143,6 +143,19 @@ def test_a_corrupt_or_truncated_frame_is_skipped_with_a_warning(tmp_path: Path) 
     assert "000002.jpg: truncated JPEG" in str(caught[0].message) and "frame 3 skipped" in str(caught[1].message)
 
 
+def test_a_broken_link_among_the_frames_is_skipped_in_its_place_with_a_warning(tmp_path: Path) -> None:
+    """It used to vanish from the list, and every later frame moved one number down, off its gt."""
+    from sctmot.errors import CorruptFrameWarning
+
+    for k in (1, 3):
+        cv2.imwrite(str(tmp_path / f"{k:06d}.jpg"), _frame(k))
+    (tmp_path / "000002.jpg").symlink_to(tmp_path / "gone.jpg")
+    src = open_frames(tmp_path)
+    with pytest.warns(CorruptFrameWarning, match="000002.jpg: a broken link"):
+        frames = [f for f, _ in src]
+    assert frames == [1, 3] and src.skipped == 1
+
+
 def test_image_folder_frames_in_natural_order_without_hidden_files(tmp_path: Path) -> None:
     folder = tmp_path / "imgs"
     folder.mkdir()

@@ -266,3 +266,32 @@ def test_update_rejects_bad_scores_and_text(dets, message):
     trk = SCTTracker(TrackerConfig(predictor="cv"), (64, 48))
     with pytest.raises(SctmotError, match=message):
         trk.update(dets)
+
+
+@pytest.mark.parametrize(
+    ("fields", "message"),
+    [
+        ({"spatial": {"sigma": 1.0}}, "spatial must be a SpatialParams"),
+        ({"high_thresh": "0.5"}, "high_thresh: expected a value like 0.5"),
+        ({"window": 2.5}, "window: expected a value like 16"),
+        ({"max_lost": float("nan")}, "max_lost"),
+        ({"min_hits": float("inf")}, "min_hits"),
+        ({"smooth_history": "no"}, "smooth_history"),
+        ({"fallback": "smtp"}, "must be an analytic predictor"),
+    ],
+)
+def test_a_config_set_from_python_is_checked_for_types_too(fields, message):
+    """``TrackerConfig(max_lost=nan).check()`` passed and dropped every track; ``window=2.5`` failed deep inside."""
+    from sctmot.errors import SctmotError
+
+    with pytest.raises(SctmotError, match=message):
+        TrackerConfig(**fields).check()
+
+
+@pytest.mark.parametrize("frame", [float("nan"), float("inf"), "a", 2.7, 0])
+def test_update_refuses_a_frame_number_that_is_no_whole_number(frame):
+    from sctmot.errors import SctmotError
+
+    tracker = SCTTracker(TrackerConfig(predictor="cv"), image_size=(640, 480))
+    with pytest.raises(SctmotError, match="frame number"):
+        tracker.update(np.zeros((0, 5)), frame=frame)

@@ -38,6 +38,7 @@ import numpy as np
 from sctmot.errors import SctmotError
 from sctmot.io.frames import FrameSource, MotSequenceSource, open_frames
 from sctmot.io.mot import MotTable, Sequence, _fmt, write_det
+from sctmot.tracking.base import frame_number
 from sctmot.tracking.cmc import CameraMotion, CMCConfig
 from sctmot.tracking.sequence import confident_embeddings
 from sctmot.tracking.tracker import SCTTracker, TrackerConfig
@@ -283,7 +284,7 @@ class Pipeline:
     def step(self, image: np.ndarray, frame: int | None = None) -> FrameTracks:
         """Detect and track one ``(H, W, 3)`` uint8 BGR frame (grey ``(H, W)`` / ``(H, W, 1)`` and BGRA are
         converted); ``frame`` defaults to the previous one + 1."""
-        frame = self.frame + 1 if frame is None else _frame_number(frame)
+        frame = self.frame + 1 if frame is None else frame_number(frame)
         image = as_bgr(image, frame)
         self._check_size(image, frame)
         self._compensate(image)
@@ -336,7 +337,7 @@ class Pipeline:
                 f, image = next(it)
             except StopIteration:
                 return None
-            f = last_frame + 1 if f is None else _frame_number(f)
+            f = last_frame + 1 if f is None else frame_number(f)
             if last_image is not None and np.may_share_memory(image, last_image):
                 raise SctmotError(
                     f"frame {f}: the source handed back the previous frame's image buffer; the pipeline detects "
@@ -549,17 +550,6 @@ def as_bgr(image: Any, frame: int) -> np.ndarray:
     if image.ndim == 2 or image.shape[2] == 1:
         return cv2.cvtColor(image.reshape(image.shape[:2]), cv2.COLOR_GRAY2BGR)
     return cv2.cvtColor(image, cv2.COLOR_BGRA2BGR) if image.shape[2] == 4 else image
-
-
-def _frame_number(frame: Any) -> int:
-    """A frame number given to :meth:`Pipeline.step` (an int, or text or a float that is one), else one error."""
-    try:
-        n = int(frame)
-    except (TypeError, ValueError):
-        raise SctmotError(f"frame number {frame!r}: expected a whole number") from None
-    if n < 1 or n != float(frame):
-        raise SctmotError(f"frame number {frame!r}: expected a whole number >= 1")
-    return n
 
 
 def resolve_sources(items: Iterable[str | Path]) -> list[tuple[str, FrameSource]]:

@@ -128,14 +128,16 @@ def main(argv: list[str] | None = None) -> None:
     for var, quiet in OPENCV_QUIET.items():  # what OpenCV and FFmpeg print beside our one error line
         os.environ.setdefault(var, quiet)
     warnings.formatwarning = _one_line_warning
+    args = sys.argv[1:] if argv is None else list(argv)
     try:
-        cli.main(args=argv, prog_name="sctmot", standalone_mode=False)
+        cli.main(args=args or ["--help"], prog_name="sctmot", standalone_mode=False)  # alone: the overview
     except SctmotError as exc:
         _close_bars()
         click.echo(f"error: {exc}", err=True)
         sys.exit(2)
-    except click.exceptions.Abort:
-        click.echo("aborted", err=True)
+    except click.exceptions.Abort as exc:  # click's form of Ctrl-C (after its new line), or a prompt refused
+        _close_bars()
+        click.echo("interrupted" if isinstance(exc.__cause__, KeyboardInterrupt) else "aborted", err=True)
         sys.exit(130)
     except click.UsageError as exc:  # a bad flag or value: one line, like every other user mistake
         where = exc.ctx.command_path if exc.ctx is not None else "sctmot"
@@ -149,5 +151,6 @@ def main(argv: list[str] | None = None) -> None:
         click.echo(f"error:{where} {exc.strerror or exc}", err=True)
         sys.exit(2)
     except KeyboardInterrupt:
+        _close_bars()
         click.echo("interrupted", err=True)
         sys.exit(130)

@@ -158,8 +158,9 @@ def track(
     given = {"detector": detector, "input_size": input_size, "min_score": min_score, "threads": threads}
     given |= {"fusion": fusion, "backend": backend}
     given |= {"tracker.predictor": predictor, "tracker.weights": weights, "cmc.method": cmc}
-    params = parse_overrides(overrides, "--set") | {k: v for k, v in given.items() if v is not None}
-    if predictor is not None and weights is None:
+    set_params = parse_overrides(overrides, "--set")
+    params = set_params | {k: v for k, v in given.items() if v is not None}
+    if predictor is not None and weights is None and not {"weights", "tracker.weights"} & set(set_params):
         params["tracker.weights"] = None  # a swapped predictor does not inherit the config's weights file
     cfg = load_pipeline_config(config, params)
     cfg = with_appearance(cfg, appearance, no_appearance).check()

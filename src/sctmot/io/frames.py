@@ -17,6 +17,7 @@ Example:
 
 from __future__ import annotations
 
+import os
 import re
 import warnings
 from abc import ABC, abstractmethod
@@ -54,6 +55,8 @@ def read_image(path: str | Path) -> np.ndarray:
         SctmotError: the file is missing or not a readable image.
     """
     path = Path(path)
+    if path.is_symlink() and not path.exists():  # a frame, but unreadable: skipped like a corrupt one, in place
+        raise CorruptImageError(f"{path}: a broken link (to {os.readlink(path)})")
     if not path.is_file():
         raise SctmotError(f"{path}: no such image file")
     if path.suffix.lower() in (".jpg", ".jpeg") and not _jpeg_complete(path):  # checked first: libjpeg stays quiet
@@ -233,7 +236,8 @@ class ImageFolderSource(FrameSource):
         if not self.path.is_dir():
             raise SctmotError(f"{self.path}: no such image folder")
         files = [p for p in self.path.iterdir() if p.suffix.lower() in IMAGE_EXTENSIONS and not p.name.startswith(".")]
-        self.files = sorted((p for p in files if p.is_file()), key=lambda p: (natural_key(p.name), p.name))
+        frames = (p for p in files if p.is_file() or (p.is_symlink() and not p.exists()))  # a broken link: a frame
+        self.files = sorted(frames, key=lambda p: (natural_key(p.name), p.name))
         if not self.files:
             raise SctmotError(f"{self.path}: no image files ({', '.join(IMAGE_EXTENSIONS)})")
 

@@ -24,13 +24,14 @@ Example:
 
 from __future__ import annotations
 
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from sctmot.errors import SctmotError
 from sctmot.registry import Registry
 
-__all__ = ["TRACKERS", "Tracker"]
+__all__ = ["TRACKERS", "Tracker", "frame_number"]
 
 
 @runtime_checkable
@@ -47,3 +48,21 @@ class Tracker(Protocol):
 #: Every tracker by name: ``sctmot`` (:mod:`sctmot.tracking.tracker`) and the baselines
 #: (:mod:`sctmot.tracking.baselines`: boxmot and roboflow ``trackers``, imported only when built).
 TRACKERS: Registry = Registry("tracker", plugins=("sctmot.tracking.tracker", "sctmot.tracking.baselines"))
+
+
+def frame_number(frame: Any) -> int:
+    """A frame number handed to a tracker or the pipeline (an int, or text or a float that is one), else one
+    :class:`~sctmot.errors.SctmotError` (``2.7`` is not frame 2, NaN and infinity are none).
+
+    Example:
+        >>> frame_number("12"), frame_number(3.0)
+        (12, 3)
+    """
+    try:
+        n = int(frame)
+        whole = n == float(frame)
+    except (TypeError, ValueError, OverflowError):
+        raise SctmotError(f"frame number {frame!r}: expected a whole number") from None
+    if n < 1 or not whole:
+        raise SctmotError(f"frame number {frame!r}: expected a whole number >= 1")
+    return n

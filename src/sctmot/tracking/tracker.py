@@ -51,13 +51,13 @@ from typing import Any, ClassVar
 import numpy as np
 
 from sctmot.boxes import iou_matrix
-from sctmot.config import with_overrides
+from sctmot.config import from_dict, to_dict, with_overrides
 from sctmot.errors import SctmotError
 from sctmot.io.mot import MAX_COORD
 from sctmot.io.weights import bundled_weights, resolve_weights
 from sctmot.motion import MotionPredictor, build_predictor
 from sctmot.tracking.association import assign
-from sctmot.tracking.base import TRACKERS
+from sctmot.tracking.base import TRACKERS, frame_number
 from sctmot.tracking.similarity import (
     SpatialParams,
     appearance_similarity,
@@ -143,6 +143,16 @@ class TrackerConfig:
             ...
             sctmot.errors.SctmotError: tracker config: smoothing = nan is out of range
         """
+        if not isinstance(self.spatial, SpatialParams):  # a dict is YAML's form; from Python, the dataclass
+            raise SctmotError(f"tracker config: spatial must be a SpatialParams, got {type(self.spatial).__name__}")
+        from_dict(TrackerConfig, to_dict(self), "tracker config")  # each field of its type (set from Python)
+        from sctmot.motion.learned import is_learned
+
+        if is_learned(self.fallback):
+            raise SctmotError(
+                f"tracker config: fallback = {self.fallback!r} must be an analytic predictor (cv, kalman, ...): it "
+                "forecasts the tracklets shorter than the main predictor's T"
+            )
         if not 0 <= self.low_thresh <= self.high_thresh <= 1:
             raise SctmotError(
                 f"tracker config: need 0 <= low_thresh <= high_thresh <= 1: {self.low_thresh}, {self.high_thresh}"
@@ -322,7 +332,7 @@ class SCTTracker:
             SctmotError: malformed detections (wrong shape, NaN/inf, inverted boxes) or embeddings,
                 or a frame number that does not increase; the message names the frame.
         """
-        frame = self.frame + 1 if frame is None else int(frame)
+        frame = self.frame + 1 if frame is None else frame_number(frame)
         if self.image_size is None:
             raise SctmotError(
                 f"frame {frame}: the tracker needs the frames' size: SCTTracker(config, image_size=(W, H)) or "
