@@ -20,7 +20,7 @@ from sctmot.cli.options import json_option, split_option
 )
 @click.option("--untrained", is_flag=True, help="Add a row for the first weights' architecture at random init.")
 @click.option("--clips", type=click.IntRange(min=1), default=200, show_default=True, help="Clips drawn (fixed seed).")
-@click.option("--clip", "length", type=click.IntRange(min=2), default=16, show_default=True, help="Frames per clip.")
+@click.option("--clip", "length", type=click.IntRange(2, 1000), default=16, show_default=True, help="Frames per clip.")
 @click.option("--max-ids", type=click.IntRange(min=1), default=16, show_default=True, help="Identities per clip.")
 @click.option(
     "--seed", type=click.IntRange(min=0), default=0, show_default=True, help="Seed of the clip draw and the box jitter."
@@ -50,14 +50,13 @@ def eval_appearance(
     """
     import torch
 
-    from sctmot.eval.association import check_clip_length, evaluate_appearance, format_top1
+    from sctmot.eval.association import evaluate_appearance, format_top1
     from sctmot.io.report import write_json
     from sctmot.io.splits import discover_roots, with_images
     from sctmot.models.appearance import APPEARANCES, load_appearance
 
     torch.set_num_threads(threads)
     seqs = with_images(discover_roots(data, split, "--data"), "appearance is scored on crops of the frames")
-    check_clip_length(seqs, length)
     models = {w: load_appearance(w) for w in (weights or ("appearance-synthswarm",))}
     if untrained:
         torch.manual_seed(seed)

@@ -203,14 +203,6 @@ def evaluate_top1(
     return {k: {"top1": h / max(n, 1), "n": n} for k, (h, n) in sorted(totals.items())}
 
 
-def check_clip_length(seqs: SequenceABC[Sequence], length: int, flag: str = "--clip") -> None:
-    """One error, before any crop is cut, when clips of ``length`` frames are longer than every sequence of
-    ``seqs`` (a clip array that long would not fit in memory, and no clip could hold it)."""
-    longest = max((s.info.seq_length for s in seqs), default=0)
-    if seqs and length > longest:
-        raise SctmotError(f"{flag} {length}: longer than the longest sequence ({longest} frames)")
-
-
 def crop_sequences(
     seqs: SequenceABC[Sequence],
     config: AppearanceConfig,

@@ -35,7 +35,7 @@ import numpy as np
 import torch
 
 from sctmot.config import check_ranges, from_dict, load_config, to_dict, with_overrides
-from sctmot.eval.association import check_clip_length, clip_parts, crop_sequences, evaluate_top1, validation_clips
+from sctmot.eval.association import clip_parts, crop_sequences, evaluate_top1, validation_clips
 from sctmot.io.mot import Sequence, discover_sequences  # noqa: F401  (doctest)
 from sctmot.io.weights import save_weights
 from sctmot.models.appearance import APPEARANCES, KIND, AppearanceBranch, AppearanceConfig, association_loss
@@ -91,7 +91,7 @@ class TrainAppearanceConfig:
 
     #: Intervals of the numeric fields (:func:`sctmot.config.check_ranges`; other floats finite, ints >= 0).
     RANGES: ClassVar[dict[str, str]] = {
-        "clip": "[2, )",
+        "clip": "[2, 1000]",  # T', as the tracker's window (MAX_WINDOW)
         "max_ids": "[2, )",
         "clips_per_step": "[1, )",
         "steps_per_epoch": "[1, )",
@@ -151,7 +151,6 @@ def train_appearance(
     if cfg.threads:
         torch.set_num_threads(cfg.threads)
     model_cfg = cfg.model_config()
-    check_clip_length([*train_seqs, *(val_seqs or [])], cfg.clip)
     torch.manual_seed(cfg.seed)
     model: AppearanceBranch = APPEARANCES.build("homa", model_cfg)
     out = Path(out)

@@ -50,7 +50,7 @@ import torch
 
 from sctmot.config import check_pairs, check_ranges, from_dict, load_config, to_dict, with_overrides
 from sctmot.errors import SctmotError
-from sctmot.eval.association import SequenceCrops, check_clip_length, clip_parts, crop_sequence
+from sctmot.eval.association import SequenceCrops, clip_parts, crop_sequence
 from sctmot.io.mot import Sequence
 from sctmot.io.weights import load_weights, save_weights
 from sctmot.models.appearance import (
@@ -140,7 +140,7 @@ class TrainAssocConfig:
         "epochs": "[1, )",
         "steps_per_epoch": "[1, )",
         "batch_size": "[1, )",
-        "clip": "[2, )",
+        "clip": "[2, 1000]",  # T', as the tracker's window (MAX_WINDOW)
         "max_ids": "[2, )",
         "clips_per_step": "[1, )",
         "lr": "(0, 10]",  # above 10 is a typo (and 1e308 overflows float32)
@@ -321,12 +321,9 @@ def train_assoc(
 
     cfg = cfg or TrainAssocConfig()
     say = log or (lambda _msg: None)
-    if cfg.epochs < 1 or cfg.steps_per_epoch < 1 or cfg.batch_size < 1:
-        raise SctmotError(f"train assoc: need epochs, steps_per_epoch, batch_size >= 1; got {cfg}")
     if cfg.threads:
         torch.set_num_threads(cfg.threads)
     torch.manual_seed(cfg.seed)
-    check_clip_length([*train_seqs, *(val_seqs or [])], cfg.clip)
     smtp, branch, init = _initial_models(cfg)
     out = Path(out)
     ckpt = checkpoint_path(out)
