@@ -101,8 +101,12 @@ def test_frame_source_errors_are_clear(tmp_path: Path) -> None:
         open_frames(seq)
     (seq / "img1").mkdir()
     cv2.imwrite(str(seq / "img1" / "000001.jpg"), _frame(1))
-    with pytest.raises(SctmotError, match=r"000002.jpg: no such image file"):
-        list(open_frames(seq))
+    with pytest.raises(SctmotError, match=r"000002.jpg: no such image, though seqLength=2"):
+        open_frames(seq)  # when the source opens, not after frame 1 is tracked
+    cv2.imwrite(str(seq / "img1" / "000002.jpg"), _frame(2))
+    (seq / "img1" / "000001.jpg").unlink()
+    with pytest.raises(SctmotError, match=r"000001.jpg: no such image file"):
+        list(open_frames(seq))  # a frame missing in the middle: when it is read
 
 
 @pytest.mark.parametrize(("shape", "size"), [((48, 64), (32, 32)), ((30, 100), (64, 64)), ((50, 20), (40, 120))])

@@ -266,6 +266,9 @@ class MotSequenceSource(FrameSource):
         self.sequence = Sequence(self.path, read_seqinfo(self.path / "seqinfo.ini"))
         if not self.sequence.img_dir.is_dir():
             raise SctmotError(f"{self.sequence.img_dir}: sequence has no image folder")
+        last = self.sequence.image_path(len(self))
+        if not last.is_file() and not last.is_symlink():  # a short folder, found before the first frame is tracked
+            raise SctmotError(f"{last}: no such image, though seqLength={len(self)} in {self.path / 'seqinfo.ini'}")
         self._check_declared_size()
 
     def _check_declared_size(self) -> None:

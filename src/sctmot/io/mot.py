@@ -612,6 +612,7 @@ def read_sequence_detections(seqs: SequenceABC[Sequence], det_dir: str | Path | 
     for seq in seqs:
         path = seq.det_path if det_dir is None else Path(det_dir) / f"{seq.name}.txt"
         if not path.is_file():
-            raise SctmotError(f"{path}: no detection file for sequence {seq.name}")
+            frames = "" if seq.has_images else f" (and no frames in {seq.img_dir} for a detector to run on)"
+            raise SctmotError(f"{path}: no detection file for sequence {seq.name}{frames}")
         out[seq.name] = read_det(path, seq.info, unit_scores=True)
     return out
