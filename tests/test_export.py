@@ -147,6 +147,24 @@ def test_the_export_cache_writes_once_per_weights_file(appearance_onnx):
     assert not [p for p in cache_dir().iterdir() if p.suffix != ".onnx"]  # no temporary file left
 
 
+def test_a_damaged_cache_file_is_exported_again_and_a_cache_that_is_a_file_is_one_error(
+    appearance_onnx, tmp_path, monkeypatch
+):
+    from sctmot.errors import SctmotError
+    from sctmot.export.runtime import cache_dir, cached_export
+
+    good = appearance_onnx.read_bytes()
+    appearance_onnx.write_bytes(good[:1000])  # a disk that filled mid-copy, a crash
+    try:
+        assert cached_export("appearance-synthswarm") == appearance_onnx and appearance_onnx.read_bytes() == good
+    finally:
+        appearance_onnx.write_bytes(good)
+    (tmp_path / "afile").write_text("x")
+    monkeypatch.setenv("SCTMOT_CACHE", str(tmp_path / "afile"))
+    with pytest.raises(SctmotError, match="SCTMOT_CACHE=.*afile is a file"):
+        cache_dir()
+
+
 def test_export_onnx_writes_the_kind_the_weights_file_holds(tmp_path):
     from sctmot.export.runtime import onnx_session
 

@@ -51,9 +51,16 @@ BACKENDS = ("auto", "torch", "onnxruntime")
 
 
 def cache_dir() -> Path:
-    """Where exported models are kept: ``$SCTMOT_CACHE/onnx`` or ``~/.cache/sctmot/onnx``."""
-    root = os.environ.get("SCTMOT_CACHE") or Path.home() / ".cache" / "sctmot"
-    return Path(root) / "onnx"
+    """Where exported models are kept: ``$SCTMOT_CACHE/onnx`` or ``~/.cache/sctmot/onnx``; one error naming the
+    variable when that place cannot be a folder (``SCTMOT_CACHE`` set to a file)."""
+    env = os.environ.get("SCTMOT_CACHE")
+    root = Path(env or Path.home() / ".cache" / "sctmot")
+    for place in (root, root / "onnx"):
+        if place.exists() and not place.is_dir():
+            where = f"SCTMOT_CACHE={env}" if env else str(root)
+            raise SctmotError(f"{where}: {place} is a file, where the export cache keeps its folder; set "
+                              "SCTMOT_CACHE to a folder")  # fmt: skip
+    return root / "onnx"
 
 
 def cached_export(weights: str | Path, input_size: tuple[int, int] | None = None, fp16: bool = False) -> Path:
@@ -73,11 +80,24 @@ def cached_export(weights: str | Path, input_size: tuple[int, int] | None = None
     h = hashlib.sha256(path.read_bytes())
     h.update(json.dumps([__version__, EXPORT_FORMAT, list(input_size) if input_size else None, fp16]).encode())
     out = cache_dir() / f"{path.stem}-{h.hexdigest()[:16]}.onnx"
-    if not out.is_file():
-        print(f"note: exporting {path.name} for onnxruntime (first use only; cached in {out.parent})", file=sys.stderr)
+    damaged = out.is_file() and not _loads(out)
+    if damaged or not out.is_file():
+        why = "the cached file is damaged: exporting again" if damaged else "first use only"
+        print(f"note: exporting {path.name} for onnxruntime ({why}; cached in {out.parent})", file=sys.stderr)
         with atomic_path(out) as tmp:
             export_onnx(path, tmp, input_size, fp16)
     return out
+
+
+def _loads(path: Path) -> bool:
+    """Whether ``path`` parses as an ONNX model (a cache file cut short by a full disk or a crash does not)."""
+    import onnx
+
+    try:
+        onnx.load(str(path), load_external_data=False)
+    except Exception:  # protobuf's DecodeError and the like: the file is not a model
+        return False
+    return True
 
 
 def onnx_session(path: str | Path, threads: int = 1) -> tuple[Any, dict[str, Any]]:
