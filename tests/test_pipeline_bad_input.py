@@ -137,3 +137,83 @@ def test_the_package_names_the_public_api_without_importing_torch():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.split() == ["sctmot.pipeline", "sctmot.tracking.tracker"]
+
+
+@pytest.fixture(scope="module")
+def cv_pipe():
+    from sctmot import Pipeline, PipelineConfig, TrackerConfig
+
+    return Pipeline(PipelineConfig(tracker=TrackerConfig(predictor="cv"), appearance=None, backend="torch"))
+
+
+def test_run_takes_bare_images_or_pairs_and_names_any_other_source(cv_pipe):
+    image = np.zeros((48, 64, 3), np.uint8)
+    assert [o.frame for o in cv_pipe.run([image.copy(), image.copy()])] == [1, 2]  # numbered from 1
+    assert [o.frame for o in cv_pipe.run([(5, image.copy()), (6, image.copy())])] == [5, 6]
+    for source in (True, b"/x", 0.5, None, image):
+        with pytest.raises(TypeError, match="run\\(source\\)"):
+            list(cv_pipe.run(source))
+    with pytest.raises(TypeError, match="each item must be an image or a \\(frame, image\\) pair"):
+        list(cv_pipe.run([1, 2]))
+
+
+@pytest.mark.parametrize(
+    ("call", "error", "message"),
+    [
+        (lambda s: s.build_predictor("cv", horizon=0), "SctmotError", "horizon = 0"),
+        (lambda s: s.build_predictor("kalman", horizon=float("nan")), "SctmotError", "horizon = nan"),
+        (lambda s: s.build_predictor("kalman", config=5), "TypeError", "KalmanConfig"),
+        (lambda s: s.load_pipeline_config(None, [("min_score", 0.1)]), "TypeError", "overrides must be a mapping"),
+        (lambda s: s.load_pipeline_config(None, {"min_score": float("nan")}), "SctmotError", "min_score"),
+    ],
+)
+def test_python_api_mistakes_name_the_argument(call, error, message):
+    import sctmot
+
+    with pytest.raises(getattr(sctmot, error, TypeError), match=message):
+        call(sctmot)
+
+
+@pytest.mark.parametrize("name", ["bytetrack", "rf-bytetrack"])
+def test_baseline_trackers_check_their_input_as_sctmot_does(name):
+    pytest.importorskip("boxmot" if name == "bytetrack" else "trackers")
+    from sctmot.errors import SctmotError
+    from sctmot.tracking import TRACKERS
+
+    cls = TRACKERS.get(name)
+    for size in (None, (-640, 480), "640x480"):
+        with pytest.raises(SctmotError, match="image_size"):
+            cls.from_params(size, {})
+    tracker = cls.from_params((640, 480), {})
+    for dets in (np.zeros((2, 4)), np.zeros(5), [[10, 10, 20, 20, float("nan")]]):
+        with pytest.raises(SctmotError, match="frame 1: detection"):
+            tracker.update(dets)
+    assert tracker.update(None).shape == (0, 6)
+
+
+def test_a_baseline_setting_of_the_wrong_type_is_one_error():
+    pytest.importorskip("boxmot")
+    from sctmot.errors import SctmotError
+    from sctmot.tracking import TRACKERS
+
+    for value, message in (("high", "must be a number"), (float("nan"), "must be finite")):
+        with pytest.raises(SctmotError, match=f"track_thresh = .* {message}"):
+            TRACKERS.get("bytetrack").from_params((640, 480), {"track_thresh": value})
+
+
+def test_supervision_helpers_name_what_they_take():
+    pytest.importorskip("supervision")
+    from sctmot import SCTTracker, TrackerConfig
+    from sctmot.errors import SctmotError
+    from sctmot.integrations.supervision import to_array, to_detections, update_with_detections
+
+    tracker = SCTTracker(TrackerConfig(predictor="cv"), image_size=(640, 480))
+    with pytest.raises(TypeError, match="supervision.Detections"):
+        update_with_detections(tracker, np.zeros((2, 5)))
+    with pytest.raises(TypeError, match="supervision.Detections"):
+        to_array(None)
+    with pytest.raises(TypeError, match="tracker must have update"):
+        update_with_detections("sctmot", None)
+    with pytest.raises(SctmotError, match="\\(M, 6\\)"):
+        to_detections(np.zeros((2, 5)))
+    assert len(to_detections(np.zeros((0, 6)))) == 0

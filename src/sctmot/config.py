@@ -108,8 +108,8 @@ def check_value(source: str, name: str, value: Any, spec: str | None = None) -> 
         whole = isinstance(v, numbers.Integral)
         ok = _in_interval(float(v), spec) if spec else (v >= 0 if whole else math.isfinite(v))
         if not ok:
-            shown = spec or ("[0, )" if whole else "finite")
-            raise SctmotError(f"{source}: {name} = {value} is out of range {shown}")
+            shown = f"is out of range {spec}" if spec else ("must be >= 0" if whole else "must be finite")
+            raise SctmotError(f"{source}: {name} = {value} {shown}")
 
 
 def comma_names(text: str, flag: str, example: str, allow_empty: bool = False) -> list[str]:

@@ -28,7 +28,7 @@ from __future__ import annotations
 import dataclasses
 import os
 import threading
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -182,6 +182,8 @@ def load_pipeline_config(
 
     from sctmot.config import config_path, from_dict, load_yaml, with_overrides
 
+    if overrides is not None and not isinstance(overrides, Mapping):
+        raise TypeError(f"overrides must be a mapping of dotted fields to values, got {type(overrides).__name__}")
     cfg = PipelineConfig()
     if preset_or_path is not None:
         path = config_path(preset_or_path)
@@ -192,7 +194,7 @@ def load_pipeline_config(
             cfg = from_dict(PipelineConfig, data, str(path))
     own = {f.name for f in fields(PipelineConfig)}
     params = {(k if k.split(".")[0] in own else f"tracker.{k}"): v for k, v in (overrides or {}).items()}
-    return with_overrides(cfg, params, "--set")
+    return with_overrides(cfg, params, "--set").check()
 
 
 def file_precision(xyxy: np.ndarray, scores: np.ndarray) -> np.ndarray:
@@ -311,7 +313,7 @@ class Pipeline:
         overlapped"). Each image must then be an array of its own, not a buffer the source refills (our sources,
         ``cv2.imread`` and ``VideoCapture.read()`` give new arrays; a refilled buffer is an error, not wrong tracks).
         """
-        frames = open_frames(source) if isinstance(source, (str, int, os.PathLike)) else source
+        frames = _frame_pairs(source)
         self.reset()
         if not self.config.overlap or self.detector.uses_priors:
             for f, image in frames:
@@ -550,6 +552,29 @@ def as_bgr(image: Any, frame: int) -> np.ndarray:
     if image.ndim == 2 or image.shape[2] == 1:
         return cv2.cvtColor(image.reshape(image.shape[:2]), cv2.COLOR_GRAY2BGR)
     return cv2.cvtColor(image, cv2.COLOR_BGRA2BGR) if image.shape[2] == 4 else image
+
+
+def _frame_pairs(source: Any) -> Iterable[tuple[int | None, Any]]:
+    """``(frame, image)`` pairs of a :meth:`Pipeline.run` source: a path or camera index is opened; an iterable may
+    hold ``(frame, image)`` pairs or bare images (numbered on from the last frame). Anything else is a TypeError
+    naming ``source`` (a bool is no camera, bytes are no path, one array is no video)."""
+    if isinstance(source, bool) or isinstance(source, bytes | float | np.ndarray) or source is None:
+        raise TypeError(f"run(source): a video, image folder, MOT sequence, camera index or an iterable of frames, "
+                        f"got {type(source).__name__}")  # fmt: skip
+    if isinstance(source, str | int | os.PathLike):
+        return open_frames(source)
+    if not isinstance(source, Iterable):
+        raise TypeError(f"run(source): expected a path, a camera index or an iterable of frames, got "
+                        f"{type(source).__name__}")  # fmt: skip
+    return (_frame_pair(item) for item in source)
+
+
+def _frame_pair(item: Any) -> tuple[int | None, Any]:
+    if isinstance(item, np.ndarray):
+        return None, item
+    if isinstance(item, tuple | list) and len(item) == 2:
+        return item[0], item[1]
+    raise TypeError(f"run(source): each item must be an image or a (frame, image) pair, got {type(item).__name__}")
 
 
 def resolve_sources(items: Iterable[str | Path]) -> list[tuple[str, FrameSource]]:

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import importlib
 import inspect
+import numbers
 from collections.abc import Callable, Iterator
 from typing import Any, Generic, TypeVar
 
@@ -103,3 +104,47 @@ def check_kwargs(fn: Callable[..., Any], kwargs: dict[str, Any], what: str) -> N
     unknown = sorted(set(kwargs) - set(names))
     if unknown:
         raise SctmotError(f"{what}: unknown argument(s) {unknown}; accepts: {names}")
+
+
+def check_settings(
+    fn: Callable[..., Any],
+    kwargs: dict[str, Any],
+    what: str,
+    ranges: dict[str, str] | None = None,
+    choices: dict[str, tuple[Any, ...]] | None = None,
+) -> None:
+    """:func:`check_kwargs`, then each value against the type of its parameter's default (an int where the default
+    is an int, a number where it is a float, true/false, text), inside ``ranges`` (else: ints >= 0 where the
+    default is >= 0, floats finite; :func:`~sctmot.config.check_value`) and one of ``choices``. For settings passed
+    as keywords: a fusion module's, a baseline tracker's.
+
+    Example:
+        >>> def tracker(track_thresh: float = 0.5, buffer: int = 30): ...
+        >>> check_settings(tracker, {"track_thresh": "high"}, "bytetrack")
+        Traceback (most recent call last):
+        ...
+        sctmot.errors.SctmotError: bytetrack: track_thresh = 'high' must be a number
+    """
+    from sctmot.config import check_value
+
+    check_kwargs(fn, kwargs, what)
+    try:
+        params = inspect.signature(fn).parameters
+    except (TypeError, ValueError):
+        return
+    kinds = {bool: "true or false", int: "an integer", float: "a number", str: "text"}
+    for key, value in kwargs.items():
+        default = params[key].default if key in params else None
+        kind = next((k for k in kinds if isinstance(default, k)), None)  # bool before int: a bool is an int
+        number = isinstance(value, numbers.Real) and not isinstance(value, bool)
+        ok = {bool: isinstance(value, bool), int: number and isinstance(value, numbers.Integral), float: number,
+              str: isinstance(value, str), None: True}[kind]  # fmt: skip
+        if not ok:
+            raise SctmotError(f"{what}: {key} = {value!r} must be {kinds[kind]}")  # type: ignore[index]
+        spec = (ranges or {}).get(key)
+        if spec is None and kind is int and not isinstance(value, bool) and default < 0:
+            continue  # a negative default (-1: none) leaves the sign open
+        check_value(what, key, value, spec)
+        allowed = (choices or {}).get(key)
+        if allowed is not None and value not in allowed:
+            raise SctmotError(f"{what}: {key} = {value!r} must be one of {list(allowed)}")

@@ -30,6 +30,9 @@ __all__ = ["to_array", "to_detections", "update_with_detections"]
 
 def to_array(detections: sv.Detections) -> np.ndarray:
     """``(N, 5)`` ``[x1, y1, x2, y2, score]`` of a ``Detections`` (score 1 where it has no confidence)."""
+    if not hasattr(detections, "xyxy"):
+        raise TypeError(f"detections must be supervision.Detections, got {type(detections).__name__} (an (N, 5) "
+                        "array goes to tracker.update directly)")  # fmt: skip
     xyxy = np.asarray(detections.xyxy, np.float64).reshape(-1, 4)
     conf = detections.confidence
     score = np.ones(len(xyxy)) if conf is None else np.asarray(conf, np.float64).reshape(-1)
@@ -43,7 +46,10 @@ def to_detections(tracks: np.ndarray, coasting: np.ndarray | None = None) -> sv.
     given, ``data["coasting"]``: tracks reported at their predicted position)."""
     import supervision as sv
 
-    t = np.asarray(tracks, np.float64).reshape(-1, 6)
+    t = np.asarray(tracks, np.float64)
+    t = t.reshape(0, 6) if t.size == 0 else t
+    if t.ndim != 2 or t.shape[1] != 6 or not np.isfinite(t).all():
+        raise SctmotError(f"tracks must be a finite (M, 6) array [x1, y1, x2, y2, id, score], got {np.shape(tracks)}")
     data = {} if coasting is None else {"coasting": np.asarray(coasting, bool)}
     return sv.Detections(xyxy=t[:, :4].astype(np.float32), confidence=t[:, 5].astype(np.float32),
                          class_id=np.zeros(len(t), int), tracker_id=t[:, 4].astype(int), data=data)  # fmt: skip
@@ -51,5 +57,8 @@ def to_detections(tracks: np.ndarray, coasting: np.ndarray | None = None) -> sv.
 
 def update_with_detections(tracker: Tracker, detections: sv.Detections) -> sv.Detections:
     """One frame: ``detections`` in, the tracks (``tracker_id`` set) out — supervision's tracker call shape."""
+    if not callable(getattr(tracker, "update", None)):
+        raise TypeError(f"tracker must have update(dets) (an SCTTracker or a TRACKERS entry), got "
+                        f"{type(tracker).__name__}")  # fmt: skip
     tracks = tracker.update(to_array(detections))
     return to_detections(tracks, getattr(tracker, "coasting", None))

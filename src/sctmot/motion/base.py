@@ -25,11 +25,22 @@ Example:
 
 from __future__ import annotations
 
+import numbers
 from abc import ABC, abstractmethod
 
 import numpy as np
 
+from sctmot.errors import SctmotError
 from sctmot.registry import Registry
+
+
+def check_lengths(name: str, history: object, horizon: object) -> tuple[int, int]:
+    """``(history, horizon)`` of predictor ``name`` when both are whole numbers >= 1, else one
+    :class:`~sctmot.errors.SctmotError` (``horizon=0`` gave empty forecasts, NaN failed at the first predict)."""
+    for what, v in (("history", history), ("horizon", horizon)):
+        if isinstance(v, bool) or not isinstance(v, numbers.Integral) or v < 1:
+            raise SctmotError(f"motion predictor {name!r}: {what} = {v!r} must be a whole number >= 1")
+    return int(history), int(horizon)  # type: ignore[call-overload]
 
 
 class MotionPredictor(ABC):

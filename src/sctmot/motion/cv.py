@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from sctmot.motion.base import PREDICTORS, MotionPredictor
+from sctmot.motion.base import PREDICTORS, MotionPredictor, check_lengths
 
 
 class ConstantVelocity(MotionPredictor):
@@ -30,8 +30,7 @@ class ConstantVelocity(MotionPredictor):
     """
 
     def __init__(self, history: int = 8, horizon: int = 12, last_only: bool = False) -> None:
-        self.history = history
-        self.horizon = horizon
+        self.history, self.horizon = check_lengths("cv", history, horizon)
         self.last_only = last_only
 
     def velocity(self, positions: np.ndarray) -> np.ndarray:

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sctmot.motion.base import PREDICTORS, MotionPredictor
+from sctmot.motion.base import PREDICTORS, MotionPredictor, check_lengths
 
 
 @dataclass
@@ -51,8 +51,9 @@ class KalmanPredictor(MotionPredictor):
     """
 
     def __init__(self, history: int = 8, horizon: int = 12, config: KalmanConfig | None = None) -> None:
-        self.history = history
-        self.horizon = horizon
+        self.history, self.horizon = check_lengths("kalman", history, horizon)
+        if config is not None and not isinstance(config, KalmanConfig):
+            raise TypeError(f"kalman: config must be a KalmanConfig, got {type(config).__name__}")
         self.config = config or KalmanConfig()
         self._F = np.eye(8)
         self._F[:4, 4:] = np.eye(4)

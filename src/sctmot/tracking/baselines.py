@@ -35,8 +35,9 @@ from typing import Any, ClassVar
 import numpy as np
 
 from sctmot.errors import SctmotError
-from sctmot.registry import check_kwargs
+from sctmot.registry import check_settings
 from sctmot.tracking.base import TRACKERS
+from sctmot.tracking.tracker import check_detections, check_image_size
 
 
 def _import(module: str) -> Any:
@@ -89,9 +90,10 @@ class BoxmotTracker(Baseline):
     def __init__(self, image_size: tuple[int, int], **params: Any) -> None:
         boxmot = _import("boxmot")
         cls = getattr(boxmot, self.boxmot_class)  # boxmot imports lazily; importing re-configures its logger
-        check_kwargs(cls, params, f"boxmot {self.boxmot_class}")
+        check_settings(cls, params, f"boxmot {self.boxmot_class}")
         self._make: Callable[[], Any] = lambda: cls(**{**self.fixed, **params})
-        self._image = np.zeros((int(image_size[1]), int(image_size[0]), 3), np.uint8)
+        w, h = check_image_size(image_size)
+        self._image = np.zeros((h, w, 3), np.uint8)
         _build(self, f"boxmot {self.boxmot_class}")
 
     def reset(self) -> None:
@@ -100,8 +102,9 @@ class BoxmotTracker(Baseline):
         self._frame = 0
 
     def update(self, dets: np.ndarray, embeddings: np.ndarray | None = None, frame: int | None = None) -> np.ndarray:
-        d = np.zeros((len(dets), 6))
-        d[:, :5] = np.asarray(dets, np.float64)[:, :5]  # class 0 for every UAV
+        boxes, scores = check_detections(dets, self._frame + 1 if frame is None else frame)
+        d = np.zeros((len(boxes), 6))  # class 0 for every UAV
+        d[:, :4], d[:, 4] = boxes, scores
         if self.uses_embeddings and embeddings is not None and len(d):
             e = np.asarray(embeddings, np.float32)
             return self._update_with(d, e.reshape(len(d), int(np.prod(e.shape[1:]))))
@@ -147,20 +150,23 @@ class RoboflowTracker(Baseline):
     roboflow_class: ClassVar[str] = ""
 
     def __init__(self, image_size: tuple[int, int], **params: Any) -> None:
+        check_image_size(image_size)  # unused here, but a wrong one is a mistake all the same
         trackers = _import("trackers")
         self._sv = _import("supervision")
         cls = getattr(trackers, self.roboflow_class)
-        check_kwargs(cls, params, f"trackers {self.roboflow_class}")
+        check_settings(cls, params, f"trackers {self.roboflow_class}")
         self._make: Callable[[], Any] = lambda: cls(**params)
         _build(self, f"trackers {self.roboflow_class}")
 
     def reset(self) -> None:
         self._tracker = self._make()
+        self._frame = 0
 
     def update(self, dets: np.ndarray, embeddings: np.ndarray | None = None, frame: int | None = None) -> np.ndarray:
-        d = np.asarray(dets, np.float64).reshape(-1, np.shape(dets)[-1] if len(dets) else 5)
+        boxes, scores = check_detections(dets, self._frame + 1 if frame is None else frame)
+        self._frame += 1
         det = self._sv.Detections(
-            xyxy=d[:, :4].astype(np.float32), confidence=d[:, 4].astype(np.float32), class_id=np.zeros(len(d), int)
+            xyxy=boxes.astype(np.float32), confidence=scores.astype(np.float32), class_id=np.zeros(len(boxes), int)
         )
         out = self._tracker.update(det)
         ids = np.asarray(out.tracker_id if out.tracker_id is not None else np.zeros(0), np.int64)

@@ -277,7 +277,7 @@ class SCTTracker:
         """Forget every tracklet (ids restart at 1), e.g. before a new sequence; ``image_size`` sets the frame size
         of the next sequence (kept when ``None``)."""
         if image_size is not None:
-            self.image_size: tuple[int, int] | None = _image_size(image_size)
+            self.image_size: tuple[int, int] | None = check_image_size(image_size)
         elif not hasattr(self, "image_size"):
             self.image_size = None
         self.bank: TrackletBank | None = None
@@ -340,7 +340,7 @@ class SCTTracker:
             )
         if frame <= self.frame:
             raise SctmotError(f"frame {frame}: frames must increase (last was {self.frame})")
-        boxes, scores = self._check_dets(dets, frame)
+        boxes, scores = check_detections(dets, frame)
         embeds = self._check_embeddings(embeddings, len(boxes), frame)
         # skipped frames are empty frames; once no tracklet is left they change nothing, so a long gap is jumped
         while self.frame < frame - 1 and self.bank is not None and len(self.bank):
@@ -483,39 +483,6 @@ class SCTTracker:
 
     # ------------------------------------------------------------------ validation
     @staticmethod
-    def _check_dets(dets: np.ndarray | None, frame: int) -> tuple[np.ndarray, np.ndarray]:
-        if dets is None:
-            return np.zeros((0, 4)), np.zeros(0)
-        try:
-            d = np.asarray(dets, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise SctmotError(
-                f"frame {frame}: detections must be numbers, (N, 5|6) [x1,y1,x2,y2,score(,cls)]"
-            ) from None
-        if d.size == 0:
-            return np.zeros((0, 4)), np.zeros(0)
-        if d.ndim != 2 or d.shape[1] not in (5, 6):
-            raise SctmotError(f"frame {frame}: detections must be (N, 5|6) [x1,y1,x2,y2,score(,cls)], got {d.shape}")
-        bad = ~np.isfinite(d).all(1)
-        if bad.any():
-            i = int(np.flatnonzero(bad)[0])
-            raise SctmotError(f"frame {frame}: detection {i} has a NaN or infinite value: {d[i].tolist()}")
-        far = (np.abs(d[:, :4]) > MAX_COORD).any(1)
-        if far.any():
-            i = int(np.flatnonzero(far)[0])
-            raise SctmotError(f"frame {frame}: detection {i} lies beyond 1e9 px: {d[i, :4].tolist()}")
-        out = (d[:, 4] < 0) | (d[:, 4] > 1)
-        if out.any():
-            i = int(np.flatnonzero(out)[0])
-            raise SctmotError(f"frame {frame}: detection {i} has score {d[i, 4]:g}, outside [0, 1]")
-        inv = (d[:, 2] <= d[:, 0]) | (d[:, 3] <= d[:, 1])
-        if inv.any():
-            i = int(np.flatnonzero(inv)[0])
-            box = d[i, :4].tolist()
-            raise SctmotError(f"frame {frame}: detection {i} is inverted or empty (need x2 > x1, y2 > y1): {box}")
-        return d[:, :4].copy(), d[:, 4].copy()
-
-    @staticmethod
     def _check_embeddings(embeddings: np.ndarray | None, n: int, frame: int) -> np.ndarray | None:
         if embeddings is None or n == 0:
             return None
@@ -528,6 +495,43 @@ class SCTTracker:
         if not np.isfinite(e).all():
             raise SctmotError(f"frame {frame}: embeddings contain NaN or infinite values")
         return e
+
+
+def check_detections(dets: Any, frame: int) -> tuple[np.ndarray, np.ndarray]:
+    """Boxes ``(N, 4)`` and scores ``(N,)`` of one frame's detections ``(N, 5|6)`` ``[x1, y1, x2, y2, score(,
+    cls)]`` (``None`` or empty: none), else one :class:`SctmotError` naming ``frame``: not numbers (complex ones
+    included), another shape, NaN or infinity, beyond 1e9 px, a score outside [0, 1], an inverted box. Every
+    tracker behind :data:`~sctmot.tracking.TRACKERS` checks its input with it."""
+    if dets is None:
+        return np.zeros((0, 4)), np.zeros(0)
+    if np.iscomplexobj(dets):
+        raise SctmotError(f"frame {frame}: detections must be real numbers, got complex ones")
+    try:
+        d = np.asarray(dets, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise SctmotError(f"frame {frame}: detections must be numbers, (N, 5|6) [x1,y1,x2,y2,score(,cls)]") from None
+    if d.size == 0:
+        return np.zeros((0, 4)), np.zeros(0)
+    if d.ndim != 2 or d.shape[1] not in (5, 6):
+        raise SctmotError(f"frame {frame}: detections must be (N, 5|6) [x1,y1,x2,y2,score(,cls)], got {d.shape}")
+    bad = ~np.isfinite(d).all(1)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise SctmotError(f"frame {frame}: detection {i} has a NaN or infinite value: {d[i].tolist()}")
+    far = (np.abs(d[:, :4]) > MAX_COORD).any(1)
+    if far.any():
+        i = int(np.flatnonzero(far)[0])
+        raise SctmotError(f"frame {frame}: detection {i} lies beyond 1e9 px: {d[i, :4].tolist()}")
+    out = (d[:, 4] < 0) | (d[:, 4] > 1)
+    if out.any():
+        i = int(np.flatnonzero(out)[0])
+        raise SctmotError(f"frame {frame}: detection {i} has score {d[i, 4]:g}, outside [0, 1]")
+    inv = (d[:, 2] <= d[:, 0]) | (d[:, 3] <= d[:, 1])
+    if inv.any():
+        i = int(np.flatnonzero(inv)[0])
+        box = d[i, :4].tolist()
+        raise SctmotError(f"frame {frame}: detection {i} is inverted or empty (need x2 > x1, y2 > y1): {box}")
+    return d[:, :4].copy(), d[:, 4].copy()
 
 
 def _check_ranges(c: TrackerConfig) -> None:
@@ -550,10 +554,10 @@ def _check_ranges(c: TrackerConfig) -> None:
             raise SctmotError(f"tracker config: {name} = {value} is out of range")
 
 
-def _image_size(image_size: Any) -> tuple[int, int]:
+def check_image_size(image_size: Any) -> tuple[int, int]:
     """``(width, height)`` as positive ints; anything else (zero, negative, NaN, text, three values) is an error."""
     try:
-        if isinstance(image_size, (str, bytes)):
+        if isinstance(image_size, (str, bytes)) or any(isinstance(v, bool | np.bool_) for v in image_size):
             raise TypeError
         w, h = (float(v) for v in image_size)
     except (TypeError, ValueError):

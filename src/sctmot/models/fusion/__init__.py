@@ -16,17 +16,13 @@ Example:
 
 from __future__ import annotations
 
-import inspect
-import numbers
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import torch
 from torch import nn
 
-from sctmot.config import check_value
-from sctmot.errors import SctmotError
-from sctmot.registry import Registry, check_kwargs
+from sctmot.registry import Registry, check_settings
 
 FUSIONS: Registry[type[nn.Module]] = Registry(
     "fusion", plugins=("sctmot.models.fusion.tgstff", "sctmot.models.fusion.ima")
@@ -106,27 +102,4 @@ def build_fusion(name: str, channels: tuple[int, ...], strides: tuple[int, ...] 
 def check_fusion_kwargs(name: str, kw: dict[str, Any]) -> None:
     """The checks of :func:`build_fusion` on the settings ``kw`` of fusion ``name``, without building it."""
     cls = FUSIONS.get(name)
-    what = f"fusion {name!r}"
-    check_kwargs(cls, kw, what)
-    params = inspect.signature(cls).parameters
-    for key, value in kw.items():
-        default = params[key].default
-        number = isinstance(value, numbers.Real) and not isinstance(value, bool)
-        if isinstance(default, bool):
-            ok = isinstance(value, bool)
-        elif isinstance(default, int):
-            ok = number and isinstance(value, numbers.Integral)
-        elif isinstance(default, float):
-            ok = number
-        elif isinstance(default, str):
-            ok = isinstance(value, str)
-        else:
-            ok = True
-        if not ok:
-            kinds = {"bool": "true or false", "int": "an integer", "float": "a number"}
-            kind = kinds.get(type(default).__name__, "text")
-            raise SctmotError(f"{what}: {key} = {value!r} must be {kind}")
-        check_value(what, key, value, cls.RANGES.get(key))
-        choices = cls.CHOICES.get(key)
-        if choices is not None and value not in choices:
-            raise SctmotError(f"{what}: {key} = {value!r} must be one of {list(choices)}")
+    check_settings(cls, kw, f"fusion {name!r}", cls.RANGES, cls.CHOICES)
