@@ -42,7 +42,7 @@ from sctmot.eval import METRIC_KEYS, evaluate_tables
 from sctmot.io.mot import MotTable, SeqInfo, discover_sequences, read_sequence_detections
 from sctmot.io.report import Column, format_table
 from sctmot.io.splits import select_split
-from sctmot.motion import MotionPredictor
+from sctmot.motion import PREDICTORS, MotionPredictor
 from sctmot.tracking import TRACKERS, Tracker, TrackerConfig
 from sctmot.tracking.cmc import CameraMotion, CMCConfig
 from sctmot.tracking.sequence import frame_arrays, track_frames
@@ -85,6 +85,9 @@ def parse_trackers(text: str) -> list[TrackerSpec]:
         if name not in TRACKERS or (predictor and not TRACKERS.get(name).motion_swappable):
             swappable = [f"{n}+PREDICTOR" for n in TRACKERS.names() if TRACKERS.get(n).motion_swappable]
             raise SctmotError(f"unknown tracker {item!r}; known: {', '.join([*TRACKERS.names(), *swappable])}")
+        if predictor and predictor not in PREDICTORS:  # when parsed, not when its row comes up
+            raise SctmotError(f"--trackers {item!r}: unknown motion predictor {predictor!r}; known: "
+                              f"{', '.join(PREDICTORS.names())}")  # fmt: skip
         specs.append(TrackerSpec(item, name, predictor or None))
     return specs
 

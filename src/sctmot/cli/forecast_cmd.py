@@ -46,7 +46,9 @@ from sctmot.errors import SctmotError
     help="PNG with one frame's history, truth and forecasts.",
 )
 @click.option("--plot-seq", help="Sequence to plot (default: the first).")
-@click.option("--plot-frame", type=int, help="Target start frame t to plot (default: the most crowded window).")
+@click.option(
+    "--plot-frame", type=click.IntRange(min=1), help="Target start frame t to plot (default: the most crowded window)."
+)
 @click.option("--per-sequence", is_flag=True, help="Also print the per-sequence table.")
 def forecast(
     gt_root: Path,

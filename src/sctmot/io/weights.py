@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from importlib import resources
@@ -83,6 +84,8 @@ def resolve_weights(name_or_path: str | Path) -> Path:
     A missing path with a folder never falls back to a bundled file of the same name
     (``runs/x/detector-nano-synthswarm.safetensors`` must not silently load the bundled detector).
     """
+    if not isinstance(name_or_path, str | os.PathLike) or not str(name_or_path):
+        raise TypeError(f"weights must be a file path or a bundled name, got {name_or_path!r}")
     path = Path(name_or_path)
     if path.is_file():
         return path

@@ -64,6 +64,12 @@ class FusionModule(nn.Module):
 
     def __init__(self, channels: tuple[int, ...] = (), strides: tuple[int, ...] = (8, 16, 32)) -> None:
         super().__init__()
+        for name, values in (("channels", channels), ("strides", strides)):
+            ints = isinstance(values, tuple | list) and all(type(v) is int for v in values)  # not bools, not floats
+            if not ints or any(v < 1 for v in values):
+                raise TypeError(f"{type(self).__name__}: {name} must be a tuple of positive ints, got {values!r}")
+        if channels and len(channels) != len(strides):
+            raise ValueError(f"{type(self).__name__}: {len(channels)} levels of channels but {len(strides)} strides")
         self.channels = tuple(channels)
         self.strides = tuple(strides)
 

@@ -162,7 +162,7 @@ class TGSTFF(FusionModule):
         super().__init__(channels, strides)
         if form not in ("fast", "literal"):
             raise ValueError(f"TG-STFF form must be 'fast' or 'literal', got {form!r}")
-        if any(c % heads for c in self.channels) or len(self.channels) != len(self.strides):
+        if any(c % heads for c in self.channels):
             raise SctmotError(f"TG-STFF: {heads} heads must divide every level's channels {self.channels}")
         self.history, self.heads, self.support, self.form, self.window = history, heads, support, form, window
         self.levels = nn.ModuleList(_Level(c, history) for c in self.channels)
