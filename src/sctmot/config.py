@@ -34,36 +34,50 @@ C = TypeVar("C")
 CONFIG_DIR = Path(__file__).parent / "configs"
 
 
-def from_dict(cls: type[C], data: dict[str, Any] | None, source: str = "config") -> C:
+def from_dict(cls: type[C], data: dict[str, Any] | None, source: str = "config", path: str = "") -> C:
     """Build dataclass ``cls`` from ``data``; unknown keys and values unlike the field's default (a string for a
-    flag, a float for a count) are errors naming ``source``.
+    flag, a float for a count) are errors naming ``source`` and the field's dotted ``path``.
 
     Nested dataclass fields are built recursively from nested dicts.
+
+    Example:
+        >>> @dataclasses.dataclass
+        ... class Inner:
+        ...     window: int = 16
+        >>> @dataclasses.dataclass
+        ... class Outer:
+        ...     tracker: Inner = dataclasses.field(default_factory=Inner)
+        >>> from_dict(Outer, {"tracker": {"window": "x"}}, "--set")
+        Traceback (most recent call last):
+        ...
+        sctmot.errors.SctmotError: --set: tracker.window: expected a value like 16, got 'x'
     """
     data = dict(data or {})
     fields = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
     unknown = sorted(set(data) - set(fields), key=str)
     if unknown:
-        raise SctmotError(f"{source}: unknown field(s) {unknown} for {cls.__name__}; known: {sorted(fields)}")
+        where = f" {path.rstrip('.')}:" if path else ""
+        raise SctmotError(f"{source}:{where} unknown field(s) {unknown} for {cls.__name__}; known: {sorted(fields)}")
     kwargs: dict[str, Any] = {}
     for name, value in data.items():
         ftype = fields[name].type
         default = _default_of(fields[name])
         if dataclasses.is_dataclass(default) and isinstance(value, dict):
-            kwargs[name] = from_dict(type(default), value, f"{source}.{name}")
+            kwargs[name] = from_dict(type(default), value, source, f"{path}{name}.")
         elif isinstance(ftype, type) and dataclasses.is_dataclass(ftype) and isinstance(value, dict):
-            kwargs[name] = from_dict(ftype, value, f"{source}.{name}")
+            kwargs[name] = from_dict(ftype, value, source, f"{path}{name}.")
         elif default is None:  # nothing to compare with: the annotation says what the field holds
-            kwargs[name] = _like_hint(_hints(cls).get(name), value, f"{source}: {name}")
+            kwargs[name] = _like_hint(_hints(cls).get(name), value, f"{source}: {path}{name}")
         elif value is None:  # null only where the field may be None (``appearance: null``: no appearance branch)
             hint = _hints(cls).get(name)
             if hint is not None and type(None) not in typing.get_args(hint) and hint is not Any:
-                raise SctmotError(f"{source}: {name}: expected a value like {default!r}, got None")
+                raise SctmotError(f"{source}: {path}{name}: expected a value like {default!r}, got None")
             kwargs[name] = None
         else:
             hint = _hints(cls).get(name)
             variable = typing.get_origin(hint) is tuple and typing.get_args(hint)[-1:] == (Ellipsis,)
-            value = _like(list(default) if variable else default, value, f"{source}: {name}")  # tuple[T, ...]: any
+            like = list(default) if variable else default  # tuple[T, ...]: any length
+            value = _like(like, value, f"{source}: {path}{name}")
             kwargs[name] = tuple(value) if isinstance(default, tuple) and isinstance(value, list) else value
     return cls(**kwargs)
 

@@ -1,0 +1,3 @@
+tracker:
+  spatial:
+    sigma: abc
