@@ -19,6 +19,7 @@ import dataclasses
 import functools
 import math
 import numbers
+import os
 import re
 import types
 import typing
@@ -411,6 +412,8 @@ def parse_overrides(items: tuple[str, ...] | list[str], flag: str) -> dict[str, 
 
 def config_path(preset_or_path: str | Path) -> Path:
     """A bundled preset's file (``sctmot/configs/<name>.yaml``) for a bare name, else the path itself."""
+    if not isinstance(preset_or_path, str | os.PathLike):
+        raise TypeError(f"a config is a bundled preset's name or a YAML path, got {type(preset_or_path).__name__}")
     p = Path(preset_or_path)
     if not p.suffix and (CONFIG_DIR / f"{preset_or_path}.yaml").is_file():
         return CONFIG_DIR / f"{preset_or_path}.yaml"

@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import os
 import tempfile
 import warnings
 from collections.abc import Callable, Mapping
@@ -274,6 +275,9 @@ def evaluate_mot(
         >>> evaluate_mot("UAVSwarm/train", "runs/res", ["UAVSwarm-01"])["combined"]["IDF1"]  # doctest: +SKIP
         100.0
     """
+    for name, value in (("gt_root", gt_root), ("results_dir", results_dir)):
+        if not isinstance(value, str | os.PathLike):
+            raise TypeError(f"evaluate_mot: {name} must be a folder path, got {type(value).__name__}")
     return evaluate_tables(*load_eval_inputs(gt_root, results_dir, sequences))
 
 
