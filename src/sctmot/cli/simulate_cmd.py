@@ -16,7 +16,9 @@ from sctmot.errors import SctmotError
     "out",
     required=True,
     type=PathArg(file_okay=False, path_type=Path),
-    help="Output root: OUT/SEQ (flat presets) or OUT/{train,val,test}/SEQ (presets with splits).",
+    help="Output root: OUT/SEQ (flat presets) or OUT/{train,val,test}/SEQ (presets with splits). A sequence "
+    "folder of the same name already there is rendered again (its frames replaced: the same seed gives the same "
+    "files); other folders are left alone.",
 )
 @click.option(
     "--preset",
