@@ -389,6 +389,16 @@ CASES: dict[str, tuple[str, str]] = {
         "--plot {mini}/SynthSwarm-mini-001/img1/000001.jpg",
         "inside the input sequence",
     ),
+    "eval json onto a seqinfo": (EVAL + " --json {gt}/SYN-A/seqinfo.ini", "no JSON report"),
+    "eval json inside a sequence": (EVAL + " --json {gt}/SYN-A/x.json", "inside the input sequence"),
+    "eval switches onto a seqinfo": (EVAL + " --switches {gt}/SYN-A/seqinfo.ini", "inside the input sequence"),
+    "eval json and switches one file": (EVAL + " --json {out}/r.json --switches {out}/r.json", "both"),
+    "bench backend json onto its config": (BACKEND + " --config {j_no_tuned} --json {j_no_tuned}", "inputs"),
+    "perturb out inside a sequence": ("perturb --gt {gt} --out {gt}/SYN-A/gt --seed 0", "inside the input sequence"),
+    "detect out inside a sequence": (
+        "detect --seqs {mini} --out {mini}/SynthSwarm-mini-001/img1",
+        "inside the input sequence",
+    ),  # fmt: skip
     "forecast predictor twice": ("forecast --gt {gt} --predictors cv,cv", "named twice"),
     "bench backend tracker twice": (
         "bench backend --gt {gt} --detections {det} --trackers sctmot+cv,bytetrack,sctmot+cv",

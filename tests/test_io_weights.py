@@ -189,8 +189,9 @@ def test_written_files_get_the_umask_permissions_not_safetensors_owner_only(tmp_
     assert stat.S_IMODE((tmp_path / "r.txt").stat().st_mode) == 0o666 & ~umask
 
 
-def test_a_link_is_written_through_and_a_device_or_fifo_into_never_replaced(tmp_path):
-    """A rename over ``/dev/null`` (root may) put a plain file in place of the device; a link lost its target."""
+def test_a_link_is_replaced_not_written_through_and_a_device_or_fifo_written_into(tmp_path):
+    """A rename over ``/dev/null`` (root may) put a plain file in place of the device; writing through a results
+    link that points at a gt file would overwrite the gt."""
     import os
     import stat
     import threading
@@ -202,7 +203,7 @@ def test_a_link_is_written_through_and_a_device_or_fifo_into_never_replaced(tmp_
     link.symlink_to(target)
     with atomic_path(link) as tmp:
         tmp.write_text("new")
-    assert link.is_symlink() and target.read_text() == "new"
+    assert not link.is_symlink() and link.read_text() == "new" and target.read_text() == "old"
 
     fifo = tmp_path / "pipe"
     os.mkfifo(fifo)

@@ -448,3 +448,26 @@ def test_weights_are_written_as_safetensors_outside_the_training_sequences(
     line = one_error_line(capsys)
     assert "inside the input sequence" in line or ".safetensors" in line
     assert (out.read_bytes() if out.exists() else None) == before
+
+
+@pytest.mark.parametrize(
+    ("verb", "flag", "bundled"),
+    [
+        ("detector", "--init", "detector-nano-synthswarm"),
+        ("fusion", "--detector", "detector-nano-synthswarm"),
+        ("assoc", "--smtp", "smtp"),
+        ("assoc", "--appearance", "appearance-synthswarm"),
+    ],
+)
+def test_weights_are_not_written_over_the_weights_a_run_starts_from(verb, flag, bundled, image_root, tmp_path, capsys):
+    """``train detector --init X --out X`` replaced its own starting weights, exit 0."""
+    from sctmot.io.weights import resolve_weights
+
+    start = tmp_path / "start.safetensors"
+    start.write_bytes(resolve_weights(bundled).read_bytes())
+    before = start.read_bytes()
+    extra = ["--iters", "1"] if verb == "detector" else ["--epochs", "1"]
+    args = ["train", verb, "--data", str(image_root), "--out", str(start), flag, str(start), *extra]
+    assert run_cli(args) == 2
+    assert "is one of this run's inputs" in one_error_line(capsys)
+    assert start.read_bytes() == before

@@ -14,7 +14,7 @@ from pathlib import Path
 import click
 
 from sctmot.bench import DEFAULT_TRACKERS
-from sctmot.cli.options import PathArg, json_option, set_option, split_option
+from sctmot.cli.options import PathArg, check_not_an_input, json_option, set_option, split_option
 from sctmot.config import comma_names
 
 
@@ -73,8 +73,9 @@ def bench_backend(
     """Run every tracker on the same detections in one process and print HOTA, DetA, AssA, MOTA, IDF1,
     IDSW, FP, FN and back-end time per frame with its ratio to ByteTrack."""
     from sctmot.bench.backend import load_tuned, run_backend
-    from sctmot.config import load_config, parse_overrides, with_overrides
+    from sctmot.config import config_path, load_config, parse_overrides, with_overrides
     from sctmot.errors import SctmotError
+    from sctmot.io.mot import discover_sequences
     from sctmot.io.report import write_json
     from sctmot.io.weights import load_weights, resolve_weights
     from sctmot.motion.learned import is_learned
@@ -82,6 +83,10 @@ def bench_backend(
     from sctmot.tracking import TrackerConfig
 
     base = with_overrides(load_config(TrackerConfig, config), parse_overrides(overrides, "--set"), "--set").check()
+    inputs = [*(Path(detections).glob("*.txt") if Path(detections).is_dir() else []), *params_from]
+    inputs += [config_path(config) if config else None, *(p for _, p in parse_weight_specs(weights).items())]
+    seqs = [*discover_sequences(gt_root), *(discover_sequences(tune_on) if tune_on else [])]
+    check_not_an_input(json_out, "--json", inputs, seqs)
     weight_files = {name: str(resolve_weights(path)) for name, path in parse_weight_specs(weights).items()}
     for name, path in weight_files.items():  # each file must hold the predictor it is given for, like track's
         if not is_learned(name):

@@ -10,6 +10,7 @@ from sctmot.bench import DEFAULT_TRACKERS
 from sctmot.cli.options import (
     PathArg,
     appearance_options,
+    check_not_an_input,
     json_option,
     set_option,
     split_option,
@@ -54,10 +55,11 @@ def bench_pipeline(
     Example: sctmot bench pipeline --data data/synthswarm/test --out runs/table7 --tune-on data/synthswarm/train
     """
     from sctmot.bench.pipeline import run_pipeline_bench
-    from sctmot.config import parse_overrides
+    from sctmot.config import config_path, parse_overrides
     from sctmot.io.report import check_output_dir, write_json
     from sctmot.pipeline import load_pipeline_config
 
+    check_not_an_input(json_out, "--json", [config_path(config) if config else None])
     cfg = with_appearance(load_pipeline_config(config, parse_overrides(overrides, "--set")), appearance, no_appearance)
     cfg.check()
     for root in (data, tune_on):

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import click
 
-from sctmot.cli.options import FiniteFloat, PathArg, dataset_root_option, input_size_option, split_option
+from sctmot.cli.options import FiniteFloat, PathArg, check_outside, dataset_root_option, input_size_option, split_option
 from sctmot.pipeline import DEFAULT_DETECTOR
 
 
@@ -88,6 +88,8 @@ def detect(
     if threads:
         torch.set_num_threads(threads)
     seqs = discover_roots([seqs_root], split, "--seqs")
+    for seq in seqs:  # OUT/<SEQ>.txt inside a sequence would replace its gt, det or a frame
+        check_outside(Path(out) / f"{seq.name}.txt", seqs, "--out")
     sources = [MotSequenceSource(s.path) for s in seqs]  # every image folder checked before the detector loads
     check_output_dir(out)
     if detector is None and runtime.detector_on_onnx(backend, weights):

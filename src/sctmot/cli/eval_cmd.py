@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from sctmot.cli.options import PathArg, dataset_root_option, output_file, split_option
+from sctmot.cli.options import PathArg, check_outside, dataset_root_option, output_file, split_option
 from sctmot.errors import SctmotError
 
 
@@ -69,10 +69,15 @@ def eval_cmd(gt_root: Path, results_dir: Path, json_out: Path | None, switches_o
             f"{', '.join(sorted(gts)[:3])}{', ...' if len(gts) > 3 else ''})"
         )
     inputs = {(results_dir / f"{n}.txt").resolve() for n in results}
-    inputs |= {s.gt_path.resolve() for s in discover_sequences(gt_root, list(gts))}
-    for flag, out in (("--json", json_out), ("--switches", switches_out)):
-        if out is not None and Path(out).resolve() in inputs:
+    seqs = discover_sequences(gt_root, list(gts))
+    inputs |= {s.gt_path.resolve() for s in seqs}
+    outs = [(f, Path(o)) for f, o in (("--json", json_out), ("--switches", switches_out)) if o is not None]
+    for flag, out in outs:
+        if out.resolve() in inputs:
             raise SctmotError(f"{flag} {out}: is one of the files being scored; write it elsewhere")
+        check_outside(out, seqs, flag)
+    if len(outs) == 2 and outs[0][1].resolve() == outs[1][1].resolve():
+        raise SctmotError(f"--json and --switches are both {json_out}: one would overwrite the other")
     for w in caught:
         if issubclass(w.category, EvalWarning):
             click.echo(f"warning: {w.message}", err=True)

@@ -152,10 +152,19 @@ def output_file(ctx: click.Context, param: click.Parameter, value: Path | None) 
 
 
 def _looks_like_json(path: Path) -> bool:
-    """Whether ``path`` is empty or starts like a JSON document (what a report being replaced looks like)."""
-    with path.open("rb") as fh:
-        head = fh.read(64).lstrip(b"\xef\xbb\xbf \t\r\n")
-    return not head or head[:1] in (b"{", b"[")
+    """Whether ``path`` holds a JSON object or array (what a report being replaced is), or is an empty ``.json``
+    file. A file that only starts like one (``[Sequence]`` of a seqinfo.ini, a TOML table) or an empty gt/det file
+    is an input."""
+    import json
+
+    if path.stat().st_size == 0:
+        return path.suffix.lower() == ".json"
+    if path.stat().st_size > 256 << 20:  # no report of ours is that large
+        return False
+    try:
+        return isinstance(json.loads(path.read_bytes().decode("utf-8-sig")), dict | list)  # bench detector: rows
+    except (UnicodeDecodeError, ValueError):
+        return False
 
 
 #: What a plot can be saved as (matplotlib's raster and vector formats).
@@ -247,7 +256,21 @@ def check_outside(path: Path, seqs: Iterable[Any], flag: str) -> None:
             raise SctmotError(f"{flag} {path}: is inside the input sequence {seq.path}; write it elsewhere")
 
 
-def check_train_output(out: Path, *also: Path, inputs: Iterable[Any] = ()) -> None:
+def check_not_an_input(path: Path | None, flag: str, files: Iterable[Any] = (), seqs: Iterable[Any] = ()) -> None:
+    """One :class:`SctmotError` when the output ``path`` is one of the run's input ``files`` (a config, weights,
+    detection files; missing ones and ``None`` are skipped) or lies inside one of its input sequences ``seqs``."""
+    from sctmot.errors import SctmotError
+
+    if path is None:
+        return
+    target = Path(path).resolve()
+    for f in files:
+        if f is not None and Path(f).is_file() and Path(f).resolve() == target:
+            raise SctmotError(f"{flag} {path}: is one of this run's inputs; write it elsewhere")
+    check_outside(Path(path), seqs, flag)
+
+
+def check_train_output(out: Path, *also: Path, inputs: Iterable[Any] = (), weights: Iterable[Any] = ()) -> None:
     """Check, before any training work, that a ``train`` verb can write ``--out`` ``out`` (a ``.safetensors``
     file), its checkpoint ``<out>.ckpt`` and the files ``also`` (other outputs next to it): the folder is created
     when missing; a parent that is a file, a folder where a file goes, no write permission, or a place inside one
@@ -264,6 +287,8 @@ def check_train_output(out: Path, *also: Path, inputs: Iterable[Any] = ()) -> No
     if out.suffix != ".safetensors":
         raise SctmotError(f"--out {out}: weights are written as .safetensors; name the file OUT.safetensors")
     check_outside(out, inputs, "--out")
+    for path in (out, checkpoint_path(out), *also):  # the weights the run starts from (--init, --smtp, ...)
+        check_not_an_input(path, "--out", [_weights_file(w) for w in weights])
     check_output_dir(out.parent)
     for path in (out, checkpoint_path(out), *also):
         if path.is_dir():
@@ -272,8 +297,25 @@ def check_train_output(out: Path, *also: Path, inputs: Iterable[Any] = ()) -> No
             raise SctmotError(f"--out {out}: {path} is not writable")
 
 
+def _weights_file(name_or_path: Any) -> Path | None:
+    """The file of a weights argument (a path or a bundled name), ``None`` when there is none."""
+    from sctmot.errors import SctmotError
+    from sctmot.io.weights import resolve_weights
+
+    try:
+        return resolve_weights(name_or_path) if name_or_path else None
+    except (SctmotError, TypeError):
+        return None
+
+
 def train_inputs(
-    data: str, val_data: str | None, split: str, out: Path, why: str, also: tuple[Path, ...] = ()
+    data: str,
+    val_data: str | None,
+    split: str,
+    out: Path,
+    why: str,
+    also: tuple[Path, ...] = (),
+    weights: Iterable[Any] = (),
 ) -> tuple[list, list | None]:
     """The training and validation sequences of a ``train`` verb (images required: ``why`` says what needs them),
     after checking that ``out``, its checkpoint and ``also`` can be written (:func:`check_train_output`)."""
@@ -281,7 +323,7 @@ def train_inputs(
 
     seqs = with_images(discover_roots(data, split, "--data"), why)
     val = with_images(discover_roots(val_data, "all", "--val"), why) if val_data else None
-    check_train_output(out, *also, inputs=[*seqs, *(val or [])])
+    check_train_output(out, *also, inputs=[*seqs, *(val or [])], weights=weights)
     return seqs, val
 
 

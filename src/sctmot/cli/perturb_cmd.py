@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from sctmot.cli.options import PathArg, dataset_root_option, split_option
+from sctmot.cli.options import PathArg, check_outside, dataset_root_option, split_option
 
 
 @click.command("perturb")
@@ -39,6 +39,8 @@ def perturb(gt_root: Path, out_dir: Path, seed: int, preset: str, split: str) ->
     from sctmot.io.splits import discover_roots
 
     seqs = discover_roots([gt_root], split, "--gt")
+    for seq in seqs:  # OUT/<SEQ>.txt inside a sequence would replace its gt, det or a frame
+        check_outside(Path(out_dir) / f"{seq.name}.txt", seqs, "--out")
     cfg = resolve_perturb_config(preset)
     check_output_dir(out_dir, create=False)  # made once every gt file is read (a bad one leaves no folder)
     stats = perturb_sequences(seqs, out_dir, cfg, seed)

@@ -73,7 +73,7 @@ def train_assoc(
     why = "stage 2 crops the frames for SMTP's appearance queries"
     joint = cfg.use_embeddings and cfg.train_appearance  # the branch is written next to OUT too
     also = (out.with_name(f"{out.stem}-appearance{out.suffix}"),) if joint and out.name else ()
-    seqs, val = train_inputs(data, val_data, split, out, why, also)
+    seqs, val = train_inputs(data, val_data, split, out, why, also, weights=(cfg.smtp, cfg.appearance))
     info = train_info(data, val_data, recipe)
     summary = run(seqs, out, cfg, val_seqs=val, resume=resume, extra=info, log=click.echo)
     click.echo(f"wrote {out}: best epoch {summary['best_epoch']} of {summary['epochs']}, "

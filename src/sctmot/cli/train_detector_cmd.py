@@ -104,7 +104,7 @@ def train_detector(
         },
     )
     seqs = with_images(discover_roots(data, split), "the detector trains on frames")
-    check_train_output(out, inputs=seqs)
+    check_train_output(out, inputs=seqs, weights=(init,))
     info = {
         "command": "sctmot " + shlex.join(sys.argv[1:]) if sys.argv else "",
         "data": data,

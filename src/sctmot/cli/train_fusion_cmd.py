@@ -71,7 +71,7 @@ def train_fusion(
     flags = {k: v for k, v in fields.items() if v is not None}
     cfg = recipe_config(recipe, {**flags, "threads": threads})
     why = "stage 3 runs the detector on the frames"
-    seqs, val = train_inputs(data, val_data, split, out, why)
+    seqs, val = train_inputs(data, val_data, split, out, why, weights=(cfg.detector,))
     info = train_info(data, val_data, recipe)
     summary = run(seqs, out, cfg, val_seqs=val, resume=resume, extra=info, log=click.echo)
     click.echo(f"wrote {out}: best epoch {summary['best_epoch']} of {summary['epochs']}, validation L_det "

@@ -3,9 +3,10 @@
 A run killed mid-write (Ctrl-C, out of memory, a lost machine) leaves the previous file, or none, never half of
 one; ``os.replace`` is atomic on one filesystem. The file gets the permissions a plain ``open()`` would give it
 (``0o666`` less the process's umask), whatever the writer chose: safetensors creates its files owner-only
-(``0o600``), which would lock other users out of shared weights and results. A symbolic link is written through
-(its target is replaced, the link stays), and a path that is no regular file (``/dev/null``, a FIFO) is written
-into, not renamed over: a rename would put a plain file in place of the device.
+(``0o600``), which would lock other users out of shared weights and results. A symbolic link at ``path`` is
+replaced by the file, never written through (a results link pointing at a gt file must not overwrite the gt), and
+a path that is no regular file (``/dev/null``, a FIFO) is written into, not renamed over: a rename would put a
+plain file in place of the device.
 
 Example:
     >>> import tempfile
@@ -34,10 +35,8 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     """A temporary path beside ``path`` (parent folders created) for the block to write; renamed to ``path`` when
     the block ends without an error, removed in every case."""
     path = Path(path)
-    if path.is_symlink():
-        path = path.resolve()
     path.parent.mkdir(parents=True, exist_ok=True)
-    special = path.exists() and not path.is_file()
+    special = path.exists() and not path.is_file() and not path.is_symlink()
     tmp = (Path(tempfile.gettempdir()) if special else path.parent) / f".{path.name}.{os.getpid()}.tmp"
     try:
         yield tmp

@@ -82,14 +82,14 @@ class AppearanceConfig:
 
     #: Intervals of the numeric fields (:func:`sctmot.config.check_ranges`; other ints >= 0, floats finite).
     RANGES: ClassVar[dict[str, str]] = {
-        "crop": "[8, )",
+        "crop": "[8, 1024]",  # the upper bounds keep a typo from exhausting memory
         "context": "(0, inf)",
         "min_box": "[0, inf)",
-        "stem_stride": "[1, )",
-        "widths": "[1, )",
-        "parts": "[1, )",
-        "dim": "[1, )",
-        "window": "[1, )",
+        "stem_stride": "[1, 64]",
+        "widths": "[1, 16384]",
+        "parts": "[1, 1024]",
+        "dim": "[1, 16384]",
+        "window": "[1, 1000]",
         "posture_temperature": "(0, inf)",
         "temperature": "(0, inf)",
     }

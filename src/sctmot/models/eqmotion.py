@@ -61,12 +61,12 @@ class EqMotionConfig:
 
     #: Intervals of the numeric fields (:func:`sctmot.config.check_ranges`; other ints >= 0, floats finite).
     RANGES: ClassVar[dict[str, str]] = {
-        "history": "[1, )",
-        "horizon": "[1, )",
-        "channels": "[1, )",
-        "hidden": "[1, )",
-        "layers": "[1, )",
-        "edge_types": "[1, )",
+        "history": "[1, 1000]",  # the upper bounds keep a typo from exhausting memory
+        "horizon": "[1, 1000]",
+        "channels": "[1, 16384]",
+        "hidden": "[1, 16384]",
+        "layers": "[1, 1000]",
+        "edge_types": "[1, 1000]",
         "pos_scale": "(0, inf)",
         "vel_scale": "(0, inf)",
         "disp_scale": "(0, inf)",

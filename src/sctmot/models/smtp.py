@@ -118,16 +118,19 @@ class SMTPConfig:
     swarm_frame: str = "velocity"
     speed_floor: float = 0.002
 
-    #: Intervals of the numeric fields (:func:`sctmot.config.check_ranges`; other ints >= 0, floats finite).
+    #: Intervals of the numeric fields (:func:`sctmot.config.check_ranges`; other ints >= 0, floats finite). The
+    #: upper bounds are far above any trained model and keep a typo (``f: 1e12``) from exhausting memory.
     RANGES: ClassVar[dict[str, str]] = {
-        "history": "[1, )",
-        "horizon": "[1, )",
-        "f": "[1, )",
-        "heads": "[1, )",
-        "kernel": "[1, )",
-        "dilation": "[1, )",
-        "d_out": "[1, )",
-        "decoder_hidden": "[1, )",
+        "history": "[1, 1000]",
+        "horizon": "[1, 1000]",
+        "f": "[1, 16384]",
+        "heads": "[1, 1024]",
+        "embed_dim": "[0, 16384]",
+        "neighbours": "[0, 1000]",
+        "kernel": "[1, 1000]",
+        "dilation": "[1, 1000]",
+        "d_out": "[1, 16384]",
+        "decoder_hidden": "[1, 16384]",
         "radius": "(0, inf)",
         "pos_scale": "(0, inf)",
         "vel_scale": "(0, inf)",

@@ -29,6 +29,7 @@ Example:
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -358,7 +359,7 @@ def simulate_swarm(
     form_draws = rng.integers(0, len(cfg.formations), size=64)
     trans_draws = rng.uniform(*cfg.transition_every, size=64)
     cluster_rng = np.random.default_rng(rng.integers(1 << 31))
-    fd = iter(range(64))
+    fd = itertools.count()  # draw k uses form_draws[k % 64]: the first 64 as before, then they repeat
 
     # initial groups: members split evenly, centres spread around the arena centre
     sizes = np.full(n_groups, n // n_groups)

@@ -103,6 +103,7 @@ class TrainAppearanceConfig:
         "photometric": "[0, 1)",
         "val_clips": "[1, )",
         "max_minutes": "[0, inf)",
+        "seed": "[0, 4294967295]",  # numpy's seed range (2**64 overflowed)
     }
 
     def __post_init__(self) -> None:

@@ -152,6 +152,7 @@ class TrainAssocConfig:
         "photometric": "[0, 1)",
         "zoom": "(0, inf)",
         "max_minutes": "[0, inf)",
+        "seed": "[0, 4294967295]",  # numpy's seed range (2**64 overflowed)
     }
 
     def __post_init__(self) -> None:

@@ -107,6 +107,7 @@ class TrainConfig:
         "center_radius": "(0, inf)",
         "min_box": "[0, inf)",
         "ckpt_every_s": "[0, inf)",  # 0: after every step
+        "seed": "[0, 4294967295]",  # numpy's seed range (2**64 overflowed)
     }
 
     def __post_init__(self) -> None:

@@ -133,7 +133,7 @@ class TrainFusionConfig:
 
     #: Intervals of the numeric fields (:func:`sctmot.config.check_ranges`; other floats finite, ints >= 0).
     RANGES: ClassVar[dict[str, str]] = {
-        "history": "[1, )",
+        "history": "[1, 1000]",  # T, bounded as the tracker's window (MAX_WINDOW)
         "head_lr": "(0, 10]",  # above 10 is a typo (and 1e308 overflows float32)
         "epochs": "[1, )",
         "steps_per_epoch": "[1, )",
@@ -148,6 +148,7 @@ class TrainFusionConfig:
         "reg_weight": "[0, inf)",
         "val_clips": "[1, )",
         "max_minutes": "[0, inf)",
+        "seed": "[0, 4294967295]",  # numpy's seed range (2**64 overflowed)
     }
 
     def __post_init__(self) -> None:

@@ -99,8 +99,8 @@ class TrainMotionConfig:
 
     #: Intervals of the numeric fields (:func:`sctmot.config.check_ranges`; other floats finite, ints >= 0).
     RANGES: ClassVar[dict[str, str]] = {
-        "history": "[1, )",
-        "horizon": "[1, )",
+        "history": "[1, 1000]",  # T and P, bounded as the tracker's window (MAX_WINDOW)
+        "horizon": "[1, 1000]",
         "epochs": "[1, )",
         "batch_size": "[1, )",
         "lr": "(0, 10]",  # above 10 is a typo (and 1e308 overflows float32)
@@ -116,6 +116,7 @@ class TrainMotionConfig:
         "pan": "[0, inf)",
         "zoom": "(0, inf)",
         "balance": "[0, inf)",
+        "seed": "[0, 4294967295]",  # numpy's seed range (2**64 overflowed)
     }
 
     def __post_init__(self) -> None:
