@@ -218,3 +218,28 @@ def test_a_link_is_replaced_not_written_through_and_a_device_or_fifo_written_int
     with atomic_path("/dev/null") as tmp:
         tmp.write_text("discarded")
     assert stat.S_ISCHR(os.stat("/dev/null").st_mode) and not tmp.exists()
+
+
+@pytest.mark.parametrize("name", ["detector-nano-synthswarm", "appearance-synthswarm"])
+def test_weights_whose_config_does_not_build_their_tensors_are_one_error(name, tmp_path):
+    """A state_dict RuntimeError of hundreds of lines used to come out of detect, export, eval-appearance, ..."""
+    import json
+
+    from safetensors import safe_open
+    from safetensors.torch import load_file, save_file
+
+    from sctmot.models.appearance import load_appearance
+    from sctmot.models.detector import load_detector
+
+    src = resolve_weights(name)
+    with safe_open(str(src), "pt") as f:
+        meta = f.metadata()
+    config = json.loads(meta["config"])
+    config |= {"widths": [8, 16, 32]} if "widths" in config else {"width": 0.5}
+    load = load_appearance if "widths" in config else load_detector
+    save_file(load_file(str(src)), str(tmp_path / "other.safetensors"), {**meta, "config": json.dumps(config)})
+    save_file(load_file(str(src)), str(tmp_path / "list.safetensors"), {**meta, "config": "[1, 2]"})
+    with pytest.raises(SctmotError, match="weights do not match .*size mismatch"):
+        load(str(tmp_path / "other.safetensors"))
+    with pytest.raises(SctmotError, match="config and info must be JSON objects"):
+        load(str(tmp_path / "list.safetensors"))

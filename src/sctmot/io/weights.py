@@ -89,6 +89,8 @@ def resolve_weights(name_or_path: str | Path) -> Path:
     path = Path(name_or_path)
     if path.is_file():
         return path
+    if path.is_dir():
+        raise SctmotError(f"{name_or_path}: is a folder, not a weights file")
     if path.parent == Path("."):
         bundled = bundled_weights(path.name)
         if bundled.is_file():
@@ -150,8 +152,10 @@ def read_header(name_or_path: str | Path, kinds: Iterable[str] | None = None) ->
 def _checked(path: Path, meta: dict[str, str], kinds: Iterable[str] | None) -> tuple[str, dict, dict]:
     """``(kind, config, info)`` of ``path``'s header ``meta``, which must hold one of ``kinds``."""
     kind, config, info = _parse(path, meta)
-    if not kind:
+    if not kind or not isinstance(kind, str):
         raise SctmotError(f"{path}: not an sctmot weights file (no kind/config metadata)")
+    if not isinstance(config, dict) or not isinstance(info, dict):
+        raise SctmotError(f"{path}: damaged weights metadata (its config and info must be JSON objects)")
     allowed = None if kinds is None else tuple(kinds)
     if allowed is not None and kind not in allowed:
         raise SctmotError(f"{path}: holds {kind!r} weights, expected {' or '.join(allowed)}")

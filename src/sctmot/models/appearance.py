@@ -182,7 +182,11 @@ def load_appearance(name_or_path: str | Path, fuse: bool = True) -> AppearanceBr
     norms folded for inference (:meth:`AppearanceBranch.fuse_for_inference`)."""
     w = load_weights(name_or_path, kinds=(KIND,))
     model = APPEARANCES.build("homa", from_dict(AppearanceConfig, w.config, str(w.path)))
-    model.load_state_dict(w.tensors)
+    try:
+        model.load_state_dict(w.tensors)
+    except RuntimeError as exc:  # a config that builds another network than the tensors
+        last = str(exc).strip().splitlines()[-1].strip()
+        raise SctmotError(f"{w.path}: weights do not match the appearance model ({last})") from None
     return model.fuse_for_inference() if fuse else model.eval()
 
 

@@ -53,7 +53,11 @@ def load_detector(name_or_path: str | Path, **overrides: Any) -> Detector:
     tensors = w.tensors
     if swapped:  # another fusion module than the file's: its own weights go, the new one starts as initialised
         tensors = {k: v for k, v in tensors.items() if not k.startswith("fusion.")}
-    missing, unexpected = model.load_state_dict(tensors, strict=False)
+    try:
+        missing, unexpected = model.load_state_dict(tensors, strict=False)
+    except RuntimeError as exc:  # a tensor of another shape than the stored config builds
+        last = str(exc).strip().splitlines()[-1].strip()
+        raise SctmotError(f"{w.path}: weights do not match the config ({last})") from None
     if swapped:
         missing = [k for k in missing if not k.startswith("fusion.")]
     if missing or unexpected:
