@@ -287,8 +287,9 @@ def check_train_output(out: Path, *also: Path, inputs: Iterable[Any] = (), weigh
     if out.suffix != ".safetensors":
         raise SctmotError(f"--out {out}: weights are written as .safetensors; name the file OUT.safetensors")
     check_outside(out, inputs, "--out")
-    for path in (out, checkpoint_path(out), *also):  # the weights the run starts from (--init, --smtp, ...)
-        check_not_an_input(path, "--out", [_weights_file(w) for w in weights])
+    starts = [_weights_file(w) for w in weights]  # the weights the run starts from (--init, --smtp, ...)
+    for path in (out, checkpoint_path(out), *also):
+        check_not_an_input(path, "--out", starts)
     check_output_dir(out.parent)
     for path in (out, checkpoint_path(out), *also):
         if path.is_dir():

@@ -72,6 +72,13 @@ class Baseline:
         """A tracker for ``image_size`` with its library defaults overridden by ``config``, then ``params``."""
         return cls(image_size, **{**(config or {}), **params})
 
+    def _checked(self, dets: Any, frame: int | None) -> tuple[np.ndarray, np.ndarray]:
+        """Boxes and scores of one frame's ``dets``, checked with :class:`SCTTracker`'s rules; errors name ``frame``
+        (default: the updates since the last reset, this one included; ``reset`` sets ``_seen`` to 0)."""
+        checked = check_detections(dets, self._seen + 1 if frame is None else frame)
+        self._seen += 1
+        return checked
+
 
 class BoxmotTracker(Baseline):
     """A boxmot 25.0.0 tracker behind the sctmot interface.
@@ -99,10 +106,11 @@ class BoxmotTracker(Baseline):
     def reset(self) -> None:
         logging.getLogger("boxmot").setLevel(logging.WARNING)  # boxmot logs every tracker's settings at INFO
         self._tracker = self._make()
-        self._frame = 0
+        self._seen = 0
+        self._with_embeddings = 0  # boxmot Detections.sample_id
 
     def update(self, dets: np.ndarray, embeddings: np.ndarray | None = None, frame: int | None = None) -> np.ndarray:
-        boxes, scores = check_detections(dets, self._frame + 1 if frame is None else frame)
+        boxes, scores = self._checked(dets, frame)
         d = np.zeros((len(boxes), 6))  # class 0 for every UAV
         d[:, :4], d[:, 4] = boxes, scores
         if self.uses_embeddings and embeddings is not None and len(d):
@@ -121,12 +129,12 @@ class BoxmotTracker(Baseline):
         from boxmot.structures.detections import Detections
         from boxmot.structures.geometry import Boxes
 
-        self._frame += 1
+        self._with_embeddings += 1
         dets = Detections(
             Boxes(torch.from_numpy(d[:, :4].astype(np.float32))),
             torch.from_numpy(d[:, 4].astype(np.float32)),
             torch.zeros(len(d), dtype=torch.int64),
-            sample_id=str(self._frame),
+            sample_id=str(self._with_embeddings),
             embeddings=torch.from_numpy(np.ascontiguousarray(embeddings)),
         )
         out = self._tracker.update(dets, self._image)
@@ -160,11 +168,10 @@ class RoboflowTracker(Baseline):
 
     def reset(self) -> None:
         self._tracker = self._make()
-        self._frame = 0
+        self._seen = 0
 
     def update(self, dets: np.ndarray, embeddings: np.ndarray | None = None, frame: int | None = None) -> np.ndarray:
-        boxes, scores = check_detections(dets, self._frame + 1 if frame is None else frame)
-        self._frame += 1
+        boxes, scores = self._checked(dets, frame)
         det = self._sv.Detections(
             xyxy=boxes.astype(np.float32), confidence=scores.astype(np.float32), class_id=np.zeros(len(boxes), int)
         )

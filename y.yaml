@@ -1,3 +1,0 @@
-tracker:
-  spatial:
-    sigma: abc
