@@ -470,6 +470,12 @@ CASES: dict[str, tuple[str, str]] = {
     ),  # fmt: skip
     "bench appearance uavs not numbers": ("bench appearance --data {mini} --uavs a,b --json {json}", "--uavs"),
     "bench appearance gt-only": ("bench appearance --data {gt} --frames 1 --json {json}", "image"),
+    # ---------------------------------------------------------------- counts a typo makes huge (ran until killed)
+    "eval-appearance clips huge": ("eval-appearance --data {mini} --clips 1000000000000000", "--clips"),
+    "eval-appearance max-ids huge": ("eval-appearance --data {mini} --max-ids 1000000000000000", "--max-ids"),
+    "bench appearance repeats huge": ("bench appearance --data {mini} --repeats 1000000000000000", "--repeats"),
+    "bench detector iters huge": ("bench detector --iters 1000000000000000", "--iters"),
+    "bench detector matmul huge": ("bench detector --iters 1 --matmul-size 100000", "--matmul-size"),
 }
 
 if not importlib.util.find_spec("torch") or not __import__("torch").cuda.is_available():

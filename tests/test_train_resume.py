@@ -366,12 +366,26 @@ def test_a_learning_rate_that_is_no_rate_is_an_error_before_any_work(
         ("detector", "--ckpt-every", "-1", "ckpt_every_s"),
         ("detector", "--ckpt-every", "nan", "ckpt_every_s"),
         ("appearance", "--max-minutes", "nan", "max_minutes"),
+        # counts a typo makes huge ran until killed (--patience 1e15 kept early stopping from ever stopping)
+        ("motion", "--epochs", "1000000000000000", "epochs"),
+        ("motion", "--patience", "1000000000000000", "patience"),
+        ("motion", "--batch-size", "1000000000000000", "batch_size"),
+        ("motion", "--max-minutes", "1e300", "max_minutes"),
+        ("detector", "--iters", "1000000000000000", "iters"),
+        ("detector", "--batch-size", "1000000000000000", "batch_size"),
+        ("detector", "--ckpt-every", "1e300", "ckpt_every_s"),
+        ("detector", "--l1-weight", "1e308", "l1_weight"),  # trained on an infinite loss
+        ("appearance", "--steps-per-epoch", "1000000000000000", "steps_per_epoch"),
+        ("assoc", "--epochs", "1000000000000000", "epochs"),
+        ("assoc", "--batch-size", "1000000000000000", "batch_size"),
+        ("fusion", "--steps-per-epoch", "1000000000000000", "steps_per_epoch"),
+        ("fusion", "--max-minutes", "1e300", "max_minutes"),
     ],
 )
 def test_nonsense_training_numbers_are_errors(verb, flag, value, field, swarm_root, image_root, tmp_path, capsys):
     root = swarm_root if verb == "motion" else image_root
     out = tmp_path / "w.safetensors"
-    args = ["train", verb, "--data", str(root), "--out", str(out), "--threads", "1", flag, value, *TRAIN_VERBS[verb]]
+    args = ["train", verb, "--data", str(root), "--out", str(out), "--threads", "1", *TRAIN_VERBS[verb], flag, value]
     assert run_cli(args) == 2
     assert f"{field} =" in one_error_line(capsys)
 
@@ -408,13 +422,19 @@ def test_an_assoc_control_that_trains_nothing_is_an_error(image_root, tmp_path, 
         ("fusion", "fusion_kwargs:\n  heads: four\n", "must be an integer"),
         ("fusion", "fusion_kwargs:\n  form: exact\n", "form = 'exact'"),
         ("fusion", "fusion: ima\nfusion_kwargs:\n  support: .nan\n", "support = nan"),
+        ("detector", "train:\n  reg_weight: 1.0e+308\n", "reg_weight = 1e+308"),
+        ("appearance", "clips_per_step: 1000000000000000\n", "clips_per_step = 1000000000000000"),
+        ("appearance", "val_clips: 1000000000000000\n", "val_clips = 1000000000000000"),
+        ("assoc", "max_ids: 1000000000000000\n", "max_ids = 1000000000000000"),
+        ("fusion", "val_clips: 1000000000000000\n", "val_clips = 1000000000000000"),
     ],
 )
 def test_model_settings_out_of_range_in_a_recipe_are_one_error_line(
     verb, recipe, expect, swarm_root, image_root, tmp_path, capsys
 ):
     """A recipe's model section (SMTP, EqMotion, detector, appearance branch, fusion module) is range-checked with
-    the recipe: ``heads: 0`` used to end in a ZeroDivisionError, ``temperature: 0`` trained NaN."""
+    the recipe: ``heads: 0`` used to end in a ZeroDivisionError, ``temperature: 0`` trained NaN; and so are its
+    counts (``clips_per_step: 1e15`` filled the memory)."""
     path = tmp_path / "recipe.yaml"
     path.write_text(recipe)
     out = tmp_path / "w.safetensors"

@@ -15,7 +15,9 @@ from sctmot.cli.options import PathArg, json_option
 @click.option("--detector", default=None, help="Detector weights (default: the bundled one).")
 @click.option("--appearance", default="appearance-synthswarm", show_default=True, help="Appearance weights.")
 @click.option("--uavs", default="5,20,50", show_default=True, help="Comma-separated UAV counts.")
-@click.option("--repeats", type=click.IntRange(min=3), default=20, show_default=True, help="Timed calls per figure.")
+@click.option(
+    "--repeats", type=click.IntRange(3, 10_000), default=20, show_default=True, help="Timed calls per figure."
+)
 @click.option(
     "--threads",
     type=click.IntRange(1, 1024),

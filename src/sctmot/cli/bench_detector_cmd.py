@@ -19,13 +19,13 @@ from sctmot.cli.options import check_device, input_size_option, json_option
 )
 @click.option("--weights", default=None, help="Time this weights file (or bundled name) instead of presets.")
 @input_size_option("the weights' own with --weights, 640x384 for presets")
-@click.option("--iters", type=click.IntRange(min=1), default=30, show_default=True, help="Timed frames (median).")
+@click.option("--iters", type=click.IntRange(1, 10_000), default=30, show_default=True, help="Timed frames (median).")
 @click.option(
     "--threads", type=click.IntRange(0, 1024), default=2, show_default=True, help="torch CPU threads (0: default)."
 )
 @click.option(
     "--matmul-size",
-    type=click.IntRange(min=64),
+    type=click.IntRange(64, 8192),  # 8192: 768 MiB of operands, a TFLOP a product
     default=2048,
     show_default=True,
     help="Side of the square fp32 matmul used as the reference.",

@@ -19,9 +19,11 @@ from sctmot.cli.options import json_option, split_option
     help="Appearance weights (a path or a bundled name); repeatable. Default: appearance-synthswarm.",
 )
 @click.option("--untrained", is_flag=True, help="Add a row for the first weights' architecture at random init.")
-@click.option("--clips", type=click.IntRange(min=1), default=200, show_default=True, help="Clips drawn (fixed seed).")
+@click.option(
+    "--clips", type=click.IntRange(1, 100_000), default=200, show_default=True, help="Clips drawn (fixed seed)."
+)
 @click.option("--clip", "length", type=click.IntRange(2, 1000), default=16, show_default=True, help="Frames per clip.")
-@click.option("--max-ids", type=click.IntRange(min=1), default=16, show_default=True, help="Identities per clip.")
+@click.option("--max-ids", type=click.IntRange(1, 65_536), default=16, show_default=True, help="Identities per clip.")
 @click.option(
     "--seed", type=click.IntRange(min=0), default=0, show_default=True, help="Seed of the clip draw and the box jitter."
 )

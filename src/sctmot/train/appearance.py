@@ -40,6 +40,10 @@ from sctmot.io.mot import Sequence, discover_sequences  # noqa: F401  (doctest)
 from sctmot.io.weights import save_weights
 from sctmot.models.appearance import APPEARANCES, KIND, AppearanceBranch, AppearanceConfig, association_loss
 from sctmot.train.engine import (
+    MAX_BATCH,
+    MAX_EPOCHS,
+    MAX_MINUTES,
+    MAX_STEPS,
     apply_epoch_checkpoint,
     checkpoint_path,
     read_epoch_checkpoint,
@@ -92,17 +96,17 @@ class TrainAppearanceConfig:
     #: Intervals of the numeric fields (:func:`sctmot.config.check_ranges`; other floats finite, ints >= 0).
     RANGES: ClassVar[dict[str, str]] = {
         "clip": "[2, 1000]",  # T', as the tracker's window (MAX_WINDOW)
-        "max_ids": "[2, )",
-        "clips_per_step": "[1, )",
-        "steps_per_epoch": "[1, )",
-        "epochs": "[1, )",
+        "max_ids": f"[2, {MAX_BATCH}]",
+        "clips_per_step": f"[1, {MAX_BATCH}]",
+        "steps_per_epoch": f"[1, {MAX_STEPS}]",
+        "epochs": f"[1, {MAX_EPOCHS}]",
         "lr": "(0, 10]",  # above 10 is a typo (and 1e308 overflows float32)
         "weight_decay": "[0, inf)",
         "jitter": "[0, inf)",
         "min_visibility": "[0, 1]",
         "photometric": "[0, 1)",
-        "val_clips": "[1, )",
-        "max_minutes": "[0, inf)",
+        "val_clips": f"[1, {MAX_BATCH}]",
+        "max_minutes": f"[0, {MAX_MINUTES}]",
         "seed": "[0, 4294967295]",  # numpy's seed range (2**64 overflowed)
     }
 

@@ -66,6 +66,10 @@ from sctmot.models.smtp import SMTP, SMTPConfig, motion_loss
 from sctmot.motion.learned import load_model, save_model
 from sctmot.motion.windows import extract_windows
 from sctmot.train.engine import (
+    MAX_BATCH,
+    MAX_EPOCHS,
+    MAX_MINUTES,
+    MAX_STEPS,
     apply_epoch_checkpoint,
     checkpoint_path,
     read_epoch_checkpoint,
@@ -137,12 +141,12 @@ class TrainAssocConfig:
     #: Intervals of the numeric fields (:func:`sctmot.config.check_ranges`; other floats finite, ints >= 0).
     RANGES: ClassVar[dict[str, str]] = {
         "asso_weight": "[0, inf)",
-        "epochs": "[1, )",
-        "steps_per_epoch": "[1, )",
-        "batch_size": "[1, )",
+        "epochs": f"[1, {MAX_EPOCHS}]",
+        "steps_per_epoch": f"[1, {MAX_STEPS}]",
+        "batch_size": f"[1, {MAX_BATCH}]",
         "clip": "[2, 1000]",  # T', as the tracker's window (MAX_WINDOW)
-        "max_ids": "[2, )",
-        "clips_per_step": "[1, )",
+        "max_ids": f"[2, {MAX_BATCH}]",
+        "clips_per_step": f"[1, {MAX_BATCH}]",
         "lr": "(0, 10]",  # above 10 is a typo (and 1e308 overflows float32)
         "appearance_lr": "(0, 10]",  # above 10 is a typo (and 1e308 overflows float32)
         "weight_decay": "[0, inf)",
@@ -151,7 +155,7 @@ class TrainAssocConfig:
         "jitter": "[0, inf)",
         "photometric": "[0, 1)",
         "zoom": "(0, inf)",
-        "max_minutes": "[0, inf)",
+        "max_minutes": f"[0, {MAX_MINUTES}]",
         "seed": "[0, 4294967295]",  # numpy's seed range (2**64 overflowed)
     }
 

@@ -36,6 +36,9 @@ from sctmot.models.detector.loss import DetectionLoss
 from sctmot.models.detector.model import Detector, DetectorConfig
 from sctmot.models.detector.weights import save_detector
 from sctmot.train.engine import (
+    MAX_BATCH,
+    MAX_MINUTES,
+    MAX_STEPS,
     DistContext,
     ModelEMA,
     checkpoint_path,
@@ -94,19 +97,19 @@ class TrainConfig:
 
     #: Intervals of the numeric fields (:func:`sctmot.config.check_ranges`; other floats finite, ints >= 0).
     RANGES: ClassVar[dict[str, str]] = {
-        "iters": "[1, )",
-        "batch_size": "[1, )",
+        "iters": f"[1, {MAX_STEPS}]",
+        "batch_size": f"[1, {MAX_BATCH}]",
         "lr": "(0, 10]",  # above 10 is a typo (and 1e308 overflows float32)
         "momentum": "[0, 1)",
         "weight_decay": "[0, inf)",
         "min_lr_ratio": "[0, 1]",
         "ema_decay": "[0, 1)",
         "ema_tau": "(0, inf)",
-        "reg_weight": "[0, inf)",
-        "l1_weight": "[0, inf)",
+        "reg_weight": "[0, 1000]",  # above is a typo (1e308: an infinite loss)
+        "l1_weight": "[0, 1000]",
         "center_radius": "(0, inf)",
         "min_box": "[0, inf)",
-        "ckpt_every_s": "[0, inf)",  # 0: after every step
+        "ckpt_every_s": f"[0, {60 * MAX_MINUTES}]",  # 0: after every step
         "seed": "[0, 4294967295]",  # numpy's seed range (2**64 overflowed)
     }
 

@@ -34,6 +34,13 @@ from torch import nn
 from sctmot.errors import SctmotError
 from sctmot.io.atomic import atomic_path
 
+#: Upper bounds of the trainers' counts, in their configs' ``RANGES``: far above any real run, so that a slip such as
+#: ``--epochs 1e15`` is one error and not a run that goes on until it is killed.
+MAX_EPOCHS = 100_000  # epochs, early-stopping patience
+MAX_STEPS = 10_000_000  # optimiser steps: iterations, steps per epoch
+MAX_BATCH = 65_536  # batch sizes, clips per step, validation clips, identities per clip
+MAX_MINUTES = 1_000_000  # wall-time limits (about two years), also checkpoint intervals (in seconds: 60 times it)
+
 
 @dataclass
 class DistContext:

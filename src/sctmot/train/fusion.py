@@ -69,6 +69,10 @@ from sctmot.models.fusion import FUSIONS, TrackPriors, check_fusion_kwargs
 from sctmot.models.fusion.tgstff import roi_features
 from sctmot.motion import MotionPredictor, build_predictor
 from sctmot.train.engine import (
+    MAX_BATCH,
+    MAX_EPOCHS,
+    MAX_MINUTES,
+    MAX_STEPS,
     apply_epoch_checkpoint,
     checkpoint_path,
     read_epoch_checkpoint,
@@ -135,9 +139,9 @@ class TrainFusionConfig:
     RANGES: ClassVar[dict[str, str]] = {
         "history": "[1, 1000]",  # T, bounded as the tracker's window (MAX_WINDOW)
         "head_lr": "(0, 10]",  # above 10 is a typo (and 1e308 overflows float32)
-        "epochs": "[1, )",
-        "steps_per_epoch": "[1, )",
-        "batch_size": "[1, )",
+        "epochs": f"[1, {MAX_EPOCHS}]",
+        "steps_per_epoch": f"[1, {MAX_STEPS}]",
+        "batch_size": f"[1, {MAX_BATCH}]",
         "lr": "(0, 10]",  # above 10 is a typo (and 1e308 overflows float32)
         "weight_decay": "[0, inf)",
         "grad_clip": "(0, inf]",  # inf: the norm measured, not clipped
@@ -145,9 +149,9 @@ class TrainFusionConfig:
         "drop": "[0, 1]",
         "forecast_share": "[0, 1]",
         "ghosts": "[0, 1]",
-        "reg_weight": "[0, inf)",
-        "val_clips": "[1, )",
-        "max_minutes": "[0, inf)",
+        "reg_weight": "[0, 1000]",
+        "val_clips": f"[1, {MAX_BATCH}]",
+        "max_minutes": f"[0, {MAX_MINUTES}]",
         "seed": "[0, 4294967295]",  # numpy's seed range (2**64 overflowed)
     }
 

@@ -56,6 +56,9 @@ from sctmot.motion.geometry import anchor_forecast, mean_velocity, swarm_mean
 from sctmot.motion.learned import LearnedModel, save_model
 from sctmot.motion.windows import WindowGroup, extract_windows, pad_groups
 from sctmot.train.engine import (
+    MAX_BATCH,
+    MAX_EPOCHS,
+    MAX_MINUTES,
     ModelEMA,
     checkpoint_path,
     load_checkpoint,
@@ -101,15 +104,15 @@ class TrainMotionConfig:
     RANGES: ClassVar[dict[str, str]] = {
         "history": "[1, 1000]",  # T and P, bounded as the tracker's window (MAX_WINDOW)
         "horizon": "[1, 1000]",
-        "epochs": "[1, )",
-        "batch_size": "[1, )",
+        "epochs": f"[1, {MAX_EPOCHS}]",
+        "batch_size": f"[1, {MAX_BATCH}]",
         "lr": "(0, 10]",  # above 10 is a typo (and 1e308 overflows float32)
         "weight_decay": "[0, inf)",
         "grad_clip": "(0, inf]",  # inf: the norm measured, not clipped
-        "patience": "[1, )",
+        "patience": f"[1, {MAX_EPOCHS}]",
         "ema_decay": "[0, 1)",
         "ema_tau": "(0, inf)",
-        "max_minutes": "[0, inf)",
+        "max_minutes": f"[0, {MAX_MINUTES}]",
         "val_fraction": "[0, 1)",
         "duplicate": "[0, 1]",
         "jitter": "[0, inf)",
