@@ -674,3 +674,39 @@ def test_ctrl_c_is_interrupted_exit_130_and_the_bare_command_prints_the_overview
     main([])  # returns: exit status 0
     captured = capsys.readouterr()
     assert captured.out.startswith("Usage: sctmot") and not captured.err
+
+
+@pytest.mark.parametrize(
+    ("allocate", "expect"),
+    [
+        ("torch", "error: out of memory (1.0 EiB asked for at once)"),  # torch's CPU allocator
+        ("numpy", "error: out of memory (1.00 EiB asked for at once)"),  # NumPy's MemoryError
+        ("overflow", "error: out of memory; "),  # a size beyond any memory
+    ],
+)
+def test_memory_running_out_is_one_error_line(allocate, expect, inputs, capsys, monkeypatch):
+    """``--input 16384x16384`` on a small machine raised torch's "DefaultCPUAllocator: can't allocate memory" with a
+    traceback; it is one line, exit 1. Another error of the same type keeps its traceback."""
+    import numpy as np
+    import torch
+
+    huge = {
+        "torch": lambda: torch.empty(2**60, dtype=torch.uint8),
+        "numpy": lambda: np.empty(2**60, np.uint8),
+        "overflow": lambda: torch.empty(2**40, 2**40),
+    }[allocate]
+    monkeypatch.setattr("sctmot.eval.mot_metrics.evaluate_tables", lambda *args, **kwargs: huge())
+    code, err = _run(EVAL.format(**inputs).split(), capsys)
+    errors = [line for line in err.splitlines() if "error" in line]  # the eval bar, closed, above it
+    assert code == 1 and len(errors) == 1 and err.splitlines()[-1].startswith(expect) and "Traceback" not in err, err
+
+
+def test_a_runtime_error_that_is_not_memory_is_not_hidden(inputs, monkeypatch):
+    from sctmot.cli import main
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("a bug")
+
+    monkeypatch.setattr("sctmot.eval.mot_metrics.evaluate_tables", broken)
+    with pytest.raises(RuntimeError, match="a bug"):
+        main(EVAL.format(**inputs).split())

@@ -2,7 +2,8 @@
 
 Each verb lives in its own module under ``sctmot.cli`` and is imported only when used, so
 ``sctmot --help`` stays fast and a verb's heavy imports (torch, trackeval) load on demand.
-Errors a user can cause (:class:`~sctmot.errors.SctmotError`) print as one line and exit 2.
+Errors a user can cause (:class:`~sctmot.errors.SctmotError`) print as one line and exit 2; memory running out
+prints as one line and exits 1.
 """
 
 from __future__ import annotations
@@ -10,6 +11,7 @@ from __future__ import annotations
 import importlib
 import importlib.util
 import os
+import re
 import sys
 
 import click
@@ -114,6 +116,36 @@ def _close_bars() -> None:
         bar.close()
 
 
+#: How an allocation that failed reads: NumPy's MemoryError and torch's CPU allocator name the size, CUDA's too
+#: ("Tried to allocate 20.00 GiB"); a size beyond any memory overflows torch's storage size.
+_ASKED = re.compile(r"allocate (\d+ bytes|[\d.]+ [KMGTPE]iB)", re.IGNORECASE)
+_TORCH_OUT_OF_MEMORY = ("can't allocate memory", "out of memory", "Storage size calculation overflowed")
+
+
+def _out_of_memory(exc: BaseException) -> str | None:
+    """The one-line error of ``exc`` when it is memory running out (a ``MemoryError``, or torch's ``RuntimeError``
+    saying so), else ``None``.
+
+    Example:
+        >>> _out_of_memory(RuntimeError("DefaultCPUAllocator: can't allocate memory: you tried to allocate 3221225472 "
+        ...                             "bytes. Error code 12 (Cannot allocate memory)"))
+        'out of memory (3.0 GiB asked for at once); smaller sizes or counts need less'
+        >>> _out_of_memory(RuntimeError("expected a tensor")) is None
+        True
+    """
+    text = str(exc)
+    if not isinstance(exc, MemoryError) and not any(s in text for s in _TORCH_OUT_OF_MEMORY):
+        return None
+    m = _ASKED.search(text)
+    asked = m.group(1) if m else ""
+    if asked.endswith(" bytes"):  # torch's CPU allocator: in the units the others use
+        n = int(asked.split()[0])
+        exp = min(max((n.bit_length() - 1) // 10, 0), 6)
+        asked = f"{n / 1024**exp:.1f} {['bytes', 'KiB', 'MiB', 'GiB', 'TiB', 'PiB', 'EiB'][exp]}"
+    where = f" ({asked} asked for at once)" if asked else ""
+    return f"out of memory{where}; smaller sizes or counts need less"
+
+
 def _one_line_warning(message, category, filename, lineno, line=None) -> str:
     return f"warning: {message}\n"
 
@@ -154,3 +186,10 @@ def main(argv: list[str] | None = None) -> None:
         _close_bars()
         click.echo("interrupted", err=True)
         sys.exit(130)
+    except (MemoryError, RuntimeError) as exc:  # a size the machine cannot hold (--input 16384x16384, huge batches)
+        message = _out_of_memory(exc)
+        if message is None:
+            raise
+        _close_bars()
+        click.echo(f"error: {message}", err=True)
+        sys.exit(1)
