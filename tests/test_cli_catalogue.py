@@ -69,6 +69,17 @@ def inputs(tmp_path_factory) -> dict[str, str]:
     (d / "afile").write_text("a file, not a folder\n")
     p["afile"] = d / "afile"
     p["smtp"] = Path("smtp")  # the bundled SMTP weights, by name
+    from safetensors import safe_open
+    from safetensors.torch import load_file, save_file
+
+    from sctmot.io.weights import resolve_weights
+
+    bundled = resolve_weights("detector-nano-synthswarm")  # the same detector after a run that diverged: NaN
+    with safe_open(str(bundled), "pt") as f:
+        meta = f.metadata()
+    nan = {k: v * float("nan") if v.is_floating_point() else v for k, v in load_file(str(bundled)).items()}
+    save_file(nan, str(d / "det_nan.safetensors"), meta)
+    p["w_nan"] = d / "det_nan.safetensors"
 
     # malformed MOT files: finite values whose corners overflow, NaN, zero width, duplicate ids
     good = (d / "det" / "SYN-A.txt").read_text()
@@ -243,6 +254,8 @@ CASES: dict[str, tuple[str, str]] = {
     "detect input not /32": ("detect --seqs {mini} --out {out} --input 100x100", "--input"),
     "detect missing weights": ("detect --seqs {mini} --out {out} --weights {out}/nope.safetensors", "nope"),
     "detect gt-only": ("detect --seqs {gt} --out {out}", "image folder"),
+    "detect weights of NaN": ("detect --seqs {mini} --out {out} --weights {w_nan}", "weights hold NaN or inf"),
+    "eval-detector weights of NaN": ("eval-detector --data {mini} --weights {w_nan}", "weights hold NaN or inf"),
     # ---------------------------------------------------------------- track
     "track out under a file": ("track --seqs {gt} --detections {det} --out {afile}/sub --predictor cv", "afile"),
     "track config value type": (TRACK_DET + " --config {y_abc}", "high_thresh"),

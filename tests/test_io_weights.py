@@ -243,3 +243,23 @@ def test_weights_whose_config_does_not_build_their_tensors_are_one_error(name, t
         load(str(tmp_path / "other.safetensors"))
     with pytest.raises(SctmotError, match="config and info must be JSON objects"):
         load(str(tmp_path / "list.safetensors"))
+
+
+@pytest.mark.parametrize("value", [float("nan"), float("inf")])
+def test_weights_holding_nan_or_inf_are_one_error_naming_the_tensor(value, tmp_path):
+    """A detector of NaNs detected nothing without a word (detect, eval-detector), exported an ONNX of NaNs and
+    crashed train detector --init deep in its loss ("all elements of input should be between 0 and 1")."""
+    from safetensors import safe_open
+    from safetensors.torch import load_file, save_file
+
+    from sctmot.io.weights import load_weights
+
+    src = resolve_weights("detector-nano-synthswarm")
+    with safe_open(str(src), "pt") as f:
+        meta = f.metadata()
+    tensors = load_file(str(src))
+    name = next(k for k, t in tensors.items() if t.is_floating_point())
+    tensors[name].view(-1)[0] = value
+    save_file(tensors, str(tmp_path / "bad.safetensors"), meta)
+    with pytest.raises(SctmotError, match=f"bad.safetensors: weights hold NaN or inf values in {name}$"):
+        load_weights(tmp_path / "bad.safetensors", kinds=("detector",))

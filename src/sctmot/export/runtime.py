@@ -74,7 +74,7 @@ def cached_export(weights: str | Path, input_size: tuple[int, int] | None = None
     from sctmot import __version__
     from sctmot.export.onnx import EXPORT_FORMAT, export_onnx
     from sctmot.io.atomic import atomic_path
-    from sctmot.io.weights import resolve_weights
+    from sctmot.io.weights import load_weights, resolve_weights
 
     path = resolve_weights(weights)
     h = hashlib.sha256(path.read_bytes())
@@ -82,6 +82,7 @@ def cached_export(weights: str | Path, input_size: tuple[int, int] | None = None
     out = cache_dir() / f"{path.stem}-{h.hexdigest()[:16]}.onnx"
     damaged = out.is_file() and not _loads(out)
     if damaged or not out.is_file():
+        load_weights(path)  # a file that cannot be exported (damaged, NaN) is one error, before the note
         why = "the cached file is damaged: exporting again" if damaged else "first use only"
         print(f"note: exporting {path.name} for onnxruntime ({why}; cached in {out.parent})", file=sys.stderr)
         with atomic_path(out) as tmp:

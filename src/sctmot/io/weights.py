@@ -8,9 +8,9 @@ A weights file holds tensors only (no pickles) and, in its safetensors header, J
     info    provenance: the training command, data, recipe, validation figures
 
 :func:`load_weights` checks the file and the kind before any model is built: a truncated, foreign or
-wrong-kind file is one :class:`~sctmot.errors.SctmotError` line naming the file and what was expected. Files
-written by sctmot 0.1 before this schema (``format: sctmot-detector``, or motion files with ``kind``/``extra``)
-are read as well.
+wrong-kind file, or one holding NaN or inf, is one :class:`~sctmot.errors.SctmotError` line naming the file and
+what was wrong. Files written by sctmot 0.1 before this schema (``format: sctmot-detector``, or motion files with
+``kind``/``extra``) are read as well.
 
 ``--weights`` options take a path or the name of a bundled file (``sctmot/weights``), with or without
 ``.safetensors``.
@@ -163,8 +163,8 @@ def _checked(path: Path, meta: dict[str, str], kinds: Iterable[str] | None) -> t
 
 
 def load_weights(name_or_path: str | Path, kinds: Iterable[str] | None = None) -> WeightsFile:
-    """Read a weights file (path or bundled name), checking that it holds one of ``kinds`` (any when ``None``);
-    a file written with a ``base`` (:func:`save_weights`) gets the base's tensors it left out."""
+    """Read a weights file (path or bundled name), checking that it holds one of ``kinds`` (any when ``None``) and
+    finite tensors; a file written with a ``base`` (:func:`save_weights`) gets the base's tensors it left out."""
     from safetensors.torch import load_file
 
     path, meta = read_metadata(name_or_path)
@@ -173,6 +173,9 @@ def load_weights(name_or_path: str | Path, kinds: Iterable[str] | None = None) -
         tensors = load_file(str(path))
     except Exception as exc:
         raise SctmotError(f"{path}: not a readable safetensors file ({_first_line(exc)})") from None
+    bad = next((name for name, t in tensors.items() if t.is_floating_point() and not t.isfinite().all()), None)
+    if bad is not None:  # a diverged run's weights: every detection NaN, or a crash deep in the training loss
+        raise SctmotError(f"{path}: weights hold NaN or inf values in {bad}")
     if "base" in meta:
         base_path = _base_path(path, meta["base"], f"{path}: made on top of {meta['base']!r}")
         if _sha256(base_path) != meta.get("base_sha256"):
