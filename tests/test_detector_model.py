@@ -43,6 +43,22 @@ def test_input_must_be_multiple_of_32() -> None:
         Detector(DetectorConfig.preset("nano"))(torch.zeros(1, 3, 60, 64))
 
 
+@pytest.mark.parametrize("size", [(100, 100), (640, 390)])
+def test_an_input_size_not_a_multiple_of_32_is_refused_with_the_config(size, tmp_path) -> None:
+    """A recipe's ``input_size: [100, 100]`` trained weights that detect refused frames into a run and export
+    crashed on; the config refuses it, and weights that store it are one error naming the file at load."""
+    with pytest.raises(SctmotError, match=r"input_size = \[.*\] must be multiples of 32"):
+        DetectorConfig.preset("nano", input_size=size)
+    from sctmot.config import to_dict
+    from sctmot.io.weights import save_weights
+
+    path = tmp_path / "odd.safetensors"
+    model = Detector(DetectorConfig.preset("nano"))
+    save_weights(path, model.state_dict(), "detector", {**to_dict(model.cfg), "input_size": list(size)})
+    with pytest.raises(SctmotError, match=rf"^{path}: detector config: input_size = .* must be multiples of 32$"):
+        load_detector(path)
+
+
 def test_unknown_preset_and_fusion() -> None:
     with pytest.raises(SctmotError, match="unknown detector preset"):
         DetectorConfig.preset("huge")

@@ -67,7 +67,7 @@ class DetectorConfig:
         "depth": "(0, inf)",
         "width": "(0, inf)",
         "num_classes": "[1, )",
-        "input_size": "[32, )",
+        "input_size": "[32, 16384]",  # as --input (sctmot.io.frames.MAX_SIDE)
         "strides": "[1, )",
         "conf_thresh": "[0, 1]",
         "nms_iou": "[0, 1]",
@@ -77,6 +77,8 @@ class DetectorConfig:
 
     def __post_init__(self) -> None:
         check_ranges(self, "detector config", self.RANGES)
+        if any(side % 32 for side in self.input_size):  # the forward pass refuses it, frames into a run
+            raise SctmotError(f"detector config: input_size = {list(self.input_size)} must be multiples of 32")
 
     @classmethod
     def preset(cls, name: str, **overrides) -> DetectorConfig:

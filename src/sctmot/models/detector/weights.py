@@ -48,7 +48,11 @@ def load_detector(name_or_path: str | Path, **overrides: Any) -> Detector:
     w = load_weights(name_or_path, kinds=(KIND,))
     swapped = overrides.get("fusion", w.config.get("fusion", "identity")) != w.config.get("fusion", "identity")
     stored = {**w.config, **({"fusion_kwargs": {}} if swapped else {})}  # the file's settings were its module's
-    cfg = from_dict(DetectorConfig, {**stored, **overrides}, str(w.path))
+    try:
+        cfg = from_dict(DetectorConfig, {**stored, **overrides}, str(w.path))
+    except SctmotError as exc:  # DetectorConfig's own checks name no file
+        message = str(exc)
+        raise SctmotError(message if message.startswith(str(w.path)) else f"{w.path}: {message}") from None
     model = Detector(cfg)
     tensors = w.tensors
     if swapped:  # another fusion module than the file's: its own weights go, the new one starts as initialised
