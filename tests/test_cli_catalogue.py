@@ -673,6 +673,23 @@ def test_an_error_inside_a_progress_bar_is_a_line_of_its_own(tmp_path, capsys):
     assert code == 2 and err.splitlines()[-1].startswith("error: ") and "gt.txt:1" in err.splitlines()[-1], err
 
 
+def test_a_warning_inside_a_progress_bar_is_a_line_of_its_own():
+    """train fusion's "unreadable fusion cache file" warning came out at the tail of its caching bar."""
+    import io
+    import re
+
+    from tqdm import tqdm
+
+    from sctmot.cli import _one_line_warning
+
+    err = io.StringIO()
+    with tqdm(total=2, file=err, desc="cache train") as bar:
+        bar.update(1)
+        err.write(_one_line_warning(UserWarning("careful"), UserWarning, "x.py", 1))
+        bar.update(1)
+    assert "warning: careful" in re.split(r"[\r\n]", err.getvalue()), err.getvalue()
+
+
 def test_ctrl_c_is_interrupted_exit_130_and_the_bare_command_prints_the_overview(inputs, capsys, monkeypatch):
     """click turns a KeyboardInterrupt into Abort before our handler sees it: it printed "aborted"."""
 

@@ -74,6 +74,22 @@ def test_clip_priors_hold_the_t_frames_before_of_the_identities_present_througho
     assert all(np.array_equal(first_run.boxes[f], again.boxes[f]) for f in clip.boxes)  # bit-exact boxes
 
 
+@pytest.mark.parametrize("garbage", [b"\xff" * 64, b""], ids=["garbage", "empty"])
+def test_an_unreadable_cache_file_is_computed_again_and_replaced_with_a_warning(garbage, tmp_path):
+    """A garbage ``CACHE/SEQ.safetensors`` (cut short, or another file of that name) raised safetensors' "header
+    too large" from train fusion."""
+    simulate_dataset(tmp_path / "d", "mini", seed=4, sequences=1, frames=3)
+    seq = discover_sequences(tmp_path / "d")[0]
+    det = Detector(DetectorConfig.preset("nano", input_size=(64, 64))).eval()
+    path = tmp_path / "cache" / f"{seq.name}.safetensors"
+    path.parent.mkdir()
+    path.write_bytes(garbage)
+    with pytest.warns(UserWarning, match=f"{path}: unreadable fusion cache file .*computed again and replaced"):
+        first = cached_sequence(det, seq, tmp_path / "cache", "key")
+    again = cached_sequence(det, seq, tmp_path / "cache", "key")  # the file replaced: read back, no warning
+    assert sorted(again.boxes) == sorted(first.boxes) and path.read_bytes() != garbage
+
+
 def _mini_clip(tmp_path, history: int):
     simulate_dataset(tmp_path, "mini", seed=4, sequences=1, frames=12)
     seq = discover_sequences(tmp_path)[0]

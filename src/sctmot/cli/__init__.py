@@ -108,11 +108,16 @@ cli.add_command(bench)
 OPENCV_QUIET = {"OPENCV_LOG_LEVEL": "OFF", "OPENCV_FFMPEG_LOGLEVEL": "-8"}
 
 
+def _open_bars() -> list:
+    """The progress bars (tqdm's) open now."""
+    tqdm = getattr(sys.modules.get("tqdm"), "tqdm", None)
+    return list(getattr(tqdm, "_instances", ()))
+
+
 def _close_bars() -> None:
     """Close the progress bars still open (a run stopped by an error inside one), so the error is a line of its own
     and not the tail of the bar's."""
-    tqdm = getattr(sys.modules.get("tqdm"), "tqdm", None)
-    for bar in list(getattr(tqdm, "_instances", ())):
+    for bar in _open_bars():
         bar.close()
 
 
@@ -147,7 +152,9 @@ def _out_of_memory(exc: BaseException) -> str | None:
 
 
 def _one_line_warning(message, category, filename, lineno, line=None) -> str:
-    return f"warning: {message}\n"
+    """A warning as one ``warning:`` line; on a new line when a progress bar is open, not at the tail of the bar's
+    (the bar goes on below it)."""
+    return ("\n" if _open_bars() else "") + f"warning: {message}\n"
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -48,6 +48,7 @@ from __future__ import annotations
 import inspect
 import math
 import time
+import warnings
 from collections.abc import Callable
 from collections.abc import Sequence as SequenceABC
 from dataclasses import dataclass, field
@@ -60,6 +61,7 @@ import torch
 
 from sctmot.config import check_ranges, load_config, to_dict, with_overrides
 from sctmot.errors import SctmotError
+from sctmot.io.atomic import atomic_path
 from sctmot.io.mot import Sequence
 from sctmot.models.detector import Letterbox
 from sctmot.models.detector.assign import SimOTAAssigner
@@ -210,30 +212,43 @@ def cache_sequence(detector: torch.nn.Module, seq: Sequence) -> ClipFrames:
 
 def cached_sequence(detector: torch.nn.Module, seq: Sequence, cache_dir: str | Path | None, key: str) -> ClipFrames:
     """:func:`cache_sequence`, read from / written to ``cache_dir/<seq>.safetensors`` when given (the file records
-    ``key``, the detector weights and input size it was computed with; another key recomputes it)."""
-    from safetensors import safe_open
+    ``key``, the detector weights and input size it was computed with; another key recomputes it, and so does a
+    file that cannot be read, with a warning)."""
     from safetensors.torch import save_file
 
     if not cache_dir:
         return cache_sequence(detector, seq)
     path = Path(cache_dir) / f"{seq.name}.safetensors"
     lb = Letterbox.fit((seq.info.im_width, seq.info.im_height), tuple(detector.cfg.input_size))
-    if path.is_file():
-        with safe_open(str(path), "pt") as f:
-            if (f.metadata() or {}).get("key") == key:
-                t = {k: f.get_tensor(k) for k in f.keys()}  # noqa: SIM118 (safe_open has no iterator)
-                frames = sorted({int(k.split("/")[1]) for k in t})
-                levels = len(detector.cfg.strides)
-                return ClipFrames(seq, lb, {g: t[f"b/{g}"].numpy() for g in frames},
-                                  {g: t[f"i/{g}"].numpy() for g in frames},
-                                  {g: [t[f"r{lv}/{g}"] for lv in range(levels)] for g in frames})  # fmt: skip
+    cached = _read_cached(path, key, seq, lb, len(detector.cfg.strides)) if path.is_file() else None
+    if cached is not None:
+        return cached
     c = cache_sequence(detector, seq)
     tensors = {f"b/{g}": torch.as_tensor(b, dtype=torch.float64) for g, b in c.boxes.items()}  # exactly as computed
     tensors |= {f"i/{g}": torch.as_tensor(i) for g, i in c.ids.items()}
     tensors |= {f"r{lv}/{g}": r.contiguous() for g, rs in c.rois.items() for lv, r in enumerate(rs)}
-    path.parent.mkdir(parents=True, exist_ok=True)
-    save_file(tensors, str(path), metadata={"key": key})
+    with atomic_path(path) as tmp:  # a kill never leaves half a file
+        save_file(tensors, str(tmp), metadata={"key": key})
     return c
+
+
+def _read_cached(path: Path, key: str, seq: Sequence, lb: Letterbox, levels: int) -> ClipFrames | None:
+    """The :class:`ClipFrames` cached in ``path`` when it was computed with ``key``; ``None`` when it was not, or
+    when the file cannot be read (cut short, or not a cache file: a warning says it is computed again)."""
+    from safetensors import safe_open
+
+    try:
+        with safe_open(str(path), "pt") as f:
+            if (f.metadata() or {}).get("key") != key:
+                return None
+            t = {k: f.get_tensor(k) for k in f.keys()}  # noqa: SIM118 (safe_open has no iterator)
+        frames = sorted({int(k.split("/")[1]) for k in t})
+        return ClipFrames(seq, lb, {g: t[f"b/{g}"].numpy() for g in frames}, {g: t[f"i/{g}"].numpy() for g in frames},
+                          {g: [t[f"r{lv}/{g}"] for lv in range(levels)] for g in frames})  # fmt: skip
+    except Exception as exc:  # safetensors' own error types, a key or frame number of another layout
+        first = (str(exc).splitlines() or [type(exc).__name__])[0]
+        warnings.warn(f"{path}: unreadable fusion cache file ({first}); computed again and replaced", stacklevel=2)
+        return None
 
 
 def clip_starts(clips: list[ClipFrames], history: int) -> list[tuple[int, int]]:
