@@ -492,3 +492,14 @@ def test_weights_are_not_written_over_the_weights_a_run_starts_from(verb, flag, 
     assert run_cli(args) == 2
     assert "is one of this run's inputs" in one_error_line(capsys)
     assert start.read_bytes() == before
+
+
+def test_a_fusion_cache_dir_that_is_a_file_is_an_error_before_any_work(image_root, tmp_path, capsys):
+    """It failed once the detector was loaded and caching had started, at the tail of the caching bar."""
+    cache = tmp_path / "cache"
+    cache.write_text("a file\n")
+    out = tmp_path / "f.safetensors"
+    args = ["train", "fusion", "--data", str(image_root), "--out", str(out), "--cache-dir", str(cache)]
+    assert run_cli([*args, *TRAIN_VERBS["fusion"]]) == 2
+    assert one_error_line(capsys) == f"error: --cache-dir {cache}: exists and is not a folder"
+    assert cache.read_text() == "a file\n" and not out.exists()

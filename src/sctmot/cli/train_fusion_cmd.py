@@ -65,11 +65,14 @@ def train_fusion(
     Example: sctmot train fusion --config train-fusion --data data/synthswarm/train,data/replay-train
     --val data/synthswarm/val --out runs/fusion/detector-tgstff.safetensors
     """
+    from sctmot.io.report import check_output_dir
     from sctmot.train.fusion import recipe_config
     from sctmot.train.fusion import train_fusion as run
 
     flags = {k: v for k, v in fields.items() if v is not None}
     cfg = recipe_config(recipe, {**flags, "threads": threads})
+    if cfg.cache_dir:  # a file there failed after the detector was loaded, at the tail of the caching bar
+        check_output_dir(cfg.cache_dir, "--cache-dir", create=False)
     why = "stage 3 runs the detector on the frames"
     seqs, val = train_inputs(data, val_data, split, out, why, weights=(cfg.detector,))
     info = train_info(data, val_data, recipe)
