@@ -229,3 +229,21 @@ def test_a_step_with_a_non_finite_gradient_is_skipped_and_a_run_of_them_stops_th
     cfg.steps_per_epoch = stage3.MAX_SKIPPED_STEPS + 5
     with pytest.raises(SctmotError, match=r"20 steps in a row had a non-finite loss or gradient .* --resume"):
         stage3.train_fusion(seqs, tmp_path / "g.safetensors", cfg, progress=False, log=None)
+
+
+def test_validation_sequences_without_a_clip_are_named_right_after_they_are_cached(tmp_path):
+    """An empty-gt --val root was refused as "no clip ... to train on", the training data blamed."""
+    import shutil
+
+    from sctmot.errors import SctmotError
+    from sctmot.models.detector import save_detector
+    from sctmot.train.fusion import train_fusion
+
+    simulate_dataset(tmp_path / "train", "mini", seed=3, sequences=1, frames=4)
+    shutil.copytree(tmp_path / "train", tmp_path / "val")
+    next((tmp_path / "val").glob("*/gt/gt.txt")).write_text("")
+    save_detector(Detector(DetectorConfig.preset("nano", input_size=(64, 64))), tmp_path / "d.safetensors")
+    cfg = TrainFusionConfig(detector=str(tmp_path / "d.safetensors"), history=2, epochs=1, forecast_share=0.0)
+    train, val = discover_sequences(tmp_path / "train"), discover_sequences(tmp_path / "val")
+    with pytest.raises(SctmotError, match=r"^no clip of T \+ 1 = 3 frames .* in the validation sequences \(--val\)$"):
+        train_fusion(train, tmp_path / "f.safetensors", cfg, val_seqs=val, progress=False, log=None)

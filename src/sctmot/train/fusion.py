@@ -412,11 +412,15 @@ def train_fusion(
     def cache(seqs: SequenceABC[Sequence], desc: str) -> list[ClipFrames]:
         return [cached_sequence(det, s, cfg.cache_dir, key) for s in tqdm(seqs, desc, disable=not progress)]
 
+    need = f"no clip of T + 1 = {cfg.history + 1} frames with a common identity"
     clips = cache(train_seqs, "cache train")
+    starts = clip_starts(clips, cfg.history)
+    if not starts:
+        raise SctmotError(f"{need} to train on")
     val = clips if val_seqs is None else cache(val_seqs, "cache val")
-    starts, val_starts = clip_starts(clips, cfg.history), clip_starts(val, cfg.history)
-    if not starts or not val_starts:
-        raise SctmotError(f"no clip of T + 1 = {cfg.history + 1} frames with a common identity to train on")
+    val_starts = starts if val_seqs is None else clip_starts(val, cfg.history)
+    if not val_starts:  # the --val roots are the ones to mend, not the training data
+        raise SctmotError(f"{need} in the validation sequences (--val)")
     vrng = np.random.default_rng(cfg.seed + 1_000_003)
     val_draw = [val_starts[int(i)] for i in vrng.integers(len(val_starts), size=cfg.val_clips)]
     say(f"train: {len(clips)} sequences, {len(starts)} clips; val: {len(val)} sequences, {len(val_draw)} clips")
