@@ -421,6 +421,10 @@ CASES: dict[str, tuple[str, str]] = {
         "bench backend --gt {gt} --detections {det} --trackers sctmot+nope",
         "unknown motion predictor 'nope'",
     ),
+    "forecast plot frame beyond the sequence": (
+        "forecast --gt {gt} --predictors cv --plot {out}/p.png --plot-frame 1000000000000000",
+        "SYN-A has 30 frames",
+    ),
     "forecast plot frame 0": ("forecast --gt {gt} --predictors cv --plot {out}/p.png --plot-frame 0", "--plot-frame"),
     "bench backend preset twice": (BACKEND + " --tune-on {gt} --tune-presets easy,easy", "'easy' is named twice"),
     "bench detector preset twice": ("bench detector --preset nano,nano --iters 1", "'nano' is named twice"),

@@ -86,6 +86,10 @@ def forecast(
             check_outside(path, seqs, flag)
     if plot and plot_seq is not None and plot_seq not in {s.name for s in seqs}:
         raise SctmotError(f"--plot-seq {plot_seq}: no such sequence; known: {', '.join(s.name for s in seqs)}")
+    if plot and plot_frame is not None:  # checked now, not after the forecasts
+        shown = next(s for s in seqs if s.name == plot_seq) if plot_seq else seqs[0]  # the sequence --plot draws
+        if plot_frame > shown.info.seq_length:
+            raise SctmotError(f"--plot-frame {plot_frame}: {shown.name} has {shown.info.seq_length} frames")
     result = evaluate_forecast(seqs, preds, history, horizon, progress=True)
     click.echo(format_forecast(result.overall, f"all {len(seqs)} sequences (T={history}, P={horizon})"))
     if per_sequence:
