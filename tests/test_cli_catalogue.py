@@ -66,6 +66,12 @@ def inputs(tmp_path_factory) -> dict[str, str]:
     ini = d / "mini_ext" / "E" / "seqinfo.ini"
     ini.write_text(ini.read_text().replace("imExt=.jpg", "imExt=jpg"))
     p["mini_ext"] = d / "mini_ext"
+    shutil.copytree(d / "mini" / "SynthSwarm-mini-001", d / "mix" / "SynthSwarm-mini-001")  # frames, and gt only:
+    shutil.copytree(d / "gt" / "SYN-A", d / "mix" / "SYN-A")
+    p["mix"] = d / "mix"
+    shutil.copytree(d / "mini", d / "mini_egt")  # frames, every gt empty
+    next((d / "mini_egt").glob("*/gt/gt.txt")).write_text("")
+    p["mini_egt"] = d / "mini_egt"
     (d / "afile").write_text("a file, not a folder\n")
     p["afile"] = d / "afile"
     p["smtp"] = Path("smtp")  # the bundled SMTP weights, by name
@@ -479,6 +485,12 @@ CASES: dict[str, tuple[str, str]] = {
         "--json",
     ),  # fmt: skip
     "bench pipeline out inside the data": ("bench pipeline --data {mini} --out {mini}/run --trackers sctmot", "inside"),
+    "bench pipeline images and gt-only": (
+        "bench pipeline --data {mix} --out {out} --trackers sctmot",
+        "{mix}/SYN-A: no frames in img1/",
+    ),  # fmt: skip
+    "bench paper images and gt-only": ("bench paper --data {mix} --out {out}", "{mix}/SYN-A: no frames in img1/"),
+    "bench paper every gt empty": ("bench paper --data {mini_egt} --out {out}", "every gt.txt is empty"),
     "bench pipeline gt-only": ("bench pipeline --data {gt} --out {out} --trackers sctmot --json {json}", "image"),
     # ---------------------------------------------------------------- bench appearance
     "bench appearance json is a folder": (
@@ -636,6 +648,21 @@ def test_frames_of_a_few_pixels_and_a_folder_named_like_an_image_are_accepted(tm
         (folder / "004.jpg").mkdir()  # a folder, not an image: not a frame
         _ok(f"track {folder} --out {{out}} --predictor cv --no-appearance --backend torch", outputs, capsys)
         assert len(read_results(Path(outputs["out"]) / f"{folder.name}.txt")) == 0
+
+
+def test_a_gt_only_or_empty_gt_sequence_is_skipped_with_one_warning_line(inputs, tmp_path, capsys):
+    """eval-appearance dropped a gt-only sequence without a word and refused the run for one with an empty gt."""
+    import shutil
+
+    root = tmp_path / "mixed"
+    shutil.copytree(inputs["mix"], root)
+    shutil.copytree(Path(inputs["mini_egt"]) / "SynthSwarm-mini-001", root / "EMPTY")
+    with pytest.warns(UserWarning) as caught:  # the CLI prints each as one "warning:" line
+        out, _ = _ok(f"eval-appearance --data {root} --clips 2 --clip 2", {}, capsys)
+    assert [str(w.message) for w in caught] == ["SYN-A: no frames in img1/ (gt only), skipped",
+                                                "EMPTY: no visible ground-truth box with an image to crop, "
+                                                "skipped"]  # fmt: skip
+    assert "chance" in out
 
 
 def test_a_lower_case_sequence_section_is_accepted(inputs, outputs, capsys):

@@ -69,3 +69,16 @@ def test_cli_trains_and_records_its_command(seqs, tmp_path):
     assert res.exit_code == 0, res.output
     info = load_weights(out, kinds=("appearance",)).info
     assert info["command"].startswith("sctmot train appearance --data") and "--steps-per-epoch 3" in info["command"]
+
+
+def test_a_sequence_without_a_crop_is_skipped_with_a_warning_and_none_at_all_is_an_error(tmp_path):
+    """One clip with no UAV in view (an empty gt.txt) refused the whole eval-appearance / train appearance run."""
+    simulate_dataset(tmp_path, "mini", seed=5, sequences=2, frames=2)
+    seqs = discover_sequences(tmp_path)
+    seqs[1].gt_path.write_text("")
+    with pytest.warns(UserWarning, match=f"^{seqs[1].name}: no visible ground-truth box .* to crop, skipped$"):
+        banks = crop_sequences(seqs, AppearanceConfig(), 0.0, 0.3, np.random.default_rng(0), progress=False)
+    assert [b.name for b in banks] == [seqs[0].name]
+    seqs[0].gt_path.write_text("")
+    with pytest.raises(SctmotError, match=r"001: no visible ground-truth box .* \(nor in the 1 other sequences\)$"):
+        crop_sequences(seqs, AppearanceConfig(), 0.0, 0.3, np.random.default_rng(0), progress=False)

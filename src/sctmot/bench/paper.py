@@ -29,6 +29,7 @@ from typing import Any
 from sctmot.bench.backend import run_backend
 from sctmot.bench.fusion import fusion_row
 from sctmot.bench.pipeline import run_pipeline_bench
+from sctmot.errors import SctmotError
 from sctmot.io.mot import discover_sequences
 from sctmot.io.splits import with_images
 from sctmot.models.detector.weights import stage3_variants
@@ -122,7 +123,9 @@ def run_paper_bench(
             simulate_dataset(data, "mini", seed=0, sequences=2, frames=30)
         t7, t4 = "sctmot,bytetrack", "sctmot+smtp,sctmot+kalman"
     assert data is not None
-    seqs = with_images(discover_sequences(data), "the detector runs on frames")
+    seqs = with_images(discover_sequences(data), "the detector runs on frames", every=True)
+    if not any(len(s.load_gt()) for s in seqs):  # Table 3's detection AP has nothing to average: it failed last
+        raise SctmotError(f"{data}: every gt.txt is empty; the tables score against ground-truth boxes")
     report = PaperReport()
     cfg = PipelineConfig()
     branch = load_branch(cfg.appearance)

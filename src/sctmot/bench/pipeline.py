@@ -123,8 +123,8 @@ def run_pipeline_bench(
     from sctmot.io.mot import discover_sequences
 
     cfg = config or PipelineConfig()
+    seqs = with_images(select_split(discover_sequences(data), split), "the detector runs on frames", every=True)
     detector = build_detector(cfg.detector, cfg.input_size)
-    seqs = with_images(select_split(discover_sequences(data), split), "the detector runs on frames")
     det_dir = Path(out_dir) / "det"
     frames, seconds = _detect(detector, seqs, det_dir, cfg.min_score, progress)
     tune_dir = None

@@ -21,6 +21,7 @@ Example:
 from __future__ import annotations
 
 import json
+import warnings
 from collections.abc import Sequence as SequenceABC
 from dataclasses import dataclass
 from pathlib import Path
@@ -117,10 +118,25 @@ class SequenceCrops:
         return index, ids
 
 
+#: Why a sequence gives no crop (an empty gt.txt: a clip with no UAV in view, or every box below the visibility).
+NO_CROP = "no visible ground-truth box with an image to crop"
+
+
 def crop_sequence(
     seq: Sequence, config: AppearanceConfig, jitter: float, min_visibility: float, rng: np.random.Generator
 ) -> SequenceCrops:
-    """Cut the crops of every visible gt box of ``seq`` (boxes jittered by ``jitter`` of their size)."""
+    """Cut the crops of every visible gt box of ``seq`` (boxes jittered by ``jitter`` of their size); an error
+    when there is none."""
+    bank = _crop_sequence(seq, config, jitter, min_visibility, rng)
+    if bank is None:
+        raise SctmotError(f"{seq.path}: {NO_CROP}")
+    return bank
+
+
+def _crop_sequence(
+    seq: Sequence, config: AppearanceConfig, jitter: float, min_visibility: float, rng: np.random.Generator
+) -> SequenceCrops | None:
+    """:func:`crop_sequence`, ``None`` when there is no crop."""
     gt = seq.load_gt()
     keep = gt.vis < 0  # no visibility column: keep all
     keep |= gt.vis >= min_visibility
@@ -140,7 +156,7 @@ def crop_sequence(
         ids.append(gt.ids[idx])
         sizes.append(np.sqrt(np.prod(boxes[:, 2:] - boxes[:, :2], 1)))
     if not crops:
-        raise SctmotError(f"{seq.path}: no visible ground-truth box with an image to crop")
+        return None
     return SequenceCrops(
         seq.name,
         np.concatenate(crops),
@@ -212,12 +228,21 @@ def crop_sequences(
     progress: bool = True,
     desc: str = "crop",
 ) -> list[SequenceCrops]:
-    """:func:`crop_sequence` of every sequence, with a progress bar."""
+    """:func:`crop_sequence` of every sequence, with a progress bar; one without a crop (an empty gt) is skipped
+    with a warning, and is an error only when no sequence has one."""
     from tqdm import tqdm
 
     if not seqs:
         raise SctmotError("no sequence to crop (need sequences with img1/ and gt/gt.txt)")
-    return [crop_sequence(s, config, jitter, min_visibility, rng) for s in tqdm(seqs, desc, disable=not progress)]
+    bar = tqdm(seqs, desc, disable=not progress)
+    banks = [(s, _crop_sequence(s, config, jitter, min_visibility, rng)) for s in bar]
+    empty = [s for s, b in banks if b is None]
+    if len(empty) == len(banks):
+        others = f" (nor in the {len(empty) - 1} other sequences)" if len(empty) > 1 else ""
+        raise SctmotError(f"{empty[0].path}: {NO_CROP}{others}")
+    for seq in empty:
+        warnings.warn(f"{seq.name}: {NO_CROP}, skipped", stacklevel=2)
+    return [b for _, b in banks if b is not None]
 
 
 #: Columns of :func:`format_top1` (keys of :func:`association_top1`).

@@ -12,6 +12,7 @@ Example:
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Iterable
 from pathlib import Path
 
@@ -84,9 +85,15 @@ def discover_roots(
     return seqs
 
 
-def with_images(seqs: list[Sequence], why: str = "the detector runs on frames") -> list[Sequence]:
-    """The sequences that have an image folder (``img1/``); an error naming ``why`` when none has one."""
+def with_images(seqs: list[Sequence], why: str = "the detector runs on frames", every: bool = False) -> list[Sequence]:
+    """The sequences that have an image folder (``img1/``): the others are skipped with a warning each, or, with
+    ``every`` (a run that scores every sequence), the first is an error naming its folder; an error naming ``why``
+    when none has one."""
     found = [s for s in seqs if s.has_images]
     if not found:
         raise SctmotError(f"none of the sequences has images (img1/); {why}")
+    for seq in (s for s in seqs if not s.has_images):
+        if every:
+            raise SctmotError(f"{seq.path}: no frames in {seq.img_dir.name}/ (gt only); {why}, on every sequence")
+        warnings.warn(f"{seq.name}: no frames in {seq.img_dir.name}/ (gt only), skipped", stacklevel=2)
     return found
