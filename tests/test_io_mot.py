@@ -132,6 +132,9 @@ def test_discover_sequences_sorted_and_filtered(write_mot_seq, tmp_path: Path) -
         discover_sequences(tmp_path / "gt", ["Z"])
     with pytest.raises(SctmotError, match="no MOTChallenge sequence"):
         discover_sequences(tmp_path / "gt" / "not-a-seq")
+    (tmp_path / "v.mp4").write_bytes(b"\x00")  # a video where a dataset root goes: it said "no such directory"
+    with pytest.raises(SctmotError, match=r"v.mp4: is a file, not a folder of MOT sequences$"):
+        discover_sequences(tmp_path / "v.mp4")
 
 
 def test_uavswarm_gt_reads_with_negative_border_boxes(uavswarm_root: Path) -> None:

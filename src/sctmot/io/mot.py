@@ -570,9 +570,11 @@ def discover_sequences(root: str | Path, names: SequenceABC[str] | None = None) 
         names: keep only these sequence names (an unknown name is an error).
 
     Raises:
-        SctmotError: when ``root`` does not exist or holds no sequence.
+        SctmotError: when ``root`` does not exist, is a file, or holds no sequence.
     """
     root = Path(root)
+    if root.exists() and not root.is_dir():  # a video, say (sctmot track takes one)
+        raise SctmotError(f"{root}: is a file, not a folder of MOT sequences")
     if not root.is_dir():
         raise SctmotError(f"{root}: no such directory")
     if (root / "seqinfo.ini").is_file():
