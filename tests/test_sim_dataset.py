@@ -225,10 +225,10 @@ def test_the_command_lines_frame_and_sequence_limits_are_the_simulators():
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
-        ({"frames": 10**17}, "--frames"),
-        ({"frames": 2.5}, "--frames"),
-        ({"sequences": 10**14}, "--sequences"),
-        ({"sequences": True}, "--sequences"),
+        ({"frames": 10**17}, "^frames 100000000000000000: "),
+        ({"frames": 2.5}, "^frames 2.5: "),
+        ({"sequences": 10**14}, "^sequences "),
+        ({"sequences": True}, "^sequences "),
         ({"seed": -1}, "seed"),
         ({"seed": "a"}, "seed"),
         ({"size": "64x64"}, "size"),
@@ -244,5 +244,5 @@ def test_simulate_dataset_checks_its_arguments_as_the_command_line_does(kwargs, 
         simulate_dataset(tmp_path / "d", **{"frames": 2, "sequences": 1, **kwargs})
     assert not (tmp_path / "d").exists()
     (tmp_path / "afile").write_text("x")
-    with pytest.raises(SctmotError, match="not a folder"):
+    with pytest.raises(SctmotError, match="^out .*afile: exists and is not a folder"):  # Python names no CLI flag
         simulate_dataset(tmp_path / "afile", frames=2, sequences=1)

@@ -105,13 +105,13 @@ def simulate_dataset(
         if not isinstance(size, tuple | list) or len(size) != 2 or not all(is_count(v, 1 << 30) for v in size):
             raise SctmotError(f"size {size!r}: expected (width, height) in whole pixels")
         cfg = dataclasses.replace(cfg, scene=dataclasses.replace(cfg.scene, size=tuple(size)))
-    for flag, value, most in (("--frames", frames, MAX_FRAMES), ("--sequences", sequences, MAX_SEQUENCES)):
-        if value is not None and not is_count(value, most):
-            raise SctmotError(f"{flag} {value!r}: expected a whole number from 1 to {most}")
+    for name, value, most in (("frames", frames, MAX_FRAMES), ("sequences", sequences, MAX_SEQUENCES)):
+        if value is not None and not is_count(value, most):  # the arguments' names (the CLI checks its flags)
+            raise SctmotError(f"{name} {value!r}: expected a whole number from 1 to {most}")
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise SctmotError(f"seed {seed!r}: expected a whole number >= 0")
     if Path(out).exists() and not Path(out).is_dir():
-        raise SctmotError(f"--out {out}: exists and is not a folder")
+        raise SctmotError(f"out {out}: exists and is not a folder")
     layout = cfg.layout(sequences)
     if splits is not None:
         unknown = sorted(set(splits) - set(layout))
