@@ -225,6 +225,11 @@ CASES: dict[str, tuple[str, str]] = {
     "simulate replay a file": ("simulate --out {out}/s --replay {afile}", "afile: is a file, not a folder of MOT"),
     "eval gt a file": ("eval --gt {afile} --results {res}", "afile: is a file, not a folder of MOT sequences"),
     "eval-appearance data a file": ("eval-appearance --data {afile}", "afile: is a file, not a folder of MOT"),
+    "simulate replay with frames": ("simulate --out {out}/s --replay {mini} --frames 2", "--frames would not be used"),
+    "simulate replay with a preset": (
+        "simulate --out {out}/s --replay {mini} --preset mini --size 64x64",
+        "--preset, --size would not be used",
+    ),  # fmt: skip
     "simulate replay missing": ("simulate --out {out}/s --replay {out}/nope", "no such directory"),
     "simulate replay huge gt": ("simulate --out {out}/s --replay {gt_huge}", "gt.txt:1"),
     "simulate replay onto its own root": ("simulate --out {mini} --replay {mini}", "written over the replayed"),

@@ -50,7 +50,7 @@ from sctmot.errors import SctmotError
     type=PathArg(path_type=Path),
     default=None,
     help="Render the trajectories of an existing MOT gt root (e.g. UAVSwarm/train) instead: same "
-    "frames, image sizes, boxes and ids; --preset/--sequences/--frames/--size are ignored.",
+    "frames, image sizes, boxes and ids (--preset, --sequences, --frames and --size do not go with it).",
 )
 @split_option("With --replay: the named split of the replayed gt root.")
 def simulate(
@@ -76,6 +76,16 @@ def simulate(
     from sctmot.sim.writer import simulate_dataset
     from sctmot.viz.preview import write_preview
 
+    if replay is not None:
+        ctx = click.get_current_context()
+        given = {"--preset": ctx.get_parameter_source("preset") is not click.core.ParameterSource.DEFAULT}
+        given |= {"--sequences": sequences is not None, "--frames": frames is not None, "--size": size is not None}
+        unused = [flag for flag, set_ in given.items() if set_]
+        if unused:
+            raise click.UsageError(
+                f"--replay renders the replayed gt's own sequences, lengths and sizes: {', '.join(unused)} would "
+                "not be used"
+            )
     frame_size = parse_size(size) if size else None
     if preview:
         check_output_file(out / "preview.png", "--preview")
