@@ -770,6 +770,25 @@ def test_memory_running_out_is_one_error_line(allocate, expect, inputs, capsys, 
     assert code == 1 and len(errors) == 1 and err.splitlines()[-1].startswith(expect) and "Traceback" not in err, err
 
 
+def test_an_os_error_inside_a_progress_bar_is_a_line_of_its_own(inputs, capsys, monkeypatch):
+    """train fusion --cache-dir FILE printed "error: FILE File exists" at the tail of its caching bar."""
+    import errno
+
+    from tqdm import tqdm
+
+    bars = []
+
+    def fails(*args, **kwargs):
+        bars.append(tqdm(total=2, desc="cache train"))  # left open, as a bar over a loop that raises is
+        bars[0].update(1)
+        raise FileExistsError(errno.EEXIST, "File exists", "/x/cache")
+
+    monkeypatch.setattr("sctmot.eval.mot_metrics.evaluate_tables", fails)
+    code, err = _run(EVAL.format(**inputs).split(), capsys)
+    assert code == 2 and err.split("\n")[-1] == "error: /x/cache File exists", err
+    assert bars[0].disable  # closed by the error handler (tqdm disables a bar it closes), before the error line
+
+
 def test_a_runtime_error_that_is_not_memory_is_not_hidden(inputs, monkeypatch):
     from sctmot.cli import main
 

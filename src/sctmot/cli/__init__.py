@@ -186,6 +186,7 @@ def main(argv: list[str] | None = None) -> None:
         exc.show()
         sys.exit(exc.exit_code)
     except OSError as exc:  # a file that could not be read or written after all (the verbs check theirs first)
+        _close_bars()
         where = f" {exc.filename}" if exc.filename else ""
         click.echo(f"error:{where} {exc.strerror or exc}", err=True)
         sys.exit(2)
