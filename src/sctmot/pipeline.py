@@ -816,13 +816,12 @@ def _source_outputs(
     """``out_dir/<name>.txt`` and, with ``save_video``, ``<name>.mp4``, each checked writable (not a folder, the
     folder writable) and not one of the run's ``inputs`` (resolved paths: a video, a detection file) before the
     first frame."""
-    from sctmot.io.report import check_output_file
+    from sctmot.io.report import check_not_an_input, check_output_file
 
     paths = [("--out", out_dir / f"{name}.txt")] + ([("--save-video", out_dir / f"{name}.mp4")] if save_video else [])
     for flag, path in paths:
         check_output_file(path, flag)
-        if path.resolve() in inputs:
-            raise SctmotError(f"{flag} {path}: is one of this run's inputs; write the results to another folder")
+        check_not_an_input(path, flag, inputs)
     return paths[0][1], paths[1][1] if save_video else None
 
 

@@ -14,8 +14,9 @@ from pathlib import Path
 import click
 
 from sctmot.bench import DEFAULT_TRACKERS
-from sctmot.cli.options import PathArg, check_not_an_input, json_option, set_option, split_option
+from sctmot.cli.options import PathArg, json_option, set_option, split_option
 from sctmot.config import comma_names
+from sctmot.io.report import check_not_an_input
 
 
 @click.command("backend")

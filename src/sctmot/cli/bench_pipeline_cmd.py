@@ -7,16 +7,9 @@ from pathlib import Path
 import click
 
 from sctmot.bench import DEFAULT_TRACKERS
-from sctmot.cli.options import (
-    PathArg,
-    appearance_options,
-    check_not_an_input,
-    json_option,
-    set_option,
-    split_option,
-    with_appearance,
-)
+from sctmot.cli.options import PathArg, appearance_options, json_option, set_option, split_option, with_appearance
 from sctmot.errors import SctmotError
+from sctmot.io.report import check_not_an_input
 
 
 @click.command("pipeline")

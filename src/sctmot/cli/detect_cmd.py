@@ -13,7 +13,8 @@ from pathlib import Path
 
 import click
 
-from sctmot.cli.options import FiniteFloat, PathArg, check_outside, dataset_root_option, input_size_option, split_option
+from sctmot.cli.options import FiniteFloat, PathArg, dataset_root_option, input_size_option, split_option
+from sctmot.io.report import check_outside
 from sctmot.pipeline import DEFAULT_DETECTOR
 
 

@@ -7,8 +7,9 @@ from pathlib import Path
 
 import click
 
-from sctmot.cli.options import PathArg, check_outside, dataset_root_option, output_file, split_option
+from sctmot.cli.options import PathArg, dataset_root_option, output_file, split_option
 from sctmot.errors import SctmotError
+from sctmot.io.report import check_not_an_input
 
 
 @click.command("eval")
@@ -73,9 +74,7 @@ def eval_cmd(gt_root: Path, results_dir: Path, json_out: Path | None, switches_o
     inputs |= {s.gt_path.resolve() for s in seqs}
     outs = [(f, Path(o)) for f, o in (("--json", json_out), ("--switches", switches_out)) if o is not None]
     for flag, out in outs:
-        if out.resolve() in inputs:
-            raise SctmotError(f"{flag} {out}: is one of the files being scored; write it elsewhere")
-        check_outside(out, seqs, flag)
+        check_not_an_input(out, flag, inputs, seqs)
     if len(outs) == 2 and outs[0][1].resolve() == outs[1][1].resolve():
         raise SctmotError(f"--json and --switches are both {json_out}: one would overwrite the other")
     for w in caught:

@@ -6,8 +6,9 @@ from pathlib import Path
 
 import click
 
-from sctmot.cli.options import PathArg, check_outside, dataset_root_option, image_file, output_file, split_option
+from sctmot.cli.options import PathArg, dataset_root_option, image_file, output_file, split_option
 from sctmot.errors import SctmotError
+from sctmot.io.report import check_outside
 
 
 @click.command("forecast")

@@ -245,31 +245,6 @@ def train_data_options(data_example: str, val_help: str, recipe: str, out_help: 
     return deco
 
 
-def check_outside(path: Path, seqs: Iterable[Any], flag: str) -> None:
-    """One :class:`SctmotError` when the output file ``path`` lies inside one of the input sequences ``seqs``
-    (MOTChallenge folders): it would replace their gt, seqinfo or a frame."""
-    from sctmot.errors import SctmotError
-
-    where = path.resolve().parents
-    for seq in seqs:
-        if seq.path.resolve() in where:
-            raise SctmotError(f"{flag} {path}: is inside the input sequence {seq.path}; write it elsewhere")
-
-
-def check_not_an_input(path: Path | None, flag: str, files: Iterable[Any] = (), seqs: Iterable[Any] = ()) -> None:
-    """One :class:`SctmotError` when the output ``path`` is one of the run's input ``files`` (a config, weights,
-    detection files; missing ones and ``None`` are skipped) or lies inside one of its input sequences ``seqs``."""
-    from sctmot.errors import SctmotError
-
-    if path is None:
-        return
-    target = Path(path).resolve()
-    for f in files:
-        if f is not None and Path(f).is_file() and Path(f).resolve() == target:
-            raise SctmotError(f"{flag} {path}: is one of this run's inputs; write it elsewhere")
-    check_outside(Path(path), seqs, flag)
-
-
 def check_train_output(out: Path, *also: Path, inputs: Iterable[Any] = (), weights: Iterable[Any] = ()) -> None:
     """Check, before any training work, that a ``train`` verb can write ``--out`` ``out`` (a ``.safetensors``
     file), its checkpoint ``<out>.ckpt`` and the files ``also`` (other outputs next to it): the folder is created
@@ -279,7 +254,7 @@ def check_train_output(out: Path, *also: Path, inputs: Iterable[Any] = (), weigh
     import os
 
     from sctmot.errors import SctmotError
-    from sctmot.io.report import check_output_dir
+    from sctmot.io.report import check_not_an_input, check_output_dir, check_outside
     from sctmot.train.engine import checkpoint_path
 
     if out.is_dir() or not out.name:

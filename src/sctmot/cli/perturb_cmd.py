@@ -6,7 +6,8 @@ from pathlib import Path
 
 import click
 
-from sctmot.cli.options import PathArg, check_outside, dataset_root_option, split_option
+from sctmot.cli.options import PathArg, dataset_root_option, split_option
+from sctmot.io.report import check_outside
 
 
 @click.command("perturb")

@@ -26,7 +26,16 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-__all__ = ["Column", "check_output_dir", "check_output_file", "format_table", "json_safe", "write_json"]
+__all__ = [
+    "Column",
+    "check_not_an_input",
+    "check_output_dir",
+    "check_output_file",
+    "check_outside",
+    "format_table",
+    "json_safe",
+    "write_json",
+]
 
 
 @dataclass(frozen=True)
@@ -164,3 +173,28 @@ def _check_nearest_folder(folder: Path, flag: str, path: Path | None = None) -> 
         raise SctmotError(f"{flag} {path}: {folder} is a file, not a folder")
     if not os.access(folder, os.W_OK | os.X_OK):
         raise SctmotError(f"{flag} {path}: the folder {folder} is not writable")
+
+
+def check_outside(path: str | Path, seqs: Iterable[Any], flag: str) -> None:
+    """One :class:`SctmotError` when the output file ``path`` lies inside one of the input sequences ``seqs``
+    (MOTChallenge folders): it would replace their gt, seqinfo or a frame."""
+    from sctmot.errors import SctmotError
+
+    where = Path(path).resolve().parents
+    for seq in seqs:
+        if seq.path.resolve() in where:
+            raise SctmotError(f"{flag} {path}: is inside the input sequence {seq.path}; write it elsewhere")
+
+
+def check_not_an_input(path: str | Path | None, flag: str, files: Iterable[Any] = (), seqs: Iterable[Any] = ()) -> None:
+    """One :class:`SctmotError` when the output ``path`` is one of the run's input ``files`` (a config, weights,
+    detection files; missing ones and ``None`` are skipped) or lies inside one of its input sequences ``seqs``."""
+    from sctmot.errors import SctmotError
+
+    if path is None:
+        return
+    target = Path(path).resolve()
+    for f in files:
+        if f is not None and Path(f).is_file() and Path(f).resolve() == target:
+            raise SctmotError(f"{flag} {path}: is one of this run's inputs; write it elsewhere")
+    check_outside(Path(path), seqs, flag)
