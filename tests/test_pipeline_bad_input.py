@@ -105,8 +105,8 @@ def test_pipeline_step_converts_grey_and_bgra_frames():
         (lambda s: s.Pipeline("flight.mp4"), "config must be a PipelineConfig.*Pipeline\\(\\).run\\(SOURCE\\)"),
         (lambda s: s.Pipeline(tracker=5), "tracker must be an SCTTracker"),
         (lambda s: s.Pipeline(appearance=5), "appearance must be a branch with embed"),
-        (lambda s: s.SCTTracker(5), "SCTTracker\\(config=...\\) takes a TrackerConfig"),
-        (lambda s: s.SCTTracker(predictor="smtp"), "SCTTracker\\(predictor=...\\) takes a MotionPredictor"),
+        (lambda s: s.SCTTracker(5), "config must be a TrackerConfig or None, got int"),
+        (lambda s: s.SCTTracker(predictor="smtp"), "predictor must be a MotionPredictor or None, got str"),
     ],
 )
 def test_constructors_name_an_argument_of_the_wrong_type(build, message):

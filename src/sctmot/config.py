@@ -148,6 +148,22 @@ def comma_names(text: str, flag: str, example: str, allow_empty: bool = False) -
     return names
 
 
+def check_argument(value: Any, kind: type, name: str, what: str | None = None, hint: str = "") -> None:
+    """A ``TypeError`` naming argument ``name`` when ``value`` is neither ``None`` nor a ``kind`` (``what``
+    describes it, default "a <kind>"): a constructor's mistake reported where it was made, not as an
+    AttributeError from inside.
+
+    Example:
+        >>> check_argument(5, dict, "config")
+        Traceback (most recent call last):
+        ...
+        TypeError: config must be a dict or None, got int 5
+    """
+    if value is not None and not isinstance(value, kind):
+        what = what or f"a {kind.__name__}"
+        raise TypeError(f"{name} must be {what} or None, got {type(value).__name__} {value!r:.60}{hint}")
+
+
 def check_choices(cfg: Any, source: str, choices: typing.Mapping[str, typing.Iterable[Any]]) -> None:
     """One error for the first field of dataclass ``cfg`` named in ``choices`` whose value is not one of them."""
     for name, allowed in choices.items():

@@ -35,6 +35,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from sctmot.config import check_argument
 from sctmot.errors import SctmotError
 from sctmot.io.frames import FrameSource, MotSequenceSource, open_frames
 from sctmot.io.mot import MotTable, Sequence, _fmt, write_det
@@ -239,8 +240,9 @@ class Pipeline:
         from sctmot.detectors import OnnxDetector, build_detector, detector_kind
         from sctmot.export import runtime
 
-        _expect(config, PipelineConfig, "config", "a PipelineConfig (load_pipeline_config(YAML) reads one)")
-        _expect(tracker, SCTTracker, "tracker", "an SCTTracker")
+        what = "a PipelineConfig (load_pipeline_config(YAML) reads one)"
+        check_argument(config, PipelineConfig, "config", what, "; the source goes to run(): Pipeline().run(SOURCE)")
+        check_argument(tracker, SCTTracker, "tracker", "an SCTTracker")
         named = isinstance(appearance, str | Path)  # weights by path or bundled name, like config.appearance
         if not named and appearance is not None and not callable(getattr(appearance, "embed", None)):
             raise TypeError(f"appearance must be a branch with embed() or its weights' name or path, "
@@ -424,14 +426,6 @@ class Pipeline:
         self.roi_history.record(tracks[seen, 4].astype(np.int64), lb.to_input(tracks[seen, :4]))
         bank = self.tracker.bank
         self.roi_history.keep_only(bank.ids if bank is not None else np.zeros(0, np.int64))
-
-
-def _expect(value: Any, kind: type, name: str, what: str) -> None:
-    """A ``TypeError`` naming argument ``name`` of a constructor when ``value`` is neither ``None`` nor a ``kind``
-    (``Pipeline("flight.mp4")`` is a config mistaken for a source: ``run`` takes the source)."""
-    if value is not None and not isinstance(value, kind):
-        hint = "; the source goes to run(): Pipeline().run(SOURCE)" if name == "config" else ""
-        raise TypeError(f"{name} must be {what} or None, got {type(value).__name__} {value!r:.60}{hint}")
 
 
 def load_branch(weights: str | Path | None) -> Any:

@@ -51,7 +51,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from sctmot.boxes import iou_matrix
-from sctmot.config import from_dict, to_dict, with_overrides
+from sctmot.config import check_argument, from_dict, to_dict, with_overrides
 from sctmot.errors import SctmotError
 from sctmot.io.mot import MAX_COORD
 from sctmot.io.weights import bundled_weights, resolve_weights
@@ -263,9 +263,8 @@ class SCTTracker:
         image_size: tuple[int, int] | None = None,
         predictor: MotionPredictor | None = None,
     ) -> None:
-        for value, kind, name in ((config, TrackerConfig, "config"), (predictor, MotionPredictor, "predictor")):
-            if value is not None and not isinstance(value, kind):
-                raise TypeError(f"SCTTracker({name}=...) takes a {kind.__name__} or None, got {type(value).__name__}")
+        check_argument(config, TrackerConfig, "config")
+        check_argument(predictor, MotionPredictor, "predictor")
         self.config = config or TrackerConfig()
         c = self.config.check()
         if predictor is None:
