@@ -673,6 +673,13 @@ def test_a_gt_only_or_empty_gt_sequence_is_skipped_with_one_warning_line(inputs,
     assert "chance" in out
 
 
+def test_a_clip_longer_than_every_sequence_is_a_warning(inputs, capsys):
+    """eval-appearance --clip 1000 on short sequences scored shorter clips without a word (audit 4, S9)."""
+    with pytest.warns(UserWarning, match="clips of 1000 frames are longer than every sequence") as caught:
+        out, _ = _ok("eval-appearance --data {mini} --clips 2 --clip 1000", inputs, capsys)
+    assert len(caught) == 1 and "chance" in out
+
+
 def test_a_lower_case_sequence_section_is_accepted(inputs, outputs, capsys):
     out, _ = _ok("eval --gt {gt_lower} --results {res}", inputs | outputs, capsys)
     assert "SYN-A" in out

@@ -191,7 +191,16 @@ def clip_parts(
 
 
 def validation_clips(banks: list[SequenceCrops], n: int, length: int, max_ids: int, seed: int) -> list[tuple]:
-    """A fixed draw of ``n`` clips ``(bank index, index, ids)`` over ``banks`` (weighted by their crops)."""
+    """A fixed draw of ``n`` clips ``(bank index, index, ids)`` over ``banks`` (weighted by their crops); a
+    warning when ``length`` exceeds every sequence's span of cropped frames (each clip then holds only what its
+    sequence has, and the window asked for is never seen)."""
+    span = max(int(b.frames.max() - b.frames.min()) + 1 for b in banks)
+    if length > span:
+        warnings.warn(
+            f"clips of {length} frames are longer than every sequence (the longest spans {span} frames with crops): "
+            "each clip holds only what its sequence has",
+            stacklevel=2,
+        )
     rng = np.random.default_rng(seed + 1_000_003)
     p = np.array([len(b.crops) for b in banks], np.float64)
     out = []
