@@ -331,8 +331,9 @@ CASES: dict[str, tuple[str, str]] = {
     "track source missing": ("track {out}/nope.mp4 --out {out}", "no such video file or image folder"),
     # ---------------------------------------------------------------- demo
     "demo out under a file": ("demo --out {afile}/sub --frames 2", "afile"),
-    "demo replay missing": ("demo --out {out} --replay {out}/nope --frames 2", "nope"),
-    "demo replay huge gt": ("demo --out {out} --replay {gt_huge} --frames 2", "gt.txt:1"),
+    "demo replay missing": ("demo --out {out} --replay {out}/nope", "nope"),
+    "demo replay huge gt": ("demo --out {out} --replay {gt_huge}", "gt.txt:1"),
+    "demo replay with frames": ("demo --out {out} --replay {gt_huge} --frames 2", "--frames would not be used"),
     "demo frames 1": ("demo --out {out} --frames 1", "--frames"),
     # ---------------------------------------------------------------- eval
     "eval no result names a gt sequence": ("eval --gt {gt} --results {mini}", "no result file names a gt sequence"),

@@ -16,7 +16,8 @@ from sctmot.cli.options import PathArg
               help="Render this ground-truth MOT sequence (or the first of a root) as the clip instead of a "
               "simulated swarm, e.g. ../shared/data/uavswarm/train/UAVSwarm-03.")  # fmt: skip
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True, help="Simulation seed.")
-@click.option("--frames", type=click.IntRange(2, 100_000), default=150, show_default=True, help="Frames to simulate.")
+@click.option("--frames", type=click.IntRange(2, 100_000), default=150, show_default=True,
+              help="Frames to simulate (a --replay keeps its sequence's length).")  # fmt: skip
 @click.option("--backend", type=click.Choice(["auto", "torch", "onnxruntime"]), default="auto", show_default=True,
               help="PyTorch, or the ONNX exports through onnxruntime (the export extra; exported once and cached); "
               "auto: onnxruntime when the extra is installed.")  # fmt: skip
@@ -33,6 +34,8 @@ def demo(out: Path, replay: Path | None, seed: int, frames: int, backend: str) -
     from sctmot.io.mot import discover_sequences
 
     if replay is not None:
+        if click.get_current_context().get_parameter_source("frames") is not click.core.ParameterSource.DEFAULT:
+            raise click.UsageError("--replay renders the sequence at its own length: --frames would not be used")
         discover_sequences(replay)[0].load_gt()  # the replayed gt is checked before anything is drawn
     from sctmot.pipeline import PipelineConfig
 
