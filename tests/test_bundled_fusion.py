@@ -25,7 +25,7 @@ def test_fusion_tgstff_on_the_bundled_detector_loads_the_trained_variant():
     assert build_detector("detector-nano-synthswarm", SIZE, "ima").model.cfg.fusion == "ima"
     det = build_detector("detector-nano-synthswarm", SIZE, "tgstff")
     assert det.uses_priors and det.model.cfg.fusion == "tgstff"
-    out2 = [float(level.out2.weight.abs().max()) for level in det.model.fusion.levels]
+    out2 = [float(level.out2.weight.detach().abs().max()) for level in det.model.fusion.levels]
     assert min(out2) > 0  # trained: an untrained TG-STFF's Eq. 15 output projection is zero
 
 

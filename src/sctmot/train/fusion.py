@@ -476,7 +476,9 @@ def train_fusion(
                         f"{state['epoch'] + 1}, step {step + 1}): the run diverged; {ckpt} holds the last epoch "
                         "(lower --lr or --head-lr, then --resume)"
                     )
-            sched.step()
+            with warnings.catch_warnings():  # the schedule counts steps, skipped ones too: torch's order note is moot
+                warnings.filterwarnings("ignore", r"Detected call of `lr_scheduler\.step\(\)` before", UserWarning)
+                sched.step()
             bar.set_postfix(l_det=f"{run:.4f}")
         v = validate(True)
         state["epoch"] += 1
