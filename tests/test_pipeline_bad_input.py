@@ -165,6 +165,7 @@ def test_run_takes_bare_images_or_pairs_and_names_any_other_source(cv_pipe):
         (lambda s: s.build_predictor("kalman", config=5), "TypeError", "KalmanConfig"),
         (lambda s: s.load_pipeline_config(None, [("min_score", 0.1)]), "TypeError", "overrides must be a mapping"),
         (lambda s: s.load_pipeline_config(None, {"min_score": float("nan")}), "SctmotError", "min_score"),
+        (lambda s: s.load_pipeline_config(None, {"nope": 1}), "SctmotError", "^overrides: tracker: unknown field"),
         (lambda s: s.load_pipeline_config({"min_score": 0.1}), "TypeError", "bundled preset's name or a YAML path"),
         (lambda s: s.evaluate_mot(None, None), "TypeError", "gt_root must be a folder path"),
         (lambda s: s.load_detector(None), "TypeError", "weights must be a file path or a bundled name"),

@@ -168,11 +168,12 @@ class FrameTracks:
 
 
 def load_pipeline_config(
-    preset_or_path: str | Path | None = None, overrides: dict[str, Any] | None = None
+    preset_or_path: str | Path | None = None, overrides: dict[str, Any] | None = None, source: str = "overrides"
 ) -> PipelineConfig:
     """A :class:`PipelineConfig` from a pipeline YAML (``configs/pipeline.yaml``) or a tracker YAML (the
     ``tracker*`` presets: its fields become ``tracker:``), then dotted ``overrides``; an override whose first part
-    is not a pipeline field is the tracker's (``spatial.sigma=0.8`` is ``tracker.spatial.sigma``).
+    is not a pipeline field is the tracker's (``spatial.sigma=0.8`` is ``tracker.spatial.sigma``). Errors in an
+    override name ``source`` (the CLI passes ``"--set"``).
 
     Example:
         >>> cfg = load_pipeline_config("tracker-kalman", {"min_score": 0.1, "spatial.sigma": 0.8})
@@ -195,7 +196,7 @@ def load_pipeline_config(
             cfg = from_dict(PipelineConfig, data, str(path))
     own = {f.name for f in fields(PipelineConfig)}
     params = {(k if k.split(".")[0] in own else f"tracker.{k}"): v for k, v in (overrides or {}).items()}
-    return with_overrides(cfg, params, "--set").check()
+    return with_overrides(cfg, params, source).check()
 
 
 def file_precision(xyxy: np.ndarray, scores: np.ndarray) -> np.ndarray:

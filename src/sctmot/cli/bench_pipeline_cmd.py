@@ -53,7 +53,8 @@ def bench_pipeline(
     from sctmot.pipeline import load_pipeline_config
 
     check_not_an_input(json_out, "--json", [config_path(config) if config else None])
-    cfg = with_appearance(load_pipeline_config(config, parse_overrides(overrides, "--set")), appearance, no_appearance)
+    cfg = load_pipeline_config(config, parse_overrides(overrides, "--set"), "--set")
+    cfg = with_appearance(cfg, appearance, no_appearance)
     cfg.check()
     for root in (data, tune_on):
         if root is not None and Path(root).resolve() in (Path(out).resolve(), *Path(out).resolve().parents):

@@ -162,7 +162,7 @@ def track(
     params = set_params | {k: v for k, v in given.items() if v is not None}
     if predictor is not None and weights is None and not {"weights", "tracker.weights"} & set(set_params):
         params["tracker.weights"] = None  # a swapped predictor does not inherit the config's weights file
-    cfg = load_pipeline_config(config, params)
+    cfg = load_pipeline_config(config, params, "--set")
     cfg = with_appearance(cfg, appearance, no_appearance).check()
     if ray_address is not None and engine != "ray":
         raise click.UsageError("--ray-address needs --engine ray")
