@@ -95,6 +95,7 @@ class TrainAppearanceConfig:
 
     #: Intervals of the numeric fields (:func:`sctmot.config.check_ranges`; other floats finite, ints >= 0).
     RANGES: ClassVar[dict[str, str]] = {
+        "threads": "[0, 1024]",  # torch intra-op threads (0: torch's default), as --threads
         "clip": "[2, 1000]",  # T', as the tracker's window (MAX_WINDOW)
         "max_ids": f"[2, {MAX_BATCH}]",
         "clips_per_step": f"[1, {MAX_BATCH}]",

@@ -140,6 +140,7 @@ class TrainAssocConfig:
 
     #: Intervals of the numeric fields (:func:`sctmot.config.check_ranges`; other floats finite, ints >= 0).
     RANGES: ClassVar[dict[str, str]] = {
+        "threads": "[0, 1024]",  # torch intra-op threads (0: torch's default), as --threads
         "asso_weight": "[0, inf)",
         "epochs": f"[1, {MAX_EPOCHS}]",
         "steps_per_epoch": f"[1, {MAX_STEPS}]",

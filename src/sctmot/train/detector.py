@@ -97,6 +97,7 @@ class TrainConfig:
 
     #: Intervals of the numeric fields (:func:`sctmot.config.check_ranges`; other floats finite, ints >= 0).
     RANGES: ClassVar[dict[str, str]] = {
+        "threads": "[0, 1024]",  # torch intra-op threads (0: torch's default), as --threads
         "iters": f"[1, {MAX_STEPS}]",
         "batch_size": f"[1, {MAX_BATCH}]",
         "lr": "(0, 10]",  # above 10 is a typo (and 1e308 overflows float32)

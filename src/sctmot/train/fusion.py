@@ -139,6 +139,7 @@ class TrainFusionConfig:
 
     #: Intervals of the numeric fields (:func:`sctmot.config.check_ranges`; other floats finite, ints >= 0).
     RANGES: ClassVar[dict[str, str]] = {
+        "threads": "[0, 1024]",  # torch intra-op threads (0: torch's default), as --threads
         "history": "[1, 1000]",  # T, bounded as the tracker's window (MAX_WINDOW)
         "head_lr": "(0, 10]",  # above 10 is a typo (and 1e308 overflows float32)
         "epochs": f"[1, {MAX_EPOCHS}]",
