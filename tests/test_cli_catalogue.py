@@ -273,6 +273,11 @@ CASES: dict[str, tuple[str, str]] = {
     # ---------------------------------------------------------------- track
     "track out under a file": ("track --seqs {gt} --detections {det} --out {afile}/sub --predictor cv", "afile"),
     "track config value type": (TRACK_DET + " --config {y_abc}", "high_thresh"),
+    "track detector empty": ("track {mini} --out {out} --predictor cv --detector=", "detector = '' must be a weights"),
+    "track appearance empty": ("track {mini} --out {out} --predictor cv --appearance=", "must be a weights file"),
+    "track config empty": (TRACK + " --config=", "config: an empty name"),
+    "track camera index huge": ("track 99999999999999999999 --out {out}", "camera 99999999999999999999: a camera"),
+    "export weights empty": ("export onnx --weights= --out {out}/x.onnx", "weights: an empty name"),
     "track config sigma nan": (TRACK_DET + " --config {y_sigma_nan}", "spatial.sigma"),
     "track config smoothing": (TRACK_DET + " --config {y_smoothing}", "smoothing"),
     "track config not UTF-8": (TRACK_DET + " --config {y_latin}", "y_latin.yaml"),

@@ -206,3 +206,31 @@ def test_many_corrupt_frames_give_ten_warnings_and_one_count(tmp_path: Path) -> 
         assert len(list(src)) == 1
     messages = [str(w.message) for w in caught if issubclass(w.category, CorruptFrameWarning)]
     assert len(messages) == 11 and messages[-1].endswith("5 more corrupt frame(s) skipped") and src.skipped == 15
+
+
+@pytest.mark.parametrize("index", [-1, -5, 2**31, 2**70])
+def test_a_camera_index_outside_a_device_number_is_one_error(index):
+    """A negative index crashed OpenCV (a segmentation fault) when no camera was there; 2**31 and up raised
+    cv2.error (audit 5, API1 and TB1)."""
+    from sctmot.io.frames import open_frames
+
+    with pytest.raises(SctmotError, match=f"camera {index}: a camera index is a device number"):
+        open_frames(index)
+
+
+def test_a_video_stream_without_a_frame_count_is_tracked_and_a_video_of_no_frame_refused_when_opened(tmp_path):
+    """OpenCV reports a negative count for a raw MJPEG stream (tqdm then raised ValueError); a video of no
+    decodable frame was refused only after the models had loaded (audit 5, TB2 and LE2)."""
+    from sctmot.io.frames import VideoSource
+
+    frames = [np.full((32, 48, 3), 40 * k, np.uint8) for k in range(3)]
+    stream = tmp_path / "raw.mjpeg"
+    stream.write_bytes(b"".join(cv2.imencode(".jpg", f)[1].tobytes() for f in frames))
+    src = VideoSource(stream)
+    assert len(src) >= 0 and len(list(src)) >= 1
+    empty = tmp_path / "empty.avi"
+    writer = cv2.VideoWriter(str(empty), cv2.VideoWriter_fourcc(*"MJPG"), 10, (48, 32))
+    writer.release()
+    if cv2.VideoCapture(str(empty)).isOpened():  # some builds cannot open it at all: another error, also at once
+        with pytest.raises(SctmotError, match="no frame could be decoded"):
+            VideoSource(empty)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import re
 import threading
 from pathlib import Path
 
@@ -272,11 +273,13 @@ def test_track_with_no_source_is_one_line_error(tmp_path, capsys):
     assert exc.value.code == 2 and "no source given" in capsys.readouterr().err
 
 
-def test_an_image_folder_with_mixed_sizes_is_an_error_naming_the_file(tmp_path):
+def test_an_image_folder_with_mixed_sizes_is_an_error_naming_the_file_when_it_opens(tmp_path):
+    """Found from the files' headers before any frame is tracked, so no earlier results file is replaced by a
+    partial one (audit 5, DL1)."""
     cv2.imwrite(str(tmp_path / "a.png"), np.zeros((20, 30, 3), np.uint8))
     cv2.imwrite(str(tmp_path / "b.png"), np.zeros((20, 40, 3), np.uint8))
-    with pytest.raises(SctmotError, match=r"b\.png: 40x20 differs from the folder's first image \(30x20\)"):
-        list(ImageFolderSource(tmp_path))
+    with pytest.raises(SctmotError, match=r"b\.png: 40x20 differs from a\.png \(30x20\)"):
+        ImageFolderSource(tmp_path)
 
 
 def test_a_missing_camera_index_is_one_error():
@@ -353,3 +356,26 @@ def test_fusion_none_runs_a_fused_detector_exactly_unfused(tmp_path):
     assert all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))
     with pytest.raises(SctmotError, match="only our detector"):
         Pipeline(PipelineConfig(appearance=None, fusion="tgstff"), detector=lambda img: (np.zeros((0, 4)), []))
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "message"),
+    [
+        ("overlap", "no", "overlap = 'no' must be true or false"),
+        ("tracker", None, "tracker = None must be a TrackerConfig"),
+        ("cmc", {"method": "none"}, "cmc = {'method': 'none'} must be a CMCConfig"),
+        ("min_score", "0.5", "min_score = '0.5' must be a number"),
+        ("threads", "2", "threads = '2' must be an integer"),
+        ("detector", None, "detector = None must be a weights file"),
+        ("appearance", "", "appearance = '' must be a weights file"),
+    ],
+)
+def test_pipeline_config_fields_of_the_wrong_type_are_one_error(field, value, message):
+    """Python-made configs are not typed by from_dict: "no" ran overlapped, None and dicts ended in an
+    AttributeError inside (audit 5, SA2, API8, API9)."""
+    from dataclasses import replace
+
+    from sctmot import PipelineConfig
+
+    with pytest.raises(SctmotError, match=re.escape(message)):
+        replace(PipelineConfig(), **{field: value}).check()

@@ -52,13 +52,14 @@ def serial(batch, tmp_path_factory) -> Path:
 
 
 def _bad_folder(root: Path, clip: Path) -> Path:
-    """An image folder whose 3rd image has another size: found only once it is read (a failure mid-source)."""
+    """A copy of the MOT sequence ``clip`` whose 3rd frame is not the size its seqinfo.ini declares: found only
+    once that frame is read (a failure mid-source; an image folder's mixed sizes are refused when it opens)."""
+    import shutil
+
     bad = root / "bad"
-    bad.mkdir()
-    img = cv2.imread(str(clip / "img1" / "000001.jpg"))
-    for k in (1, 2):
-        cv2.imwrite(str(bad / f"{k:06d}.png"), img)
-    cv2.imwrite(str(bad / "000003.png"), img[:50, :80])
+    shutil.copytree(clip, bad)
+    img = cv2.imread(str(bad / "img1" / "000003.jpg"))
+    cv2.imwrite(str(bad / "img1" / "000003.jpg"), img[:50, :80])
     return bad
 
 
@@ -85,7 +86,7 @@ def test_a_failing_source_is_reported_and_the_others_are_tracked(batch, serial, 
     assert run_cli(args) == 1
     lines = capsys.readouterr().out.splitlines()
     failed = [ln for ln in lines if ln.startswith("bad: failed: ")]
-    assert len(failed) == 1 and "000003.png" in failed[0] and "differs from the folder's first image" in failed[0]
+    assert len(failed) == 1 and "000003.jpg" in failed[0] and "differs from the" in failed[0]
     assert lines[-1].endswith("; 1 source(s) failed") and "tracked 2 source(s), 20 frames" in lines[-1]
     for clip in clips[:2]:
         assert (out / f"{clip.name}.txt").read_bytes() == (serial / f"{clip.name}.txt").read_bytes()
@@ -167,3 +168,15 @@ def test_ray_engine_tracks_like_the_serial_run(batch, serial, tmp_path, capsys):
     assert "tracked 4 source(s), 40 frames" in capsys.readouterr().out
     for p in serial.glob("*.txt"):
         assert (out / p.name).read_bytes() == p.read_bytes(), p.name
+
+
+def test_one_worker_also_reports_a_failing_source_and_tracks_the_others(batch, serial, tmp_path, capsys):
+    """With one worker the first failure ended the run (exit 2) and the sources after it were never tracked."""
+    clips = sorted(batch.glob("SynthSwarm-*"))
+    bad = _bad_folder(tmp_path, clips[0])
+    out = tmp_path / "res1"
+    capsys.readouterr()
+    assert run_cli(["track", str(bad), str(clips[1]), "--out", str(out)]) == 1
+    lines = capsys.readouterr().out.splitlines()
+    assert [ln for ln in lines if ln.startswith("bad: failed: ")] and lines[-1].endswith("; 1 source(s) failed")
+    assert (out / f"{clips[1].name}.txt").read_bytes() == (serial / f"{clips[1].name}.txt").read_bytes()

@@ -430,6 +430,8 @@ def config_path(preset_or_path: str | Path) -> Path:
     """A bundled preset's file (``sctmot/configs/<name>.yaml``) for a bare name, else the path itself."""
     if not isinstance(preset_or_path, str | os.PathLike):
         raise TypeError(f"a config is a bundled preset's name or a YAML path, got {type(preset_or_path).__name__}")
+    if not str(preset_or_path):  # `--config ''`: pathlib would read it as the current folder
+        raise SctmotError("config: an empty name; give a bundled preset's name or a YAML file")
     p = Path(preset_or_path)
     if not p.suffix and (CONFIG_DIR / f"{preset_or_path}.yaml").is_file():
         return CONFIG_DIR / f"{preset_or_path}.yaml"

@@ -26,6 +26,7 @@ Example:
 from __future__ import annotations
 
 import dataclasses
+import numbers
 import os
 import threading
 from collections.abc import Callable, Iterable, Iterator, Mapping
@@ -125,6 +126,17 @@ class PipelineConfig:
         """
         from sctmot.export.runtime import BACKENDS
 
+        kinds = {"min_score": (numbers.Real, "a number"), "threads": (numbers.Integral, "an integer")}
+        kinds |= {"overlap": (bool, "true or false"), "backend": (str, "a name"), "cmc": (CMCConfig, "a CMCConfig")}
+        kinds |= {"tracker": (TrackerConfig, "a TrackerConfig")}
+        for name, (kind, what) in kinds.items():  # YAML and --set values are typed by from_dict: Python's mistakes
+            value = getattr(self, name)
+            if not isinstance(value, kind) or (kind is not bool and isinstance(value, bool)):
+                raise SctmotError(f"pipeline config: {name} = {value!r} must be {what}")
+        for name, optional in (("detector", False), ("appearance", True)):
+            value = getattr(self, name)
+            if not (isinstance(value, str | Path) and str(value)) and not (optional and value is None):
+                raise SctmotError(f"pipeline config: {name} = {value!r} must be a weights file or a bundled name")
         if not 0 <= self.min_score <= 1:  # NaN fails too
             raise SctmotError(f"pipeline config: min_score = {self.min_score} is out of range [0, 1]")
         if not 0 <= self.threads <= 1024:
@@ -139,8 +151,7 @@ class PipelineConfig:
             and all(isinstance(v, int) and not isinstance(v, bool) and v > 0 and v % 32 == 0 for v in size)
         ):
             raise SctmotError(f"pipeline config: input_size = {size!r} must be [W, H], positive multiples of 32")
-        if self.tracker is not None:
-            self.tracker.check()
+        self.tracker.check()
         return self
 
 
@@ -556,7 +567,7 @@ def _frame_pairs(source: Any) -> Iterable[tuple[int | None, Any]]:
     if isinstance(source, bool) or isinstance(source, bytes | float | np.ndarray) or source is None:
         raise TypeError(f"run(source): a video, image folder, MOT sequence, camera index or an iterable of frames, "
                         f"got {type(source).__name__}")  # fmt: skip
-    if isinstance(source, str | int | os.PathLike):
+    if isinstance(source, str | numbers.Integral | os.PathLike):  # a NumPy integer is a camera index too
         return open_frames(source)
     if not isinstance(source, Iterable):
         raise TypeError(f"run(source): expected a path, a camera index or an iterable of frames, got "
@@ -740,9 +751,9 @@ def run_track(
     ``workers`` > 1 tracks up to that many sources at once in a process pool, ``engine="ray"`` as one Ray task per
     source (on the cluster at ``address``, else on a local instance of ``workers`` CPUs; :mod:`sctmot.parallel`);
     each worker runs torch on ``config.threads`` threads (1 when 0) and the files are those of one worker with as
-    many threads (``workers=1``, ``threads=1`` by default), byte for byte. There a source that fails while tracked
-    is listed in
-    ``TrackReport.failed`` and the others go on; with one worker (in this process) the first failure is raised.
+    many threads (``workers=1``, ``threads=1`` by default), byte for byte. A source that fails while tracked is
+    listed in ``TrackReport.failed`` and the others go on, with one worker too; a run of one source raises its
+    failure.
     """
     from sctmot.export import runtime
     from sctmot.io.mot import Sequence as MotSequence
@@ -799,9 +810,16 @@ def run_track(
         report.public_frames = track_sequences(public, dets, tracker_cfg, out_dir, progress, cfg.cmc, branch, predictor)
         report.public_sequences = len(public)
     if sources:
+        from sctmot.parallel import one_line
+
         pipe = Pipeline(cfg, appearance=branch)
         for name, src in sources:
-            report.live.append(track_source(pipe, src, name, out_dir, save_video, progress))
+            try:
+                report.live.append(track_source(pipe, src, name, out_dir, save_video, progress))
+            except Exception as exc:  # as the workers do: one source's failure does not stop the others
+                if len(sources) == 1:
+                    raise
+                report.failed.append((name, one_line(exc)))
     return report
 
 

@@ -141,8 +141,8 @@ def track(
     --detections, the given detection files are tracked instead of running the detector (public detections).
 
     With --workers N (or --engine ray) the sources are tracked in parallel, one source per worker; every input
-    is still checked first (a mistake: exit 2, nothing tracked). A source that fails while tracked gets a
-    "NAME: failed: REASON" line, the others are tracked, and the exit status is 1.
+    is still checked first (a mistake: exit 2, nothing tracked). Of several sources, one that fails while tracked
+    gets a "NAME: failed: REASON" line, the others are tracked, and the exit status is 1 (with one worker too).
     """
     from sctmot.config import parse_overrides
     from sctmot.pipeline import load_pipeline_config, run_track

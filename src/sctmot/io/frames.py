@@ -17,6 +17,7 @@ Example:
 
 from __future__ import annotations
 
+import numbers
 import os
 import re
 import warnings
@@ -146,9 +147,13 @@ class VideoSource(FrameSource):
         if not self.path.is_file():
             raise SctmotError(f"{self.path}: no such video file")
         cap = self._open()
-        self._length = int(cap.get(cv2.CAP_PROP_FRAME_COUNT))
+        count = cap.get(cv2.CAP_PROP_FRAME_COUNT)  # a stream without an index (raw MJPEG) gives a negative count
+        self._length = int(count) if 0 < count < 2**63 else 0  # 0: unknown, as a camera's
         self.fps = float(cap.get(cv2.CAP_PROP_FPS)) or 30.0
+        decoded = cap.read()[0]  # a video of no decodable frame is refused when opened, before any model loads
         cap.release()
+        if not decoded:
+            raise SctmotError(f"{self.path}: no frame could be decoded")
 
     def _open(self) -> cv2.VideoCapture:
         cap = cv2.VideoCapture(str(self.path))
@@ -166,7 +171,7 @@ class VideoSource(FrameSource):
             yield frame, img
         if frame == 0:
             raise SctmotError(f"{self.path}: no frame could be decoded")
-        if frame < self._length:  # OpenCV's decoder stops at the first frame it cannot decode
+        if 0 < frame < self._length:  # OpenCV's decoder stops at the first frame it cannot decode
             warnings.warn(
                 f"{self.path}: decoding stopped after frame {frame} of the {self._length} the file declares "
                 "(corrupt or truncated data); the frames after it are not read",
@@ -181,7 +186,14 @@ class CameraSource(FrameSource):
     Its length is unknown (0).
     """
 
+    #: OpenCV takes a C int; a negative index is its "any camera", which crashes some builds when none exists.
+    MAX_INDEX = 2**31 - 1
+
     def __init__(self, index: int) -> None:
+        if isinstance(index, bool) or not isinstance(index, numbers.Integral):
+            raise TypeError(f"camera index must be an integer, got {type(index).__name__}")
+        if not 0 <= int(index) <= self.MAX_INDEX:
+            raise SctmotError(f"camera {index}: a camera index is a device number in [0, {self.MAX_INDEX}]")
         self.index = int(index)
         self.path = Path(f"camera{self.index}")
         cap = self._open()
@@ -240,6 +252,28 @@ class ImageFolderSource(FrameSource):
         self.files = sorted(frames, key=lambda p: (natural_key(p.name), p.name))
         if not self.files:
             raise SctmotError(f"{self.path}: no image files ({', '.join(IMAGE_EXTENSIONS)})")
+        self._check_sizes()
+
+    def _check_sizes(self) -> None:
+        """Refuse a folder of mixed frame sizes when it is opened, from the files' headers (no decoding; about
+        0.1 ms per file), so that the mistake costs no work and no earlier results file is replaced by a partial
+        one. A file whose header does not read is left to the decoder (a corrupt frame, skipped in place)."""
+        from PIL import Image, UnidentifiedImageError
+
+        first = None
+        for p in self.files:
+            try:
+                with Image.open(p) as im:
+                    size = im.size
+            except (OSError, UnidentifiedImageError, ValueError):
+                continue
+            if first is None:
+                first = (p, size)
+            elif size != first[1]:
+                raise SctmotError(
+                    f"{p}: {size[0]}x{size[1]} differs from {first[0].name} ({first[1][0]}x{first[1][1]}); one video "
+                    "has one frame size"
+                )
 
     def __len__(self) -> int:
         return len(self.files)
@@ -307,7 +341,9 @@ def open_frames(path: str | int | Path) -> FrameSource:
     Raises:
         SctmotError: missing path, empty folder, an unreadable video or a camera that cannot be opened.
     """
-    if isinstance(path, int) or (str(path).isdecimal() and not Path(path).exists()):
+    if isinstance(path, numbers.Integral) and not isinstance(path, bool):
+        return CameraSource(path)
+    if str(path).isdecimal() and not Path(path).exists():
         return CameraSource(int(str(path)))
     path = Path(path)
     if path.is_dir():

@@ -84,8 +84,10 @@ def resolve_weights(name_or_path: str | Path) -> Path:
     A missing path with a folder never falls back to a bundled file of the same name
     (``runs/x/detector-nano-synthswarm.safetensors`` must not silently load the bundled detector).
     """
-    if not isinstance(name_or_path, str | os.PathLike) or not str(name_or_path):
+    if not isinstance(name_or_path, str | os.PathLike):
         raise TypeError(f"weights must be a file path or a bundled name, got {name_or_path!r}")
+    if not str(name_or_path):  # `--detector ''` on the command line
+        raise SctmotError("weights: an empty name; give a weights file or a bundled name")
     path = Path(name_or_path)
     if path.is_file():
         return path
