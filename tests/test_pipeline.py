@@ -379,3 +379,22 @@ def test_pipeline_config_fields_of_the_wrong_type_are_one_error(field, value, me
 
     with pytest.raises(SctmotError, match=re.escape(message)):
         replace(PipelineConfig(), **{field: value}).check()
+
+
+def test_one_pipeline_runs_one_source_at_a_time_and_hands_on_the_bgr_image_it_tracked():
+    """A second run() reset the first one's tracker under it ("frames must increase", or mixed tracks); reset()
+    inside a run let the frame numbers carry on; with overlap off the raw grey image was handed on (audit 5,
+    API13, API14, API17)."""
+    from sctmot import Pipeline, PipelineConfig
+
+    grey = [np.full((64, 96), 60, np.uint8) for _ in range(3)]
+    pipe = Pipeline(PipelineConfig(appearance=None, overlap=False), detector=lambda im: (np.zeros((0, 4)), np.zeros(0)))
+    first = pipe.frames(grey)
+    _, image = next(first)
+    assert image.shape == (64, 96, 3)
+    with pytest.raises(SctmotError, match="already running a source"):
+        next(pipe.frames(grey))
+    with pytest.raises(SctmotError, match=r"reset\(\) while run\(\) is iterating"):
+        pipe.reset()
+    assert [out.frame for out, _ in first] == [2, 3]
+    assert [out.frame for out in pipe.run(grey)] == [1, 2, 3]  # the finished run let go

@@ -198,14 +198,20 @@ def load_pipeline_config(
     if overrides is not None and not isinstance(overrides, Mapping):
         raise TypeError(f"overrides must be a mapping of dotted fields to values, got {type(overrides).__name__}")
     cfg = PipelineConfig()
+    own = {f.name for f in fields(PipelineConfig)}
     if preset_or_path is not None:
         path = config_path(preset_or_path)
         data = load_yaml(path)
-        if set(data) <= {f.name for f in fields(TrackerConfig)}:
-            cfg = PipelineConfig(tracker=from_dict(TrackerConfig, data, str(path)))
-        else:
-            cfg = from_dict(PipelineConfig, data, str(path))
-    own = {f.name for f in fields(PipelineConfig)}
+        loose = {k: v for k, v in data.items() if k not in own}  # tracker fields at the top, as --set takes them
+        unknown = sorted(set(loose) - {f.name for f in fields(TrackerConfig)})
+        if unknown:
+            raise SctmotError(f"{path}: unknown field(s) {unknown}: neither a PipelineConfig nor a TrackerConfig field")
+        section = data.get("tracker") if isinstance(data.get("tracker"), dict) else {}
+        if loose and set(loose) & set(section):
+            raise SctmotError(f"{path}: {sorted(set(loose) & set(section))} set both at the top and under tracker:")
+        if loose:
+            data = {**{k: v for k, v in data.items() if k in own}, "tracker": {**loose, **section}}
+        cfg = from_dict(PipelineConfig, data, str(path))
     params = {(k if k.split(".")[0] in own else f"tracker.{k}"): v for k, v in (overrides or {}).items()}
     return with_overrides(cfg, params, source).check()
 
@@ -279,6 +285,7 @@ class Pipeline:
         self.tracker = tracker
         self.cmc = CameraMotion(c.cmc)
         self._detecting = threading.Lock()  # one detection at a time: step() and frames()' worker share the model
+        self._running = False  # a frames()/run() generator is iterating a source (one at a time: one tracker)
         self.roi_history = None  # TG-STFF's F_D (Eq. 12), when the detector's fusion reads RoI histories
         fusion = getattr(getattr(self.detector, "model", None), "fusion", None)
         if self.detector.uses_priors and getattr(fusion, "uses_history", False):
@@ -289,7 +296,10 @@ class Pipeline:
         self.reset()
 
     def reset(self, image_size: tuple[int, int] | None = None) -> None:
-        """Start a new video: the tracker forgets every track (ids restart at 1); frame numbers restart at 1."""
+        """Start a new video: the tracker forgets every track (ids restart at 1); frame numbers restart at 1.
+        Not while :meth:`run` iterates a source (it resets at its start; close or finish it first)."""
+        if self._running:
+            raise SctmotError("reset() while run() is iterating a source: finish or close() that run first")
         self.tracker.reset(image_size)
         self.cmc.reset()
         if self.roi_history is not None:
@@ -328,12 +338,19 @@ class Pipeline:
         ``cv2.imread`` and ``VideoCapture.read()`` give new arrays; a refilled buffer is an error, not wrong tracks).
         """
         frames = _frame_pairs(source)
+        if self._running:  # a second run would reset the first one's tracker under it
+            raise SctmotError("this Pipeline is already running a source: finish or close() that run, or make another")
         self.reset()
-        if not self.config.overlap or self.detector.uses_priors:
-            for f, image in frames:
-                yield self.step(image, f), image
-            return
-        yield from self._overlapped(frames)
+        self._running = True
+        try:
+            if not self.config.overlap or self.detector.uses_priors:
+                for f, image in frames:
+                    out = self.step(image, f)
+                    yield out, as_bgr(image, out.frame)  # the image tracked, as the overlapped run hands it on
+                return
+            yield from self._overlapped(frames)
+        finally:
+            self._running = False
 
     def _overlapped(self, frames: Iterable[tuple[int, np.ndarray]]) -> Iterator[tuple[FrameTracks, np.ndarray]]:
         """:meth:`frames` with a one-frame look-ahead: a worker thread reads and detects frame t+1 while this one

@@ -23,6 +23,8 @@ from typing import TYPE_CHECKING
 import cv2
 import numpy as np
 
+from sctmot.errors import SctmotError
+
 if TYPE_CHECKING:
     from sctmot.pipeline import FrameTracks
 
@@ -83,7 +85,10 @@ class TrackVideoWriter:
         self.frames = 0
         self._annotators = _Annotators(fps, size[1])
         self._sink = sv.VideoSink(str(self.path), sv.VideoInfo(width=size[0], height=size[1], fps=fps))
-        self._sink.__enter__()
+        try:
+            self._sink.__enter__()
+        except RuntimeError as exc:  # OpenCV's writer refuses some sizes (1x1) and unwritable places
+            raise SctmotError(f"--save-video {self.path}: cannot write a {size[0]}x{size[1]} video ({exc})") from None
 
     def write(self, image: np.ndarray, out: FrameTracks, fps: float | None = None) -> np.ndarray:
         """Annotate ``image`` with ``out`` and append it; returns the annotated frame."""
