@@ -273,3 +273,20 @@ def _foreign_onnx(tmp_path: Path) -> Path:
     path = tmp_path / "foreign.onnx"
     onnx.save(helper.make_model(graph, opset_imports=[helper.make_opsetid("", 17)]), str(path))
     return path
+
+
+def test_an_export_cache_that_cannot_be_made_is_one_error_before_the_note(tmp_path, monkeypatch, capsys):
+    """SCTMOT_CACHE under a file failed after "note: exporting ..." with an error naming neither the variable nor
+    the place; `~/x` made a folder literally named "~" (audit 5, LE3 and SA5)."""
+    pytest.importorskip("onnx")
+    from sctmot.errors import SctmotError
+    from sctmot.export.runtime import cache_dir, cached_export
+
+    (tmp_path / "file").write_text("")
+    monkeypatch.setenv("SCTMOT_CACHE", str(tmp_path / "file" / "sub"))
+    with pytest.raises(SctmotError, match=r"SCTMOT_CACHE=.*file/sub: cannot keep exported models .*Not a directory"):
+        cached_export("smtp")
+    assert "note:" not in capsys.readouterr().err
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))
+    monkeypatch.setenv("SCTMOT_CACHE", "~/cache")
+    assert cache_dir() == tmp_path / "home" / "cache" / "onnx"

@@ -5,7 +5,7 @@ from pathlib import Path
 import pytest
 
 from sctmot.errors import SctmotError
-from sctmot.io.weights import BUNDLED_DIR, resolve_weights
+from sctmot.io.weights import BUNDLED_DIR, load_weights, resolve_weights
 from sctmot.motion.learned import LearnedPredictor
 from sctmot.tracking import shared_predictor
 
@@ -263,3 +263,16 @@ def test_weights_holding_nan_or_inf_are_one_error_naming_the_tensor(value, tmp_p
     save_file(tensors, str(tmp_path / "bad.safetensors"), meta)
     with pytest.raises(SctmotError, match=f"bad.safetensors: weights hold NaN or inf values in {name}$"):
         load_weights(tmp_path / "bad.safetensors", kinds=("detector",))
+
+
+def test_memory_running_out_while_reading_weights_is_a_memory_error_not_a_damaged_file(tmp_path, monkeypatch):
+    """Under a memory limit safetensors' ENOMEM was reported as "not a readable safetensors file" of the bundled
+    weights (exit 2), not as memory running out (audit 5, O1)."""
+    import safetensors.torch
+
+    def no_memory(*args, **kwargs):
+        raise RuntimeError("Cannot allocate memory (os error 12)")
+
+    monkeypatch.setattr(safetensors.torch, "load_file", no_memory)
+    with pytest.raises(MemoryError, match="reading .*smtp.safetensors: Cannot allocate memory"):
+        load_weights("smtp")

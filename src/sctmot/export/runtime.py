@@ -54,13 +54,31 @@ def cache_dir() -> Path:
     """Where exported models are kept: ``$SCTMOT_CACHE/onnx`` or ``~/.cache/sctmot/onnx``; one error naming the
     variable when that place cannot be a folder (``SCTMOT_CACHE`` set to a file)."""
     env = os.environ.get("SCTMOT_CACHE")
-    root = Path(env or Path.home() / ".cache" / "sctmot")
+    root = Path(env).expanduser() if env else Path.home() / ".cache" / "sctmot"  # `~/x`: the shell did not expand it
     for place in (root, root / "onnx"):
         if place.exists() and not place.is_dir():
-            where = f"SCTMOT_CACHE={env}" if env else str(root)
-            raise SctmotError(f"{where}: {place} is a file, where the export cache keeps its folder; set "
-                              "SCTMOT_CACHE to a folder")  # fmt: skip
+            raise SctmotError(f"{_cache_name(env, root)}: {place} is a file, where the export cache keeps its "
+                              "folder; set SCTMOT_CACHE to a folder")  # fmt: skip
     return root / "onnx"
+
+
+def _cache_name(env: str | None, root: Path) -> str:
+    return f"SCTMOT_CACHE={env}" if env else str(root)
+
+
+def _writable_cache(folder: Path) -> None:
+    """Create the export cache ``folder`` and check it takes files, before an export's note and work; one error
+    naming ``SCTMOT_CACHE`` otherwise."""
+    env = os.environ.get("SCTMOT_CACHE")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        ok = os.access(folder, os.W_OK | os.X_OK)
+        why = "not writable"
+    except OSError as exc:
+        ok, why = False, exc.strerror or type(exc).__name__
+    if not ok:
+        raise SctmotError(f"{_cache_name(env, folder.parent)}: cannot keep exported models in {folder} ({why}); set "
+                          "SCTMOT_CACHE to a writable folder, or run with --backend torch")  # fmt: skip
 
 
 def cached_export(weights: str | Path, input_size: tuple[int, int] | None = None, fp16: bool = False) -> Path:
@@ -83,6 +101,7 @@ def cached_export(weights: str | Path, input_size: tuple[int, int] | None = None
     damaged = out.is_file() and not _loads(out)
     if damaged or not out.is_file():
         load_weights(path)  # a file that cannot be exported (damaged, NaN) is one error, before the note
+        _writable_cache(out.parent)
         why = "the cached file is damaged: exporting again" if damaged else "first use only"
         print(f"note: exporting {path.name} for onnxruntime ({why}; cached in {out.parent})", file=sys.stderr)
         with atomic_path(out) as tmp:

@@ -141,7 +141,7 @@ def read_metadata(name_or_path: str | Path) -> tuple[Path, dict[str, str]]:
         with safe_open(str(path), framework="pt") as fh:
             return path, dict(fh.metadata() or {})
     except Exception as exc:  # safetensors raises several types for a truncated or foreign file
-        raise SctmotError(f"{path}: not a readable safetensors file ({_first_line(exc)})") from None
+        raise _unreadable(path, exc) from None
 
 
 def read_header(name_or_path: str | Path, kinds: Iterable[str] | None = None) -> tuple[Path, str, dict, dict]:
@@ -164,6 +164,14 @@ def _checked(path: Path, meta: dict[str, str], kinds: Iterable[str] | None) -> t
     return kind, config, info
 
 
+def _unreadable(path: Path, exc: BaseException) -> Exception:
+    """The error for a weights file that did not read: a :class:`MemoryError` when memory ran out (safetensors
+    reports ENOMEM as its own error; the CLI prints memory errors as such, exit 1), else "not a readable file"."""
+    if isinstance(exc, MemoryError) or "os error 12" in str(exc) or "Cannot allocate memory" in str(exc):
+        return MemoryError(f"reading {path}: {_first_line(exc)}")
+    return SctmotError(f"{path}: not a readable safetensors file ({_first_line(exc)})")
+
+
 def load_weights(name_or_path: str | Path, kinds: Iterable[str] | None = None) -> WeightsFile:
     """Read a weights file (path or bundled name), checking that it holds one of ``kinds`` (any when ``None``) and
     finite tensors; a file written with a ``base`` (:func:`save_weights`) gets the base's tensors it left out."""
@@ -174,7 +182,7 @@ def load_weights(name_or_path: str | Path, kinds: Iterable[str] | None = None) -
     try:
         tensors = load_file(str(path))
     except Exception as exc:
-        raise SctmotError(f"{path}: not a readable safetensors file ({_first_line(exc)})") from None
+        raise _unreadable(path, exc) from None
     bad = next((name for name, t in tensors.items() if t.is_floating_point() and not t.isfinite().all()), None)
     if bad is not None:  # a diverged run's weights: every detection NaN, or a crash deep in the training loss
         raise SctmotError(f"{path}: weights hold NaN or inf values in {bad}")
