@@ -246,3 +246,17 @@ def test_a_file_whose_every_line_ends_in_a_comma_is_read(tmp_path):
     trailing.write_text(rows[0] + ",\n" + rows[1] + "\n")  # only some lines: not a consistent file
     with pytest.raises(InputFileError, match="b.txt:1: expected 7 to 10 comma-separated fields"):
         read_det(trailing)
+
+
+def test_a_results_file_that_is_a_symbolic_link_is_replaced_not_written_through(tmp_path):
+    """`OUT/v.txt -> ../precious.txt` had its target overwritten by the results (audit 5, DL2)."""
+    from sctmot.io.mot import MotTable, ResultsWriter
+
+    precious = tmp_path / "precious.txt"
+    precious.write_text("keep me\n")
+    (tmp_path / "out").mkdir()
+    link = tmp_path / "out" / "v.txt"
+    link.symlink_to(precious)
+    with ResultsWriter(link) as w:
+        w.write(MotTable.from_arrays([1], [1], [[0.5, 1, 10, 10]], score=[0.9]))
+    assert precious.read_text() == "keep me\n" and not link.is_symlink() and link.read_text().startswith("1,1,")

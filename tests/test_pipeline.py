@@ -398,3 +398,15 @@ def test_one_pipeline_runs_one_source_at_a_time_and_hands_on_the_bgr_image_it_tr
         pipe.reset()
     assert [out.frame for out, _ in first] == [2, 3]
     assert [out.frame for out in pipe.run(grey)] == [1, 2, 3]  # the finished run let go
+
+
+def test_an_appearance_object_without_the_config_the_tracker_needs_is_a_type_error():
+    """An object with embed() but no config ended in an AttributeError inside (audit 5, API7)."""
+    from sctmot import Pipeline, PipelineConfig
+
+    class Embedder:
+        def embed(self, image, boxes):
+            return np.zeros((len(boxes), 4, 8), np.float32)
+
+    with pytest.raises(TypeError, match="Embedder has embed\\(\\) but no config with parts, dim, posture_temperature"):
+        Pipeline(PipelineConfig(appearance=None), appearance=Embedder())

@@ -236,8 +236,9 @@ class Pipeline:
             scores)`` (see :mod:`sctmot.detectors`).
         tracker: an already built tracker (overrides ``config.tracker``).
         appearance: an appearance branch to use instead of ``config.appearance``
-            (:class:`~sctmot.models.appearance.AppearanceBranch` or anything with its ``embed``), or the name or
-            path of its weights.
+            (:class:`~sctmot.models.appearance.AppearanceBranch`, or anything with its ``embed(image, boxes)`` ->
+            ``(N, parts, dim)`` and a ``config`` giving ``parts``, ``dim`` and ``posture_temperature``), or the
+            name or path of its weights.
 
     Example (three lines, bundled weights)::
 
@@ -265,6 +266,12 @@ class Pipeline:
         if not named and appearance is not None and not callable(getattr(appearance, "embed", None)):
             raise TypeError(f"appearance must be a branch with embed() or its weights' name or path, "
                             f"got {type(appearance).__name__}")  # fmt: skip
+        needs = ("parts", "dim", "posture_temperature")  # the tracker's bank is sized and pooled by them
+        app_config = getattr(appearance, "config", None)
+        if not named and appearance is not None and not all(hasattr(app_config, a) for a in needs):
+            raise TypeError(f"appearance: {type(appearance).__name__} has embed() but no config with "
+                            f"{', '.join(needs)} (the tracker's appearance bank needs them; AppearanceConfig has "
+                            "them)")  # fmt: skip
         config = config or PipelineConfig()
         if named:
             config, appearance = dataclasses.replace(config, appearance=str(appearance)), None

@@ -484,8 +484,8 @@ def write_results(table: MotTable, path: str | Path) -> None:
 class ResultsWriter:
     """Tracker results written as they come (frame by frame), flushed each time: an interrupted run leaves a valid
     file for the frames done. Writing frames in order gives the same text as :func:`write_results`. The file is
-    opened (and an older one replaced) at the first :meth:`write`: a run that fails before its first frame leaves
-    what was there.
+    opened (and an older one replaced; a symbolic link is replaced by the file, its target left alone) at the first
+    :meth:`write`: a run that fails before its first frame leaves what was there.
 
     Example:
         >>> import tempfile, pathlib
@@ -504,6 +504,8 @@ class ResultsWriter:
         """Append ``table``'s rows (sorted by frame, id) and flush."""
         if self._fh is None:
             self.path.parent.mkdir(parents=True, exist_ok=True)
+            if self.path.is_symlink():  # replaced, not written through (as atomic_path does): its target is elsewhere
+                self.path.unlink()
             self._fh = self.path.open("w")
         for line in _rows_text(_result_cols(table), _RESULT_FMTS):
             self._fh.write(line + "\n")

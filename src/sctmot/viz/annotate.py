@@ -82,6 +82,8 @@ class TrackVideoWriter:
 
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
+        if self.path.is_symlink():  # replaced, not written through: the link's target lies outside the output folder
+            self.path.unlink()
         self.frames = 0
         self._annotators = _Annotators(fps, size[1])
         self._sink = sv.VideoSink(str(self.path), sv.VideoInfo(width=size[0], height=size[1], fps=fps))
