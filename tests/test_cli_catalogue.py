@@ -278,6 +278,8 @@ CASES: dict[str, tuple[str, str]] = {
     "track config empty": (TRACK + " --config=", "config: an empty name"),
     "track camera index huge": ("track 99999999999999999999 --out {out}", "camera 99999999999999999999: a camera"),
     "export weights empty": ("export onnx --weights= --out {out}/x.onnx", "weights: an empty name"),
+    "export out where no file goes": ("export onnx --weights smtp --out /proc/sctmot-x.onnx", "takes no files"),
+    "eval json where no file goes": ("eval --gt {gt} --results {res} --json /proc/sctmot-x.json", "takes no files"),
     "track config sigma nan": (TRACK_DET + " --config {y_sigma_nan}", "spatial.sigma"),
     "track config smoothing": (TRACK_DET + " --config {y_smoothing}", "smoothing"),
     "track config not UTF-8": (TRACK_DET + " --config {y_latin}", "y_latin.yaml"),

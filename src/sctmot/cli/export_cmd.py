@@ -38,10 +38,12 @@ def export_onnx(weights: str, out: Path, input_size: tuple[int, int] | None, fp1
     """
     from sctmot.errors import SctmotError
     from sctmot.export.onnx import export_onnx as write
+    from sctmot.io.report import check_output_file
     from sctmot.io.weights import resolve_weights
 
     if out.suffix.lower() != ".onnx":
         raise click.BadParameter(f"{out}: an ONNX file is named *.onnx", param_hint="--out")
     if out.resolve() == resolve_weights(weights).resolve():  # (a .onnx --weights is refused by its reader)
         raise SctmotError(f"--out {out}: is the --weights file itself")
+    check_output_file(out, "--out")  # before the export's work
     click.echo(f"wrote {write(weights, out, input_size, fp16)}")

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import json
 import math
+import tempfile
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -173,6 +174,10 @@ def _check_nearest_folder(folder: Path, flag: str, path: Path | None = None) -> 
         raise SctmotError(f"{flag} {path}: {folder} is a file, not a folder")
     if not os.access(folder, os.W_OK | os.X_OK):
         raise SctmotError(f"{flag} {path}: the folder {folder} is not writable")
+    try:  # os.access says yes to root everywhere, and to /proc or a read-only mount: a nameless file tells
+        tempfile.TemporaryFile(dir=folder).close()
+    except OSError as exc:
+        raise SctmotError(f"{flag} {path}: the folder {folder} takes no files ({exc.strerror or exc})") from None
 
 
 def check_outside(path: str | Path, seqs: Iterable[Any], flag: str) -> None:
