@@ -288,10 +288,73 @@ def test_a_config_set_from_python_is_checked_for_types_too(fields, message):
         TrackerConfig(**fields).check()
 
 
-@pytest.mark.parametrize("frame", [float("nan"), float("inf"), "a", 2.7, 0])
+@pytest.mark.parametrize("frame", [float("nan"), float("inf"), "a", 2.7, 0, 1e20, 2**31])
 def test_update_refuses_a_frame_number_that_is_no_whole_number(frame):
     from sctmot.errors import SctmotError
 
     tracker = SCTTracker(TrackerConfig(predictor="cv"), image_size=(640, 480))
     with pytest.raises(SctmotError, match="frame number"):
         tracker.update(np.zeros((0, 5)), frame=frame)
+
+
+def _two_frames() -> SCTTracker:
+    """A tracker with two confirmed tracklets (cv, two frames seen)."""
+    trk = make(min_hits=1)
+    for f in (1, 2):
+        trk.update(np.array([[10.0 + f, 10, 30 + f, 30, 0.9], [100, 50, 120, 70, 0.8]]))
+    return trk
+
+
+@pytest.mark.parametrize(
+    ("a", "message"),
+    [
+        (np.array([[1, 0, np.nan], [0, 1, 0]]), "NaN or infinite"),
+        (np.array([[1, 0, np.inf], [0, 1, 0]]), "NaN or infinite"),
+        (np.zeros((2, 3)), "singular"),
+        (np.array([[1, 0, 0], [0, 1, 0], [1e-3, 0, 1]]), "homography"),
+        (np.eye(4), "shape \\(4, 4\\)"),
+        (np.eye(2), "shape \\(2, 2\\)"),
+        ("x", "got str"),
+        (None, "got NoneType"),
+        ([[1, 0, "a"], [0, 1, 0]], "got list"),
+    ],
+)
+def test_apply_camera_motion_refuses_what_is_no_finite_affine(a, message):
+    trk = _two_frames()
+    with pytest.raises(SctmotError, match=f"camera motion a: .*{message}"):
+        trk.apply_camera_motion(a)
+    assert len(trk.update(np.array([[13.0, 10, 33, 30, 0.9], [100, 50, 120, 70, 0.8]]))) == 2  # nothing was warped
+
+
+def test_apply_camera_motion_takes_a_3x3_affine_and_a_tensor_as_its_top_rows():
+    import torch
+
+    shift = np.array([[1.0, 0, 5], [0, 1, 0], [0, 0, 1]])
+    a, b, c = _two_frames(), _two_frames(), _two_frames()
+    a.apply_camera_motion(shift[:2])
+    b.apply_camera_motion(shift)
+    c.apply_camera_motion(torch.tensor(shift[:2], requires_grad=True))
+    np.testing.assert_array_equal(a.predict()[1], b.predict()[1])
+    np.testing.assert_array_equal(a.predict()[1], c.predict()[1])
+
+
+def test_embeddings_of_no_width_or_text_are_refused_and_tensors_taken():
+    import torch
+
+    dets = np.array([[0.0, 0, 5, 5, 0.9], [10, 10, 20, 20, 0.9]])
+    with pytest.raises(SctmotError, match="frame 1: embeddings must be .* d >= 1, got \\(2, 0\\)"):
+        make().update(dets, np.zeros((2, 0)))
+    with pytest.raises(SctmotError, match="frame 1: embeddings must be .*, got str"):
+        make().update(dets, "abc")
+    want = make(min_hits=1).update(dets, np.eye(2, 8))
+    got = make(min_hits=1).update(torch.tensor(dets, requires_grad=True), torch.eye(2, 8, requires_grad=True))
+    np.testing.assert_array_equal(got, want)
+
+
+def test_embeddings_that_start_after_the_first_frame_say_so():
+    trk = make()
+    dets = np.array([[0.0, 0, 5, 5, 0.9], [10, 10, 20, 20, 0.9]])
+    trk.update(dets)
+    trk.update(dets)
+    with pytest.raises(SctmotError, match="frame 3: embeddings must be given from the first frame with detections on"):
+        trk.update(dets, np.ones((2, 16)))

@@ -31,7 +31,11 @@ import numpy as np
 from sctmot.errors import SctmotError
 from sctmot.registry import Registry
 
-__all__ = ["TRACKERS", "Tracker", "frame_number"]
+__all__ = ["MAX_FRAME", "TRACKERS", "Tracker", "frame_number"]
+
+#: The largest frame number a tracker or the pipeline takes: what a MOT file may hold (:mod:`sctmot.io.mot` reads
+#: frames up to 2^31 - 1), so every result can be written and read back.
+MAX_FRAME = 2**31 - 1
 
 
 @runtime_checkable
@@ -51,8 +55,9 @@ TRACKERS: Registry = Registry("tracker", plugins=("sctmot.tracking.tracker", "sc
 
 
 def frame_number(frame: Any) -> int:
-    """A frame number handed to a tracker or the pipeline (an int, or text or a float that is one), else one
-    :class:`~sctmot.errors.SctmotError` (``2.7`` is not frame 2, NaN and infinity are none).
+    """A frame number handed to a tracker or the pipeline (an int, or text or a float that is one, from 1 to
+    :data:`MAX_FRAME`), else one :class:`~sctmot.errors.SctmotError` (``2.7`` is not frame 2, NaN and infinity are
+    none).
 
     Example:
         >>> frame_number("12"), frame_number(3.0)
@@ -63,6 +68,20 @@ def frame_number(frame: Any) -> int:
         whole = n == float(frame)
     except (TypeError, ValueError, OverflowError):
         raise SctmotError(f"frame number {frame!r}: expected a whole number") from None
-    if n < 1 or not whole:
-        raise SctmotError(f"frame number {frame!r}: expected a whole number >= 1")
+    if not 1 <= n <= MAX_FRAME or not whole:
+        raise SctmotError(f"frame number {frame!r}: expected a whole number from 1 to {MAX_FRAME}")
     return n
+
+
+def detached(x: Any) -> Any:
+    """``x`` as NumPy can read it: a torch tensor (one that requires grad or lives on a GPU too) is detached and
+    moved to the CPU; anything else is returned as is.
+
+    Example:
+        >>> import torch
+        >>> np.asarray(detached(torch.ones(2, requires_grad=True))).tolist()
+        [1.0, 1.0]
+    """
+    if callable(getattr(x, "detach", None)) and callable(getattr(x, "cpu", None)):
+        return x.detach().cpu()
+    return x

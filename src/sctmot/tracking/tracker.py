@@ -57,7 +57,7 @@ from sctmot.io.mot import MAX_COORD
 from sctmot.io.weights import bundled_weights, resolve_weights
 from sctmot.motion import MotionPredictor, build_predictor
 from sctmot.tracking.association import assign
-from sctmot.tracking.base import TRACKERS, frame_number
+from sctmot.tracking.base import TRACKERS, detached, frame_number
 from sctmot.tracking.similarity import (
     SpatialParams,
     appearance_similarity,
@@ -300,9 +300,15 @@ class SCTTracker:
         """Warp every tracklet into the coming frame's pixels by the camera motion ``a`` ``(2, 3)`` (previous
         frame -> this frame, :class:`~sctmot.tracking.cmc.CameraMotion`); call it before :meth:`predict` and
         :meth:`update` of that frame. Histories then hold the UAVs' own motion, which is what the predictor
-        extrapolates."""
+        extrapolates.
+
+        Raises:
+            SctmotError: ``a`` is not a finite (2, 3) affine with an invertible 2x2 part (a (3, 3) matrix with last
+                row [0, 0, 1] is taken as its top two rows; a general homography is refused).
+        """
+        a = camera_motion(a)
         if self.bank is not None and len(self.bank):
-            self.bank.warp(np.asarray(a, np.float64))
+            self.bank.warp(a)
         self._futures = None
 
     def _forecast(self, frame: int) -> np.ndarray:
@@ -364,6 +370,11 @@ class SCTTracker:
             self.bank.add(boxes[high], scores[high], frame, True, None if embeds is None else embeds[high])
             return self._output(frame)
         bank = self.bank
+        if embeds is not None and not bank.embed_dim:  # the bank was built without an appearance bank
+            raise SctmotError(
+                f"frame {frame}: embeddings must be given from the first frame with detections on (got none until "
+                f"frame {frame}; reset() the tracker to start again with them)"
+            )
         if embeds is not None and (bank.embed_dim, bank.parts) != (embeds.shape[2], embeds.shape[1]):
             raise SctmotError(f"frame {frame}: embeddings changed shape to {embeds.shape[1:]}")
         futures = self._forecast(frame)  # (K, P, 2)
@@ -485,12 +496,19 @@ class SCTTracker:
     def _check_embeddings(embeddings: np.ndarray | None, n: int, frame: int) -> np.ndarray | None:
         if embeddings is None or n == 0:
             return None
-        e = np.asarray(embeddings, dtype=np.float64)
+        want = f"embeddings must be (N, d) or (N, parts, d) numbers with N={n} and d >= 1"
+        given = detached(embeddings)
+        try:
+            if isinstance(given, (str, bytes)) or np.iscomplexobj(given):
+                raise TypeError
+            e = np.asarray(given, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise SctmotError(f"frame {frame}: {want}, got {type(embeddings).__name__}") from None
+        shape = e.shape
         if e.ndim == 2:
             e = e[:, None, :]  # (N, 1, d)
-        if e.ndim != 3 or e.shape[0] != n:
-            shape = np.shape(embeddings)
-            raise SctmotError(f"frame {frame}: embeddings must be (N, d) or (N, parts, d) with N={n}, got {shape}")
+        if e.ndim != 3 or e.shape[0] != n or e.shape[2] == 0:
+            raise SctmotError(f"frame {frame}: {want}, got {shape}")
         if not np.isfinite(e).all():
             raise SctmotError(f"frame {frame}: embeddings contain NaN or infinite values")
         return e
@@ -503,6 +521,7 @@ def check_detections(dets: Any, frame: int) -> tuple[np.ndarray, np.ndarray]:
     tracker behind :data:`~sctmot.tracking.TRACKERS` checks its input with it."""
     if dets is None:
         return np.zeros((0, 4)), np.zeros(0)
+    dets = detached(dets)
     if np.iscomplexobj(dets):
         raise SctmotError(f"frame {frame}: detections must be real numbers, got complex ones")
     try:
@@ -551,6 +570,36 @@ def _check_ranges(c: TrackerConfig) -> None:
     for name, value, ok in checks:
         if not ok or not math.isfinite(value):  # NaN fails every comparison; infinity is no setting either
             raise SctmotError(f"tracker config: {name} = {value} is out of range")
+
+
+def camera_motion(a: Any) -> np.ndarray:
+    """The camera motion ``a`` of :meth:`SCTTracker.apply_camera_motion` as a float ``(2, 3)`` affine: a finite
+    ``(2, 3)``, or a ``(3, 3)`` whose last row is ``[0, 0, 1]`` (its top two rows), with an invertible 2x2 part;
+    anything else (a general homography, another shape, text, NaN) is one :class:`SctmotError` naming ``a``.
+
+    Example:
+        >>> camera_motion(np.eye(3)).tolist()
+        [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]
+    """
+    want = "expected a finite (2, 3) affine [[a, b, tx], [c, d, ty]] (or a (3, 3) with last row [0, 0, 1])"
+    given = detached(a)
+    try:
+        if isinstance(given, (str, bytes)) or given is None or np.iscomplexobj(given):
+            raise TypeError
+        m = np.asarray(given, np.float64)
+    except (TypeError, ValueError):
+        raise SctmotError(f"camera motion a: {want}, got {type(a).__name__}") from None
+    if m.shape == (3, 3) and np.array_equal(m[2], [0.0, 0.0, 1.0]):
+        m = m[:2]
+    if m.shape != (2, 3):
+        what = "a homography (last row not [0, 0, 1])" if m.shape == (3, 3) else f"shape {m.shape}"
+        raise SctmotError(f"camera motion a: {want}, got {what}")
+    if not np.isfinite(m).all():
+        raise SctmotError(f"camera motion a: {want}, got NaN or infinite values: {m.tolist()}")
+    if not abs(np.linalg.det(m[:, :2])) > 1e-12:
+        raise SctmotError(f"camera motion a: its 2x2 part is singular (it maps the frame to a line or a point): "
+                          f"{m.tolist()}")  # fmt: skip
+    return m
 
 
 def check_image_size(image_size: Any) -> tuple[int, int]:
