@@ -260,6 +260,7 @@ def test_a_long_frame_gap_is_jumped_with_the_same_result():
         (np.array([[1.0, 1, 5, 5, 1.5]]), "score 1.5, outside"),
         (np.array([[1.0, 1, 5, 5, -0.1]]), "outside"),
         ([["a", "b", "c", "d", "e"]], "must be numbers"),
+        ([[1.0, 1, 5, 5, 0.9], [1.0, 2]], "must be numbers"),  # ragged rows
     ],
 )
 def test_update_rejects_bad_scores_and_text(dets, message):

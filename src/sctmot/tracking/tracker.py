@@ -522,11 +522,11 @@ def check_detections(dets: Any, frame: int) -> tuple[np.ndarray, np.ndarray]:
     if dets is None:
         return np.zeros((0, 4)), np.zeros(0)
     dets = detached(dets)
-    if np.iscomplexobj(dets):
-        raise SctmotError(f"frame {frame}: detections must be real numbers, got complex ones")
     try:
+        if np.iscomplexobj(dets):
+            raise SctmotError(f"frame {frame}: detections must be real numbers, got complex ones")
         d = np.asarray(dets, dtype=np.float64)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError):  # text, ragged rows, objects
         raise SctmotError(f"frame {frame}: detections must be numbers, (N, 5|6) [x1,y1,x2,y2,score(,cls)]") from None
     if d.size == 0:
         return np.zeros((0, 4)), np.zeros(0)
