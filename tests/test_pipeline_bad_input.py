@@ -221,3 +221,46 @@ def test_supervision_helpers_name_what_they_take():
     with pytest.raises(SctmotError, match="\\(M, 6\\)"):
         to_detections(np.zeros((2, 5)))
     assert len(to_detections(np.zeros((0, 6)))) == 0
+
+
+def test_a_pipeline_detector_of_another_type_or_one_reading_priors_is_a_type_error_naming_detector():
+    from sctmot import Pipeline, PipelineConfig, TrackerConfig
+
+    tracker = TrackerConfig(predictor="cv")
+    for build in (
+        lambda: Pipeline(PipelineConfig(tracker=tracker, appearance=None), detector=5),
+        lambda: Pipeline(PipelineConfig(tracker=tracker, appearance=None, detector=None)),
+    ):
+        with pytest.raises(TypeError, match="detector must be a weights path or bundled name, an .onnx/.pt file"):
+            build()
+
+    class ReadsPriors:
+        uses_priors = True
+
+        def detect(self, image, priors=None):
+            return np.zeros((0, 5))
+
+    with pytest.raises(TypeError, match="detector ReadsPriors has uses_priors = True"):
+        Pipeline(PipelineConfig(tracker=tracker, appearance=None), detector=ReadsPriors())
+
+
+@pytest.mark.parametrize("overlap", [False, True])
+def test_a_pipeline_checks_what_a_detector_object_returns_every_frame(overlap):
+    from sctmot import Pipeline, PipelineConfig, TrackerConfig
+    from sctmot.errors import SctmotError
+
+    class Flaky:  # no uses_priors: taken as False
+        def __init__(self) -> None:
+            self.calls = 0
+
+        def detect(self, image, priors=None):
+            self.calls += 1
+            return [[10.0, 10, 20, 20, 0.9]] if self.calls < 3 else None
+
+    cfg = PipelineConfig(tracker=TrackerConfig(predictor="cv", min_hits=1), appearance=None, overlap=overlap)
+    pipe = Pipeline(cfg, detector=Flaky())
+    frames = []
+    with pytest.raises(SctmotError, match="the detector returned None, expected \\(boxes \\(N, 4\\), scores"):
+        for out in pipe.run([np.zeros((48, 64, 3), np.uint8) for _ in range(4)]):
+            frames.append(out.tracks[:, 4].tolist())
+    assert frames == [[1.0], [1.0]]
