@@ -264,3 +264,27 @@ def test_a_pipeline_checks_what_a_detector_object_returns_every_frame(overlap):
         for out in pipe.run([np.zeros((48, 64, 3), np.uint8) for _ in range(4)]):
             frames.append(out.tracks[:, 4].tolist())
     assert frames == [[1.0], [1.0]]
+
+
+def test_supervision_tracks_keep_their_detections_class_id_and_data():
+    sv = pytest.importorskip("supervision")
+    from sctmot import SCTTracker, TrackerConfig
+    from sctmot.errors import SctmotError
+    from sctmot.integrations.supervision import to_detections, update_with_detections
+
+    tracker = SCTTracker(TrackerConfig(predictor="cv", min_hits=1, report_lost=2), image_size=(640, 480))
+    xyxy = np.array([[10.0, 10, 30, 30], [200, 100, 240, 140]])
+    for f in range(3):  # the detections in reverse order: fields follow the boxes, not the rows
+        rows = [1, 0] if f % 2 else [0, 1]
+        score, cls, name = np.array([0.9, 0.8])[rows], np.array([3, 5])[rows], np.array(["quad", "wing"])[rows]
+        dets = sv.Detections(xyxy=xyxy[rows] + f, confidence=score, class_id=cls, data={"class_name": name})
+        out = update_with_detections(tracker, dets)
+        assert out.tracker_id.tolist() == [1, 2]
+        assert out.class_id.tolist() == [3, 5] and out.data["class_name"].tolist() == ["quad", "wing"]
+    one = sv.Detections(xyxy=xyxy[1:] + 3, confidence=np.array([0.8]), class_id=np.array([5]),
+                        data={"class_name": np.array(["wing"])})  # fmt: skip
+    out = update_with_detections(tracker, one)  # track 1 coasts: matched to no detection
+    assert out.data["coasting"].tolist() == [True, False]
+    assert out.class_id.tolist() == [-1, 5] and out.data["class_name"].tolist() == ["", "wing"]
+    with pytest.raises(SctmotError, match="coasting must hold one flag per track: 1 flags for 2 tracks"):
+        to_detections(np.zeros((2, 6)), [True])

@@ -42,23 +42,57 @@ def to_array(detections: sv.Detections) -> np.ndarray:
 
 
 def to_detections(tracks: np.ndarray, coasting: np.ndarray | None = None) -> sv.Detections:
-    """Tracker output ``(M, 6)`` ``[x1, y1, x2, y2, id, score]`` as ``Detections`` with ``tracker_id`` (and, when
-    given, ``data["coasting"]``: tracks reported at their predicted position)."""
+    """Tracker output ``(M, 6)`` ``[x1, y1, x2, y2, id, score]`` as ``Detections`` with ``tracker_id`` and
+    ``class_id`` 0 (and, when given, ``data["coasting"]``, one flag per track: tracks reported at their predicted
+    position)."""
     import supervision as sv
 
     t = np.asarray(tracks, np.float64)
     t = t.reshape(0, 6) if t.size == 0 else t
     if t.ndim != 2 or t.shape[1] != 6 or not np.isfinite(t).all():
         raise SctmotError(f"tracks must be a finite (M, 6) array [x1, y1, x2, y2, id, score], got {np.shape(tracks)}")
-    data = {} if coasting is None else {"coasting": np.asarray(coasting, bool)}
+    data = {}
+    if coasting is not None:
+        flags = np.asarray(coasting, bool).reshape(-1)
+        if len(flags) != len(t):
+            raise SctmotError(f"coasting must hold one flag per track: {len(flags)} flags for {len(t)} tracks")
+        data["coasting"] = flags
     return sv.Detections(xyxy=t[:, :4].astype(np.float32), confidence=t[:, 5].astype(np.float32),
                          class_id=np.zeros(len(t), int), tracker_id=t[:, 4].astype(int), data=data)  # fmt: skip
 
 
+#: The IoU a track's box needs with a detection of its frame to carry that detection's ``class_id`` and ``data``.
+MATCH_IOU = 0.3
+
+
 def update_with_detections(tracker: Tracker, detections: sv.Detections) -> sv.Detections:
-    """One frame: ``detections`` in, the tracks (``tracker_id`` set) out — supervision's tracker call shape."""
+    """One frame: ``detections`` in, the tracks (``tracker_id`` set) out — supervision's tracker call shape.
+
+    Each track keeps the ``class_id`` and ``data`` fields of the detection it was matched to in this frame: its
+    box's best one-to-one IoU (>= :data:`MATCH_IOU`), as supervision's own trackers do. Tracks matched to none
+    (coasting tracks, reported at their predicted position, and rarely a track whose box drifted from its
+    detection) get ``class_id`` -1 and, in each ``data`` array, its type's zero (``""`` for text, 0, False).
+    Without ``class_id`` in ``detections`` every ``class_id`` is 0.
+    """
+    from sctmot.boxes import iou_matrix
+    from sctmot.tracking.association import assign
+
     if not callable(getattr(tracker, "update", None)):
         raise TypeError(f"tracker must have update(dets) (an SCTTracker or a TRACKERS entry), got "
                         f"{type(tracker).__name__}")  # fmt: skip
-    tracks = tracker.update(to_array(detections))
-    return to_detections(tracks, getattr(tracker, "coasting", None))
+    dets = to_array(detections)
+    out = to_detections(tracker.update(dets), getattr(tracker, "coasting", None))
+    coasting = out.data.get("coasting", np.zeros(len(out), bool))
+    live = np.flatnonzero(~coasting)
+    m, _, _ = assign(iou_matrix(out.xyxy[live].astype(np.float64), dets[:, :4]), MATCH_IOU)
+    rows, source = live[m[:, 0]], m[:, 1]
+    if detections.class_id is not None:
+        out.class_id = np.full(len(out), -1, int)
+        out.class_id[rows] = np.asarray(detections.class_id, int).reshape(-1)[source]
+    for key, values in detections.data.items():
+        if key in out.data:  # ours (coasting) is not overwritten
+            continue
+        values = np.asarray(values)
+        out.data[key] = np.zeros((len(out), *values.shape[1:]), values.dtype)
+        out.data[key][rows] = values[source]
+    return out
