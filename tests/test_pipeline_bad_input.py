@@ -226,13 +226,13 @@ def test_supervision_helpers_name_what_they_take():
 def test_a_pipeline_detector_of_another_type_or_one_reading_priors_is_a_type_error_naming_detector():
     from sctmot import Pipeline, PipelineConfig, TrackerConfig
 
+    from sctmot.errors import SctmotError
+
     tracker = TrackerConfig(predictor="cv")
-    for build in (
-        lambda: Pipeline(PipelineConfig(tracker=tracker, appearance=None), detector=5),
-        lambda: Pipeline(PipelineConfig(tracker=tracker, appearance=None, detector=None)),
-    ):
-        with pytest.raises(TypeError, match="detector must be a weights path or bundled name, an .onnx/.pt file"):
-            build()
+    with pytest.raises(TypeError, match="detector must be a weights path or bundled name, an .onnx/.pt file"):
+        Pipeline(PipelineConfig(tracker=tracker, appearance=None), detector=5)
+    with pytest.raises(SctmotError, match="pipeline config: detector = None must be a weights file"):  # the config's
+        Pipeline(PipelineConfig(tracker=tracker, appearance=None, detector=None))
 
     class ReadsPriors:
         uses_priors = True
