@@ -225,7 +225,6 @@ def test_supervision_helpers_name_what_they_take():
 
 def test_a_pipeline_detector_of_another_type_or_one_reading_priors_is_a_type_error_naming_detector():
     from sctmot import Pipeline, PipelineConfig, TrackerConfig
-
     from sctmot.errors import SctmotError
 
     tracker = TrackerConfig(predictor="cv")
