@@ -33,7 +33,6 @@ Example:
 
 from __future__ import annotations
 
-import json
 import math
 import numbers
 import os
@@ -218,12 +217,9 @@ _META_FIELDS: dict[str, tuple[Callable[[Any], bool], str]] = {
 def _onnx_metadata(path: Path, text: str) -> dict[str, Any]:
     """The ``sctmot`` metadata ``text`` of the ONNX detector ``path``, each field it has of its type, else one
     :class:`SctmotError` naming the file and the field."""
-    try:
-        meta = json.loads(text)
-    except ValueError as exc:
-        raise SctmotError(f"{path}: its sctmot metadata is not valid (not JSON: {exc})") from None
-    if not isinstance(meta, dict):
-        raise SctmotError(f"{path}: its sctmot metadata is not valid (a JSON {type(meta).__name__}, not an object)")
+    from sctmot.export.runtime import sctmot_metadata
+
+    meta = sctmot_metadata(path, text)
     for name, (ok, what) in _META_FIELDS.items():
         if name in meta and not ok(meta[name]):
             raise SctmotError(f"{path}: its sctmot metadata is not valid ({name} = {meta[name]!r} must be {what})")
