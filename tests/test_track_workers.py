@@ -180,3 +180,27 @@ def test_one_worker_also_reports_a_failing_source_and_tracks_the_others(batch, s
     lines = capsys.readouterr().out.splitlines()
     assert [ln for ln in lines if ln.startswith("bad: failed: ")] and lines[-1].endswith("; 1 source(s) failed")
     assert (out / f"{clips[1].name}.txt").read_bytes() == (serial / f"{clips[1].name}.txt").read_bytes()
+
+
+def test_the_progress_bar_leaves_out_the_frames_of_a_failed_source(monkeypatch, capsys):
+    """It ended at 15/15 though one source stopped after 2 frames (audit 5, O5)."""
+
+    class Frames:
+        def __init__(self, n):
+            self.n = n
+
+        def __len__(self):
+            return self.n
+
+    jobs = [parallel.SourceJob("a", Frames(10)), parallel.SourceJob("b", Frames(5))]
+    results = [parallel.SourceResult("a", frames=10), parallel.SourceResult("b", error="frame 3: too small")]
+
+    def pool(jobs_, setup, workers, done):
+        for job, res in zip(jobs_, results, strict=True):
+            done(job, res)
+        return results
+
+    monkeypatch.setattr(parallel, "run_pool", pool)
+    assert parallel.track_all(jobs, None, 2) == results
+    bar = capsys.readouterr().err.replace("\r", "\n").strip().splitlines()[-1]
+    assert "10/10" in bar and "1 failed" in bar, bar

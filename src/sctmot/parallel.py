@@ -241,7 +241,8 @@ def track_all(
     progress: bool = True,
 ) -> list[SourceResult]:
     """Track every job on ``engine`` (``local``: :func:`run_pool`, ``ray``: :func:`run_ray`) behind one progress
-    bar over the frames, advanced by each source's frames as it finishes; results in the order of ``jobs``."""
+    bar over the frames, advanced by each source's frames as it finishes (a failed source's leave the total);
+    results in the order of ``jobs``."""
     from tqdm import tqdm
 
     total = sum(j.frames for j in jobs)
@@ -250,8 +251,13 @@ def track_all(
 
         def done(job: SourceJob, res: SourceResult) -> None:
             nonlocal failed
-            failed += res.error is not None
-            bar.update(job.frames)
+            if res.error is None:
+                bar.update(job.frames)
+            else:  # its frames are not done: the bar's total drops, so it ends at the frames tracked
+                failed += 1
+                if bar.total:
+                    bar.total = max(bar.total - job.frames, bar.n)
+                    bar.refresh()
             bar.set_postfix_str(job.name + (f", {failed} failed" if failed else ""))
 
         if engine == "ray":
