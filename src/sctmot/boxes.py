@@ -4,7 +4,6 @@ Boxes are corner boxes ``x1, y1, x2, y2`` in pixels. (The detector's training-ti
 torch tensors, in centre form, lives in :mod:`sctmot.models.detector.boxes`.)
 
 Example:
-    >>> import numpy as np
     >>> a = np.array([[0.0, 0.0, 2.0, 2.0]])
     >>> b = np.array([[0.0, 0.0, 2.0, 2.0], [1.0, 0.0, 3.0, 2.0], [5.0, 5.0, 6.0, 6.0]])
     >>> np.round(iou_matrix(a, b), 3).tolist()
@@ -13,9 +12,11 @@ Example:
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
-__all__ = ["iou_matrix"]
+__all__ = ["detached", "iou_matrix"]
 
 
 def iou_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -26,3 +27,17 @@ def iou_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     area_a = (a[:, 2:] - a[:, :2]).prod(-1)
     area_b = (b[:, 2:] - b[:, :2]).prod(-1)
     return inter / np.maximum(area_a[:, None] + area_b[None, :] - inter, 1e-12)
+
+
+def detached(x: Any) -> Any:
+    """``x`` as NumPy can read it: a torch tensor (one that requires grad or lives on a GPU too) is detached and
+    moved to the CPU; anything else is returned as is.
+
+    Example:
+        >>> import torch
+        >>> np.asarray(detached(torch.ones(2, requires_grad=True))).tolist()
+        [1.0, 1.0]
+    """
+    if callable(getattr(x, "detach", None)) and callable(getattr(x, "cpu", None)):
+        return x.detach().cpu()
+    return x

@@ -33,6 +33,7 @@ Example:
 
 from __future__ import annotations
 
+import json
 import math
 import numbers
 import os
@@ -43,10 +44,10 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from sctmot.boxes import detached
 from sctmot.errors import SctmotError
 from sctmot.registry import Registry
 from sctmot.threads import ort_session_options
-from sctmot.tracking.base import detached
 
 __all__ = [
     "DETECTORS",
@@ -214,11 +215,21 @@ _META_FIELDS: dict[str, tuple[Callable[[Any], bool], str]] = {
 }  # fmt: skip
 
 
+def sctmot_metadata(path: Path, text: str) -> dict[str, Any]:
+    """The ``sctmot`` metadata ``text`` of the ONNX file ``path`` as a mapping, else one :class:`SctmotError`
+    naming the file (what each field must be is the reader's to check)."""
+    try:
+        meta = json.loads(text)
+    except ValueError as exc:
+        raise SctmotError(f"{path}: its sctmot metadata is not valid (not JSON: {exc})") from None
+    if not isinstance(meta, dict):
+        raise SctmotError(f"{path}: its sctmot metadata is not valid (a JSON {type(meta).__name__}, not an object)")
+    return meta
+
+
 def _onnx_metadata(path: Path, text: str) -> dict[str, Any]:
     """The ``sctmot`` metadata ``text`` of the ONNX detector ``path``, each field it has of its type, else one
     :class:`SctmotError` naming the file and the field."""
-    from sctmot.export.runtime import sctmot_metadata
-
     meta = sctmot_metadata(path, text)
     for name, (ok, what) in _META_FIELDS.items():
         if name in meta and not ok(meta[name]):

@@ -134,19 +134,9 @@ def onnx_session(path: str | Path, threads: int = 1) -> tuple[Any, dict[str, Any
         session = ort.InferenceSession(str(path), ort_session_options(threads), providers=["CPUExecutionProvider"])
     except Exception as exc:  # onnxruntime raises its own types for corrupt or unsupported graphs
         raise SctmotError(f"{path}: not a usable ONNX model ({str(exc).splitlines()[0]})") from None
+    from sctmot.detectors import sctmot_metadata
+
     return session, sctmot_metadata(path, session.get_modelmeta().custom_metadata_map.get("sctmot", "{}"))
-
-
-def sctmot_metadata(path: Path, text: str) -> dict[str, Any]:
-    """The ``sctmot`` metadata ``text`` of the ONNX file ``path`` as a mapping, else one :class:`SctmotError`
-    naming the file (what each field must be is the reader's to check)."""
-    try:
-        meta = json.loads(text)
-    except ValueError as exc:
-        raise SctmotError(f"{path}: its sctmot metadata is not valid (not JSON: {exc})") from None
-    if not isinstance(meta, dict):
-        raise SctmotError(f"{path}: its sctmot metadata is not valid (a JSON {type(meta).__name__}, not an object)")
-    return meta
 
 
 class OnnxPredictor(MotionPredictor):

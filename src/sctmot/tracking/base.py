@@ -71,17 +71,3 @@ def frame_number(frame: Any) -> int:
     if not 1 <= n <= MAX_FRAME or not whole:
         raise SctmotError(f"frame number {frame!r}: expected a whole number from 1 to {MAX_FRAME}")
     return n
-
-
-def detached(x: Any) -> Any:
-    """``x`` as NumPy can read it: a torch tensor (one that requires grad or lives on a GPU too) is detached and
-    moved to the CPU; anything else is returned as is.
-
-    Example:
-        >>> import torch
-        >>> np.asarray(detached(torch.ones(2, requires_grad=True))).tolist()
-        [1.0, 1.0]
-    """
-    if callable(getattr(x, "detach", None)) and callable(getattr(x, "cpu", None)):
-        return x.detach().cpu()
-    return x

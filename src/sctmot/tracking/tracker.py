@@ -50,14 +50,14 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from sctmot.boxes import iou_matrix
+from sctmot.boxes import detached, iou_matrix
 from sctmot.config import check_argument, from_dict, to_dict, with_overrides
 from sctmot.errors import SctmotError
 from sctmot.io.mot import MAX_COORD
 from sctmot.io.weights import bundled_weights, resolve_weights
 from sctmot.motion import MotionPredictor, build_predictor
 from sctmot.tracking.association import assign
-from sctmot.tracking.base import TRACKERS, detached, frame_number
+from sctmot.tracking.base import TRACKERS, frame_number
 from sctmot.tracking.similarity import (
     SpatialParams,
     appearance_similarity,
