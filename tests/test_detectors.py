@@ -170,7 +170,7 @@ BOXES = np.array([[0.0, 0, 4, 4], [1, 1, 5, 5]])
         (None, "None"),
         ((BOXES, [0.9, 0.8], "extra"), "a tuple of 3"),
         (np.zeros((2, 4)), "an array of shape \\(2, 4\\)"),
-        (np.zeros((2, 7)), "an array of shape \\(2, 7\\)"),
+        (np.zeros((2, 3)), "an array of shape \\(2, 3\\)"),
         (({"a": 1}, [0.9]), "boxes: a dict, scores: an array of shape \\(1,\\)"),
     ],
 )
@@ -187,13 +187,15 @@ def test_what_a_user_detector_returns_is_checked_on_every_frame(out, got, wrap):
         (BOXES.tolist(), (0.9, 0.8)),
         [[0.0, 0, 4, 4, 0.9], [1, 1, 5, 5, 0.8]],
         ((0.0, 0, 4, 4, 0.9, 3), (1, 1, 5, 5, 0.8, 3)),  # two rows with a class column
+        np.hstack([BOXES, [[0.9], [0.8]], np.zeros((2, 2))]),  # rows of 7: score, then class and more
+        (BOXES, np.array([[0.9], [0.8]])),  # scores as a column
         "torch",
     ],
 )
 def test_a_user_detector_may_return_lists_tuples_and_tensors_that_require_grad(out):
     import torch
 
-    if out == "torch":
+    if isinstance(out, str):  # "torch"
         out = (torch.tensor(BOXES, requires_grad=True), torch.tensor([0.9, 0.8], requires_grad=True))
     boxes, scores = build_detector(_Custom(out)).detect(np.zeros((8, 8, 3), np.uint8))
     np.testing.assert_allclose(boxes, BOXES)

@@ -234,3 +234,22 @@ def test_a_video_stream_without_a_frame_count_is_tracked_and_a_video_of_no_frame
     if cv2.VideoCapture(str(empty)).isOpened():  # some builds cannot open it at all: another error, also at once
         with pytest.raises(SctmotError, match="no frame could be decoded"):
             VideoSource(empty)
+
+
+def test_the_folder_size_check_reads_sizes_as_opencv_decodes_them(tmp_path):
+    """An EXIF-rotated JPEG is decoded rotated by OpenCV: the header check must not call the folder mixed; a frame
+    above PIL's decompression-bomb limit is left to OpenCV (review of audit 5's DL1 fix)."""
+    from PIL import Image
+
+    from sctmot.io.frames import ImageFolderSource
+
+    exif = Image.Exif()
+    exif[0x0112] = 6  # rotate 90 degrees on display
+    Image.new("RGB", (64, 40), (90, 90, 90)).save(tmp_path / "a.jpg", exif=exif)
+    Image.new("RGB", (40, 64), (90, 90, 90)).save(tmp_path / "b.jpg")
+    shapes = {img.shape for _, img in ImageFolderSource(tmp_path)}
+    assert shapes == {(64, 40, 3)}
+    big = tmp_path / "big"
+    big.mkdir()
+    Image.new("1", (20000, 10000)).save(big / "a.png")  # 2e8 px: PIL refuses to open it by default
+    assert len(ImageFolderSource(big)) == 1

@@ -384,20 +384,25 @@ def test_pipeline_config_fields_of_the_wrong_type_are_one_error(field, value, me
 def test_one_pipeline_runs_one_source_at_a_time_and_hands_on_the_bgr_image_it_tracked():
     """A second run() reset the first one's tracker under it ("frames must increase", or mixed tracks); reset()
     inside a run let the frame numbers carry on; with overlap off the raw grey image was handed on (audit 5,
-    API13, API14, API17)."""
+    API13, API14, API17). A superseded run raises when resumed; the newer one, or a run after a failed one whose
+    generator is still alive, runs."""
     from sctmot import Pipeline, PipelineConfig
 
     grey = [np.full((64, 96), 60, np.uint8) for _ in range(3)]
-    pipe = Pipeline(PipelineConfig(appearance=None, overlap=False), detector=lambda im: (np.zeros((0, 4)), np.zeros(0)))
-    first = pipe.frames(grey)
-    _, image = next(first)
-    assert image.shape == (64, 96, 3)
-    with pytest.raises(SctmotError, match="already running a source"):
-        next(pipe.frames(grey))
-    with pytest.raises(SctmotError, match=r"reset\(\) while run\(\) is iterating"):
+    for overlap in (False, True):
+        pipe = Pipeline(PipelineConfig(appearance=None, overlap=overlap), detector=lambda im: (np.zeros((0, 4)), []))
+        first = pipe.frames(grey)
+        _, image = next(first)
+        assert image.shape == (64, 96, 3)
+        assert [out.frame for out in pipe.run(grey)] == [1, 2, 3]  # the newer run takes over
+        with pytest.raises(SctmotError, match="this run\\(\\) was superseded"):
+            next(first)
+        stale = pipe.frames(grey)
+        next(stale)
         pipe.reset()
-    assert [out.frame for out, _ in first] == [2, 3]
-    assert [out.frame for out in pipe.run(grey)] == [1, 2, 3]  # the finished run let go
+        with pytest.raises(SctmotError, match="superseded"):
+            next(stale)
+        assert [out.frame for out in pipe.run(grey)] == [1, 2, 3]
 
 
 def test_an_appearance_object_without_the_config_the_tracker_needs_is_a_type_error():
@@ -410,3 +415,22 @@ def test_an_appearance_object_without_the_config_the_tracker_needs_is_a_type_err
 
     with pytest.raises(TypeError, match="Embedder has embed\\(\\) but no config with parts, dim, posture_temperature"):
         Pipeline(PipelineConfig(appearance=None), appearance=Embedder())
+
+
+def test_an_annotated_video_opencv_cannot_write_is_one_error(tmp_path):
+    """--save-video on 1x1 frames raised supervision's RuntimeError after the first frame (audit 5, TB4)."""
+    from sctmot.viz.annotate import TrackVideoWriter
+
+    with pytest.raises(SctmotError, match="annotated video .*v.mp4: cannot write a 1x1 video"):
+        TrackVideoWriter(tmp_path / "v.mp4", (1, 1), 30.0)
+
+
+def test_a_pipeline_yaml_tracker_section_that_is_no_mapping_is_refused_beside_top_level_fields(tmp_path):
+    from sctmot import load_pipeline_config
+
+    (tmp_path / "c.yaml").write_text("predictor: kalman\ntracker: kalman\n")
+    with pytest.raises(SctmotError, match="tracker: must be a mapping of tracker fields, got 'kalman'"):
+        load_pipeline_config(tmp_path / "c.yaml")
+    (tmp_path / "d.yaml").write_text("predictor: kalman\nmin_score: 0.2\n")
+    cfg = load_pipeline_config(tmp_path / "d.yaml")  # tracker fields at the top are the tracker's, as with --set
+    assert (cfg.tracker.predictor, cfg.min_score) == ("kalman", 0.2)

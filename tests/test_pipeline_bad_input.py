@@ -282,8 +282,12 @@ def test_supervision_tracks_keep_their_detections_class_id_and_data():
         assert out.class_id.tolist() == [3, 5] and out.data["class_name"].tolist() == ["quad", "wing"]
     one = sv.Detections(xyxy=xyxy[1:] + 3, confidence=np.array([0.8]), class_id=np.array([5]),
                         data={"class_name": np.array(["wing"])})  # fmt: skip
-    out = update_with_detections(tracker, one)  # track 1 coasts: matched to no detection
+    out = update_with_detections(tracker, one)  # track 1 coasts: matched to no detection, keeps its last fields
     assert out.data["coasting"].tolist() == [True, False]
-    assert out.class_id.tolist() == [-1, 5] and out.data["class_name"].tolist() == ["", "wing"]
+    assert out.class_id.tolist() == [3, 5] and out.data["class_name"].tolist() == ["quad", "wing"]
+    fresh = SCTTracker(TrackerConfig(predictor="cv", min_hits=1, report_lost=2), image_size=(640, 480))
+    update_with_detections(fresh, sv.Detections(xyxy=xyxy, confidence=np.array([0.9, 0.8])))  # no class_id given
+    out = update_with_detections(fresh, one)
+    assert out.class_id.tolist() == [0, 5] and out.data["class_name"].tolist() == ["", "wing"]  # never negative
     with pytest.raises(SctmotError, match="coasting must hold one flag per track: 1 flags for 2 tracks"):
         to_detections(np.zeros((2, 6)), [True])

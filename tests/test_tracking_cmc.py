@@ -121,3 +121,20 @@ def test_with_compensation_a_hovering_uav_under_a_panning_camera_keeps_one_id():
     truth = [f[0, 0] + 4.0 for f in frames[1:]]
     err = {k: np.abs(np.array(v) - truth)[8:].max() for k, v in outs.items()}  # after the camera stopped
     assert err[True] < 0.5 < err[False]
+
+
+def test_a_degenerate_estimate_is_a_failure_not_a_warp_the_tracker_refuses(monkeypatch):
+    """The tracker now refuses a NaN or singular camera motion (audit 5, SA1): an estimate that comes out so must
+    fall back to the identity, counted as a failure, rather than stop the video."""
+    import numpy as np
+
+    from sctmot.tracking.cmc import CameraMotion, CMCConfig
+
+    cmc = CameraMotion(CMCConfig("sparse", verify=False))
+    monkeypatch.setattr(cmc, "_sparse", lambda *a: np.array([[np.nan, 0, 0], [0, 1, 0]]))
+    frame = np.full((64, 96, 3), 100, np.uint8)
+    cmc.estimate(frame)
+    np.testing.assert_array_equal(cmc.estimate(frame), np.eye(2, 3))
+    monkeypatch.setattr(cmc, "_sparse", lambda *a: np.zeros((2, 3)))
+    np.testing.assert_array_equal(cmc.estimate(frame), np.eye(2, 3))
+    assert cmc.failures == 2

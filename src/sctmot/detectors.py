@@ -106,8 +106,8 @@ def detector_output(out: Any) -> tuple[np.ndarray, np.ndarray]:
     """Boxes ``(N, 4)`` and scores ``(N,)`` of what a user's detector returned for one frame, else one
     :class:`SctmotError` saying what it returned.
 
-    ``out`` is ``(boxes (N, 4), scores (N,))`` (a tuple or list of two) or ``(N, 5)`` rows ``[x1, y1, x2, y2,
-    score]`` (a sixth class column is ignored, as :meth:`~sctmot.tracking.SCTTracker.update` does); each a list,
+    ``out`` is ``(boxes (N, 4), scores (N,) or (N, 1))`` (a tuple or list of two) or ``(N, >= 5)`` rows ``[x1,
+    y1, x2, y2, score, ...]`` (columns after the score, such as a class, are ignored); each a list,
     tuple, NumPy array or torch tensor (detached and moved to the CPU). An empty result is no detection.
 
     Example:
@@ -127,14 +127,14 @@ def detector_output(out: Any) -> tuple[np.ndarray, np.ndarray]:
             if boxes is not None and scores is not None:
                 if boxes.size == 0 and scores.size == 0:
                     return np.zeros((0, 4)), np.zeros(0)
-                if boxes.ndim == 2 and boxes.shape[1] == 4 and scores.shape == (len(boxes),):
-                    return _arrays(boxes, scores)
+                if boxes.ndim == 2 and boxes.shape[1] == 4 and scores.size == len(boxes) and scores.ndim <= 2:
+                    return _arrays(boxes, scores.reshape(-1))  # (N,) or a column (N, 1)
             got = f"boxes: {_described(out[0], boxes)}, scores: {_described(out[1], scores)}"
             raise SctmotError(f"the detector returned {got}, {_EXPECTED}")
     rows = _numbers(out)
     if rows is not None and rows.size == 0:
         return np.zeros((0, 4)), np.zeros(0)
-    if rows is None or rows.ndim != 2 or rows.shape[1] not in (5, 6):
+    if rows is None or rows.ndim != 2 or rows.shape[1] < 5:  # columns after the score (class, ...) are ignored
         raise SctmotError(f"the detector returned {_described(out, rows)}, {_EXPECTED}")
     return _arrays(rows[:, :4], rows[:, 4])
 

@@ -127,15 +127,16 @@ class PipelineConfig:
         from sctmot.export.runtime import BACKENDS
 
         kinds = {"min_score": (numbers.Real, "a number"), "threads": (numbers.Integral, "an integer")}
-        kinds |= {"overlap": (bool, "true or false"), "backend": (str, "a name"), "cmc": (CMCConfig, "a CMCConfig")}
+        kinds |= {"overlap": (bool | np.bool_, "true or false"), "backend": (str, "a name")}
+        kinds |= {"cmc": (CMCConfig, "a CMCConfig")}
         kinds |= {"tracker": (TrackerConfig, "a TrackerConfig")}
         for name, (kind, what) in kinds.items():  # YAML and --set values are typed by from_dict: Python's mistakes
             value = getattr(self, name)
-            if not isinstance(value, kind) or (kind is not bool and isinstance(value, bool)):
+            if not isinstance(value, kind) or (name in ("min_score", "threads") and isinstance(value, bool)):
                 raise SctmotError(f"pipeline config: {name} = {value!r} must be {what}")
         for name, optional in (("detector", False), ("appearance", True)):
             value = getattr(self, name)
-            if not (isinstance(value, str | Path) and str(value)) and not (optional and value is None):
+            if not (isinstance(value, str | os.PathLike) and str(value)) and not (optional and value is None):
                 raise SctmotError(f"pipeline config: {name} = {value!r} must be a weights file or a bundled name")
         if not 0 <= self.min_score <= 1:  # NaN fails too
             raise SctmotError(f"pipeline config: min_score = {self.min_score} is out of range [0, 1]")
@@ -148,7 +149,7 @@ class PipelineConfig:
         if size is not None and not (
             isinstance(size, (list, tuple))
             and len(size) == 2
-            and all(isinstance(v, int) and not isinstance(v, bool) and v > 0 and v % 32 == 0 for v in size)
+            and all(isinstance(v, numbers.Integral) and not isinstance(v, bool) and v > 0 and v % 32 == 0 for v in size)
         ):
             raise SctmotError(f"pipeline config: input_size = {size!r} must be [W, H], positive multiples of 32")
         self.tracker.check()
@@ -206,7 +207,9 @@ def load_pipeline_config(
         unknown = sorted(set(loose) - {f.name for f in fields(TrackerConfig)})
         if unknown:
             raise SctmotError(f"{path}: unknown field(s) {unknown}: neither a PipelineConfig nor a TrackerConfig field")
-        section = data.get("tracker") if isinstance(data.get("tracker"), dict) else {}
+        section = data.get("tracker") or {}
+        if loose and not isinstance(section, dict):
+            raise SctmotError(f"{path}: tracker: must be a mapping of tracker fields, got {section!r}")
         if loose and set(loose) & set(section):
             raise SctmotError(f"{path}: {sorted(set(loose) & set(section))} set both at the top and under tracker:")
         if loose:
@@ -292,7 +295,7 @@ class Pipeline:
         self.tracker = tracker
         self.cmc = CameraMotion(c.cmc)
         self._detecting = threading.Lock()  # one detection at a time: step() and frames()' worker share the model
-        self._running = False  # a frames()/run() generator is iterating a source (one at a time: one tracker)
+        self._run: object | None = None  # the current frames()/run(): a newer one or reset() supersedes it
         self.roi_history = None  # TG-STFF's F_D (Eq. 12), when the detector's fusion reads RoI histories
         fusion = getattr(getattr(self.detector, "model", None), "fusion", None)
         if self.detector.uses_priors and getattr(fusion, "uses_history", False):
@@ -304,9 +307,8 @@ class Pipeline:
 
     def reset(self, image_size: tuple[int, int] | None = None) -> None:
         """Start a new video: the tracker forgets every track (ids restart at 1); frame numbers restart at 1.
-        Not while :meth:`run` iterates a source (it resets at its start; close or finish it first)."""
-        if self._running:
-            raise SctmotError("reset() while run() is iterating a source: finish or close() that run first")
+        A :meth:`run` still iterating is superseded: it raises when next resumed (one tracker, one source)."""
+        self._run = None
         self.tracker.reset(image_size)
         self.cmc.reset()
         if self.roi_history is not None:
@@ -345,21 +347,26 @@ class Pipeline:
         ``cv2.imread`` and ``VideoCapture.read()`` give new arrays; a refilled buffer is an error, not wrong tracks).
         """
         frames = _frame_pairs(source)
-        if self._running:  # a second run would reset the first one's tracker under it
-            raise SctmotError("this Pipeline is already running a source: finish or close() that run, or make another")
         self.reset()
-        self._running = True
-        try:
-            if not self.config.overlap or self.detector.uses_priors:
-                for f, image in frames:
-                    out = self.step(image, f)
-                    yield out, as_bgr(image, out.frame)  # the image tracked, as the overlapped run hands it on
-                return
-            yield from self._overlapped(frames)
-        finally:
-            self._running = False
+        token = self._run = object()
+        if not self.config.overlap or self.detector.uses_priors:
+            for f, image in frames:
+                self._still_current(token)
+                out = self.step(image, f)
+                yield out, as_bgr(image, out.frame)  # the image tracked, as the overlapped run hands it on
+            return
+        yield from self._overlapped(frames, token)
 
-    def _overlapped(self, frames: Iterable[tuple[int, np.ndarray]]) -> Iterator[tuple[FrameTracks, np.ndarray]]:
+    def _still_current(self, token: object) -> None:
+        """Raise when the run of ``token`` was superseded by :meth:`reset` or a newer run (they share the tracker:
+        going on would mix two sources' tracks)."""
+        if self._run is not token:
+            raise SctmotError("this run() was superseded: reset() or a newer run() took over the Pipeline's tracker "
+                              "(one Pipeline per source being tracked at once)")  # fmt: skip
+
+    def _overlapped(
+        self, frames: Iterable[tuple[int, np.ndarray]], token: object
+    ) -> Iterator[tuple[FrameTracks, np.ndarray]]:
         """:meth:`frames` with a one-frame look-ahead: a worker thread reads and detects frame t+1 while this one
         tracks frame t and hands it on. A frame that fails to read or has the wrong size ends the run after the
         frame before it is handed on. The worker runs in the caller's torch grad/inference mode and threads."""
@@ -399,6 +406,7 @@ class Pipeline:
             while (item := ahead.result()) is not None:  # a read or detection error surfaces here, in order
                 f, image, boxes, scores = item
                 self._check_size(image, f)
+                self._still_current(token)
                 ahead = pool.submit(read_and_detect)  # frame t+1, while frame t is tracked and handed on
                 self._compensate(image)
                 yield self._track(image, f, boxes, scores), image
@@ -782,7 +790,7 @@ def run_track(
     from sctmot.export import runtime
     from sctmot.io.mot import Sequence as MotSequence
     from sctmot.io.mot import discover_sequences, read_sequence_detections
-    from sctmot.io.report import check_output_dir
+    from sctmot.io.report import check_output_dir, resolved_inputs
     from sctmot.io.splits import select_split
     from sctmot.tracking.sequence import track_sequences
     from sctmot.tracking.tracker import shared_predictor
@@ -810,7 +818,7 @@ def run_track(
     dets = read_sequence_detections(public, det_dir)
     sources = resolve_sources([*(s.path for s in live_seqs), *other]) if live_seqs or other else []
     out_dir = check_output_dir(out_dir)
-    inputs = frozenset(p.resolve() for p in _input_files(public, det_dir, sources))
+    inputs = resolved_inputs(_input_files(public, det_dir, sources))
     for seq in public:
         _source_outputs(out_dir, seq.name, False, inputs)
     for name, _ in sources:
@@ -841,7 +849,7 @@ def run_track(
             try:
                 report.live.append(track_source(pipe, src, name, out_dir, save_video, progress))
             except Exception as exc:  # as the workers do: one source's failure does not stop the others
-                if len(sources) == 1:
+                if len(sources) == 1 and not public:  # nothing else in this run: its error is the run's
                     raise
                 report.failed.append((name, one_line(exc)))
     return report

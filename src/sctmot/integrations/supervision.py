@@ -14,7 +14,8 @@ Example:
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+import weakref
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -69,10 +70,11 @@ def update_with_detections(tracker: Tracker, detections: sv.Detections) -> sv.De
     """One frame: ``detections`` in, the tracks (``tracker_id`` set) out — supervision's tracker call shape.
 
     Each track keeps the ``class_id`` and ``data`` fields of the detection it was matched to in this frame: its
-    box's best one-to-one IoU (>= :data:`MATCH_IOU`), as supervision's own trackers do. Tracks matched to none
-    (coasting tracks, reported at their predicted position, and rarely a track whose box drifted from its
-    detection) get ``class_id`` -1 and, in each ``data`` array, its type's zero (``""`` for text, 0, False).
-    Without ``class_id`` in ``detections`` every ``class_id`` is 0.
+    box's best one-to-one IoU (>= :data:`MATCH_IOU`), as supervision's own trackers do. A track matched to none
+    (a coasting track, reported at its predicted position, and rarely one whose box drifted from its detection)
+    keeps the fields of its last matched frame, or, never matched, ``class_id`` 0 and each ``data`` array's zero
+    (``""`` for text, 0, False): supervision's annotators index colours by class, so no id is negative. Without
+    ``class_id`` in ``detections`` every ``class_id`` is 0.
     """
     from sctmot.boxes import iou_matrix
     from sctmot.tracking.association import assign
@@ -86,13 +88,24 @@ def update_with_detections(tracker: Tracker, detections: sv.Detections) -> sv.De
     live = np.flatnonzero(~coasting)
     m, _, _ = assign(iou_matrix(out.xyxy[live].astype(np.float64), dets[:, :4]), MATCH_IOU)
     rows, source = live[m[:, 0]], m[:, 1]
+    last = _LAST_FIELDS.setdefault(tracker, {})  # tracker_id -> (class_id, {key: value}) of its last match
+    ids = out.tracker_id.tolist()
     if detections.class_id is not None:
-        out.class_id = np.full(len(out), -1, int)
+        out.class_id = np.array([last.get(i, (0, {}))[0] for i in ids], int)
         out.class_id[rows] = np.asarray(detections.class_id, int).reshape(-1)[source]
     for key, values in detections.data.items():
         if key in out.data:  # ours (coasting) is not overwritten
             continue
         values = np.asarray(values)
         out.data[key] = np.zeros((len(out), *values.shape[1:]), values.dtype)
+        for row, i in enumerate(ids):
+            if key in last.get(i, (0, {}))[1]:
+                out.data[key][row] = last[i][1][key]
         out.data[key][rows] = values[source]
+    for row in rows.tolist():
+        last[ids[row]] = (int(out.class_id[row]), {k: out.data[k][row] for k in detections.data if k != "coasting"})
     return out
+
+
+#: Per tracker (weakly: a tracker that is dropped takes its entry along), each track's fields at its last match.
+_LAST_FIELDS: weakref.WeakKeyDictionary[Any, dict[int, tuple[int, dict[str, Any]]]] = weakref.WeakKeyDictionary()

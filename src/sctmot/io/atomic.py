@@ -27,7 +27,7 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
-__all__ = ["atomic_path"]
+__all__ = ["atomic_path", "unlink_link"]
 
 
 @contextlib.contextmanager
@@ -48,6 +48,14 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
             os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)
+
+
+def unlink_link(path: Path) -> None:
+    """Remove ``path`` when it is a symbolic link, before a writer that opens it in place (results written frame
+    by frame, a video): the file then replaces the link, as :func:`atomic_path`'s rename does, and the link's
+    target, outside the output folder, is left alone."""
+    if path.is_symlink():
+        path.unlink()
 
 
 def _umask() -> int:

@@ -171,7 +171,7 @@ class VideoSource(FrameSource):
             yield frame, img
         if frame == 0:
             raise SctmotError(f"{self.path}: no frame could be decoded")
-        if 0 < frame < self._length:  # OpenCV's decoder stops at the first frame it cannot decode
+        if frame < self._length:  # OpenCV's decoder stops at the first frame it cannot decode
             warnings.warn(
                 f"{self.path}: decoding stopped after frame {frame} of the {self._length} the file declares "
                 "(corrupt or truncated data); the frames after it are not read",
@@ -263,9 +263,13 @@ class ImageFolderSource(FrameSource):
         first = None
         for p in self.files:
             try:
-                with Image.open(p) as im:
-                    size = im.size
-            except (OSError, UnidentifiedImageError, ValueError):
+                with warnings.catch_warnings():  # PIL's "decompression bomb" note: OpenCV reads such frames
+                    warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+                    with Image.open(p) as im:
+                        size = im.size
+                        if im.getexif().get(0x0112, 1) in (5, 6, 7, 8):  # OpenCV applies the EXIF rotation
+                            size = size[::-1]
+            except (OSError, UnidentifiedImageError, ValueError, Image.DecompressionBombError):
                 continue
             if first is None:
                 first = (p, size)

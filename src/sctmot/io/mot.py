@@ -34,6 +34,7 @@ from typing import TextIO
 import numpy as np
 
 from sctmot.errors import InputFileError, SctmotError
+from sctmot.io.atomic import unlink_link
 from sctmot.textfile import read_text_file
 
 __all__ = [
@@ -504,8 +505,7 @@ class ResultsWriter:
         """Append ``table``'s rows (sorted by frame, id) and flush."""
         if self._fh is None:
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            if self.path.is_symlink():  # replaced, not written through (as atomic_path does): its target is elsewhere
-                self.path.unlink()
+            unlink_link(self.path)  # the file replaces a link: its target is not written through
             self._fh = self.path.open("w")
         for line in _rows_text(_result_cols(table), _RESULT_FMTS):
             self._fh.write(line + "\n")

@@ -35,6 +35,7 @@ __all__ = [
     "check_outside",
     "format_table",
     "json_safe",
+    "resolved_inputs",
     "write_json",
 ]
 
@@ -125,11 +126,13 @@ def check_output_dir(path: str | Path, flag: str = "--out", create: bool = True)
         raise SctmotError(f"{flag} {path}: cannot create the folder ({exc.strerror or exc})") from None
     if not os.access(path, os.W_OK | os.X_OK):
         raise SctmotError(f"{flag} {path}: the folder is not writable")
+    _takes_files(path, flag, path)
     return path
 
 
 def check_output_file(path: str | Path, flag: str = "--json") -> Path:
-    """Check, before any work, that the file ``path`` can be written (nothing is created or changed).
+    """Check, before any work, that the file ``path`` can be written (nothing is created or changed, but for a
+    nameless temporary file in the nearest existing folder, gone when closed).
 
     The nearest existing folder above it must be a writable folder, and ``path`` itself must not be a folder (nor
     a read-only file).
@@ -174,7 +177,16 @@ def _check_nearest_folder(folder: Path, flag: str, path: Path | None = None) -> 
         raise SctmotError(f"{flag} {path}: {folder} is a file, not a folder")
     if not os.access(folder, os.W_OK | os.X_OK):
         raise SctmotError(f"{flag} {path}: the folder {folder} is not writable")
-    try:  # os.access says yes to root everywhere, and to /proc or a read-only mount: a nameless file tells
+    _takes_files(folder, flag, path)
+
+
+def _takes_files(folder: Path, flag: str, path: Path) -> None:
+    """One error when ``folder`` takes no new file: ``os.access`` says yes to root everywhere, and to /proc or a
+    read-only mount. A nameless temporary file (``O_TMPFILE``; a named one, deleted at once, where the file
+    system has none) tells."""
+    from sctmot.errors import SctmotError
+
+    try:
         tempfile.TemporaryFile(dir=folder).close()
     except OSError as exc:
         raise SctmotError(f"{flag} {path}: the folder {folder} takes no files ({exc.strerror or exc})") from None
@@ -191,15 +203,21 @@ def check_outside(path: str | Path, seqs: Iterable[Any], flag: str) -> None:
             raise SctmotError(f"{flag} {path}: is inside the input sequence {seq.path}; write it elsewhere")
 
 
+def resolved_inputs(files: Iterable[Any]) -> frozenset[Path]:
+    """The resolved paths of the existing ``files`` (``None`` and missing ones skipped): what
+    :func:`check_not_an_input` compares outputs with, computed once for a run with many outputs."""
+    return frozenset(Path(f).resolve() for f in files if f is not None and Path(f).is_file())
+
+
 def check_not_an_input(path: str | Path | None, flag: str, files: Iterable[Any] = (), seqs: Iterable[Any] = ()) -> None:
     """One :class:`SctmotError` when the output ``path`` is one of the run's input ``files`` (a config, weights,
-    detection files; missing ones and ``None`` are skipped) or lies inside one of its input sequences ``seqs``."""
+    detection files; missing ones and ``None`` are skipped; a frozenset is taken as :func:`resolved_inputs`) or
+    lies inside one of its input sequences ``seqs``."""
     from sctmot.errors import SctmotError
 
     if path is None:
         return
-    target = Path(path).resolve()
-    for f in files:
-        if f is not None and Path(f).is_file() and Path(f).resolve() == target:
-            raise SctmotError(f"{flag} {path}: is one of this run's inputs; write it elsewhere")
+    inputs = files if isinstance(files, frozenset) else resolved_inputs(files)
+    if Path(path).resolve() in inputs:
+        raise SctmotError(f"{flag} {path}: is one of this run's inputs; write it elsewhere")
     check_outside(Path(path), seqs, flag)

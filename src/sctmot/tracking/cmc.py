@@ -184,6 +184,8 @@ class CameraMotion:
             self._last = IDENTITY.copy()
             return IDENTITY.copy()
         a = self._sparse(prev, small, prev_mask) if c.method == "sparse" else self._ecc(prev, small)
+        if a is not None and not (np.isfinite(a).all() and abs(np.linalg.det(a[:, :2])) > 1e-6):
+            a = None  # a degenerate fit (NaN, collapsed scale): no estimate, which the tracker would refuse
         if a is None:
             self.failures += 1
             return IDENTITY.copy()

@@ -24,6 +24,7 @@ import cv2
 import numpy as np
 
 from sctmot.errors import SctmotError
+from sctmot.io.atomic import unlink_link
 
 if TYPE_CHECKING:
     from sctmot.pipeline import FrameTracks
@@ -82,15 +83,18 @@ class TrackVideoWriter:
 
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        if self.path.is_symlink():  # replaced, not written through: the link's target lies outside the output folder
-            self.path.unlink()
+        unlink_link(self.path)  # the file replaces a link: its target is not written through
         self.frames = 0
         self._annotators = _Annotators(fps, size[1])
         self._sink = sv.VideoSink(str(self.path), sv.VideoInfo(width=size[0], height=size[1], fps=fps))
-        try:
+        try:  # OpenCV's writer refuses some sizes (1x1) and places: newer supervision raises, older writes nothing
             self._sink.__enter__()
-        except RuntimeError as exc:  # OpenCV's writer refuses some sizes (1x1) and unwritable places
-            raise SctmotError(f"--save-video {self.path}: cannot write a {size[0]}x{size[1]} video ({exc})") from None
+            opened = getattr(self._sink, "writer", None) is None or self._sink.writer.isOpened()
+            why = "OpenCV's writer did not open"
+        except RuntimeError as exc:
+            opened, why = False, str(exc)
+        if not opened:
+            raise SctmotError(f"annotated video {self.path}: cannot write a {size[0]}x{size[1]} video ({why})")
 
     def write(self, image: np.ndarray, out: FrameTracks, fps: float | None = None) -> np.ndarray:
         """Annotate ``image`` with ``out`` and append it; returns the annotated frame."""
