@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["detached", "iou_matrix"]
+__all__ = ["detached", "iou_matrix", "real_array"]
 
 
 def iou_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -41,3 +41,21 @@ def detached(x: Any) -> Any:
     if callable(getattr(x, "detach", None)) and callable(getattr(x, "cpu", None)):
         return x.detach().cpu()
     return x
+
+
+def real_array(x: Any) -> np.ndarray | None:
+    """``x`` (a list, tuple, NumPy array or torch tensor, :func:`detached`) as a float64 array; ``None`` when it
+    holds no real numbers (``None``, text, a mapping, complex values, ragged rows, objects): the caller names what
+    it expected.
+
+    Example:
+        >>> real_array([[1, 2]]).tolist(), real_array("12"), real_array([[1], [2, 3]])
+        ([[1.0, 2.0]], None, None)
+    """
+    x = detached(x)
+    if x is None or isinstance(x, (str, bytes, dict)):
+        return None
+    try:
+        return None if np.iscomplexobj(x) else np.asarray(x, np.float64)
+    except (TypeError, ValueError):
+        return None

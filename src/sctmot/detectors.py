@@ -44,7 +44,7 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from sctmot.boxes import detached
+from sctmot.boxes import real_array
 from sctmot.errors import SctmotError
 from sctmot.registry import Registry
 from sctmot.threads import ort_session_options
@@ -82,17 +82,6 @@ def _arrays(boxes: Any, scores: Any) -> tuple[np.ndarray, np.ndarray]:
 _EXPECTED = "expected (boxes (N, 4), scores (N,)) or (N, 5) rows"
 
 
-def _numbers(x: Any) -> np.ndarray | None:
-    """``x`` (a list, tuple, NumPy array or torch tensor) as a float64 array; ``None`` when it is no numbers."""
-    x = detached(x)
-    if x is None or isinstance(x, (str, bytes, dict)):
-        return None
-    try:
-        return None if np.iscomplexobj(x) else np.asarray(x, np.float64)
-    except (TypeError, ValueError):  # text, ragged lists, objects
-        return None
-
-
 def _described(x: Any, arr: np.ndarray | None) -> str:
     """``x`` in an error message: its shape when it is numbers, else its type."""
     if arr is not None:
@@ -119,7 +108,7 @@ def detector_output(out: Any) -> tuple[np.ndarray, np.ndarray]:
         sctmot.errors.SctmotError: the detector returned a dict, expected (boxes (N, 4), scores (N,)) or (N, 5) rows
     """
     if isinstance(out, (tuple, list)) and len(out) == 2:
-        boxes, scores = _numbers(out[0]), _numbers(out[1])
+        boxes, scores = real_array(out[0]), real_array(out[1])
         two_rows = (
             boxes is not None and scores is not None and boxes.shape == scores.shape and boxes.shape in ((5,), (6,))
         )
@@ -131,7 +120,7 @@ def detector_output(out: Any) -> tuple[np.ndarray, np.ndarray]:
                     return _arrays(boxes, scores.reshape(-1))  # (N,) or a column (N, 1)
             got = f"boxes: {_described(out[0], boxes)}, scores: {_described(out[1], scores)}"
             raise SctmotError(f"the detector returned {got}, {_EXPECTED}")
-    rows = _numbers(out)
+    rows = real_array(out)
     if rows is not None and rows.size == 0:
         return np.zeros((0, 4)), np.zeros(0)
     if rows is None or rows.ndim != 2 or rows.shape[1] < 5:  # columns after the score (class, ...) are ignored

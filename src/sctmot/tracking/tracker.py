@@ -50,7 +50,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from sctmot.boxes import detached, iou_matrix
+from sctmot.boxes import detached, iou_matrix, real_array
 from sctmot.config import check_argument, from_dict, to_dict, with_overrides
 from sctmot.errors import SctmotError
 from sctmot.io.mot import MAX_COORD
@@ -497,13 +497,9 @@ class SCTTracker:
         if embeddings is None or n == 0:
             return None
         want = f"embeddings must be (N, d) or (N, parts, d) numbers with N={n} and d >= 1"
-        given = detached(embeddings)
-        try:
-            if isinstance(given, (str, bytes)) or np.iscomplexobj(given):
-                raise TypeError
-            e = np.asarray(given, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise SctmotError(f"frame {frame}: {want}, got {type(embeddings).__name__}") from None
+        e = real_array(embeddings)
+        if e is None:
+            raise SctmotError(f"frame {frame}: {want}, got {type(embeddings).__name__}")
         shape = e.shape
         if e.ndim == 2:
             e = e[:, None, :]  # (N, 1, d)
@@ -582,13 +578,9 @@ def camera_motion(a: Any) -> np.ndarray:
         [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]
     """
     want = "expected a finite (2, 3) affine [[a, b, tx], [c, d, ty]] (or a (3, 3) with last row [0, 0, 1])"
-    given = detached(a)
-    try:
-        if isinstance(given, (str, bytes)) or given is None or np.iscomplexobj(given):
-            raise TypeError
-        m = np.asarray(given, np.float64)
-    except (TypeError, ValueError):
-        raise SctmotError(f"camera motion a: {want}, got {type(a).__name__}") from None
+    m = real_array(a)
+    if m is None:
+        raise SctmotError(f"camera motion a: {want}, got {type(a).__name__}")
     if m.shape == (3, 3) and np.array_equal(m[2], [0.0, 0.0, 1.0]):
         m = m[:2]
     if m.shape != (2, 3):
